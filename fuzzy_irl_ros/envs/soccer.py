@@ -1,0 +1,592 @@
+"""Single-robot soccer world (pymunk) and its gymnasium environment.
+
+This is the "robotic soccer game" of the ensemble-fuzzy IRL paper (§4.3,
+§4.4, Figs 3 and 8): one two-wheeled robot must push a ball into a goal.
+
+Coordinates
+-----------
+Top-down 2-D, metres, right-handed: the field is the rectangle
+``x ∈ [-L/2, L/2]``, ``y ∈ [-W/2, W/2]`` centred on the origin, ``θ`` is the
+robot heading measured anticlockwise from +x (so *anticlockwise rotation
+increases θ*).  The goal mouth is an opening of width ``goal_width`` in the
+**+x end wall**, centred on ``y = 0``; behind it is a goal box of depth
+``goal_depth`` (``x ∈ [L/2, L/2 + goal_depth]``).  A goal is scored when the
+ball has *completely* crossed the goal line (``ball_x - r > L/2``, inside the
+mouth), as in the football rule.
+
+Physics
+-------
+* static wall segments around the field and the goal box;
+* the ball is a dynamic circle (mass, elasticity, friction); rolling friction
+  with the carpet is modelled by exponential velocity damping plus a constant
+  rolling deceleration applied every physics step;
+* the robot is a dynamic box.  Every physics step its velocity is *driven*
+  towards the wheel-kinematics target (differential drive: ``v = (vr+vl)/2``,
+  ``ω = (vr-vl)/b``) through a simple traction model: the forward speed and
+  the yaw rate change by at most ``max_accel·dt`` / ``max_ang_accel·dt``, and
+  the sideways (skid) velocity is removed by a lateral friction impulse of at
+  most ``lateral_friction·g·dt``.  Contacts with the ball and walls are then
+  resolved by pymunk, so the robot pushes the ball and is stopped by walls.
+
+Everything is deterministic: a fresh ``pymunk.Space`` is built on every reset
+and the same sequence of calls is made for the same seed and actions.
+
+Learner state (paper Fig 8)
+---------------------------
+``relative_ball()`` gives ``(angle, distance)``: ``angle ∈ [0, 2π)`` is the
+angle from the robot heading to the robot→ball direction (anticlockwise
+positive, wrapped), ``distance`` the centre-to-centre distance in metres.
+:func:`state_cell` discretises it into 18 angle ranges (20° each) × 10
+distance ranges = 180 cells, ``cell = angle_bin * n_distance_bins +
+distance_bin`` (angle-major).  Distance bins are equal width over
+``[0, distance_max]``; the last bin also catches everything beyond.
+
+Actions
+-------
+``Discrete(4)``: 0 forward, 1 backward, 2 rotate clockwise (θ decreases),
+3 rotate anticlockwise (θ increases); each held for one control period of
+``substeps`` physics steps of ``dt`` seconds.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+from dataclasses import dataclass, field
+from typing import Any, Optional, Sequence
+
+import gymnasium as gym
+import numpy as np
+import pymunk
+from gymnasium import spaces
+
+TWO_PI = 2.0 * math.pi
+
+FORWARD, BACKWARD, ROTATE_CW, ROTATE_CCW = 0, 1, 2, 3
+ACTION_NAMES = ("forward", "backward", "rotate_cw", "rotate_ccw")
+
+DEFAULT_CONFIG_PATH = os.path.join(
+    os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))),
+    "config",
+    "soccer.yaml",
+)
+
+
+# --------------------------------------------------------------------------
+# configuration
+# --------------------------------------------------------------------------
+@dataclass
+class SoccerConfig:
+    """All parameters of the soccer world (SI units: m, s, kg, rad).
+
+    Defaults: a MiroSot-like small-league field (2.2 m × 1.8 m) with a
+    0.5 m goal, a 0.18 m robot and a golf-size ball.
+    """
+
+    # field
+    field_length: float = 2.2  # x extent (m); goal is in the +x end wall
+    field_width: float = 1.8  # y extent (m)
+    goal_width: float = 0.5  # goal mouth opening (m)
+    goal_depth: float = 0.18  # goal box depth behind the goal line (m)
+    wall_elasticity: float = 0.6
+    wall_friction: float = 0.4
+    # robot (two-wheeled, differential drive)
+    robot_size: float = 0.18  # square side (m)
+    robot_mass: float = 1.5  # kg
+    wheel_base: float = 0.15  # distance between wheels (m)
+    max_wheel_speed: float = 1.0  # |wheel rim speed| limit (m/s)
+    drive_wheel_speed: float = 0.5  # wheel speed for forward/backward actions
+    turn_wheel_speed: float = 0.2  # wheel speed (opposite signs) for rotations
+    max_accel: float = 4.0  # forward acceleration limit (m/s^2)
+    max_ang_accel: float = 60.0  # yaw acceleration limit (rad/s^2)
+    lateral_friction: float = 0.8  # tyre friction coefficient for skid removal
+    robot_elasticity: float = 0.3
+    robot_friction: float = 0.5
+    # ball
+    ball_radius: float = 0.0215  # m (golf ball)
+    ball_mass: float = 0.046  # kg
+    ball_elasticity: float = 0.7
+    ball_friction: float = 0.3
+    ball_damping: float = 0.6  # exponential velocity decay rate (1/s)
+    ball_rolling_decel: float = 0.15  # constant rolling-friction deceleration (m/s^2)
+    # time
+    dt: float = 0.01  # physics step (s)
+    substeps: int = 10  # physics steps per control step (control period = dt*substeps)
+    solver_iterations: int = 10
+    # episode / termination
+    max_steps: int = 400  # truncation cap (control steps)
+    corner_margin: float = 0.07  # ball within this of two walls at a corner = lodged
+    # learner state grid (paper Fig 8)
+    n_angle_bins: int = 18
+    n_distance_bins: int = 10
+    distance_max: Optional[float] = 1.5  # upper edge of the 9th bin; None = field diagonal
+    # random starts (env reset without options, and the expert demonstrations)
+    start_margin: float = 0.2  # robot centre kept this far from the walls
+    ball_start_x: tuple = (-0.7, 0.7)
+    ball_start_y: tuple = (-0.6, 0.6)
+    min_start_separation: float = 0.3  # robot-ball centre distance at start
+
+    @property
+    def control_period(self) -> float:
+        return self.dt * self.substeps
+
+    @property
+    def field_diagonal(self) -> float:
+        return math.hypot(self.field_length, self.field_width)
+
+    @property
+    def distance_upper(self) -> float:
+        return self.field_diagonal if self.distance_max is None else float(self.distance_max)
+
+    @property
+    def n_cells(self) -> int:
+        return self.n_angle_bins * self.n_distance_bins
+
+    @property
+    def goal_center(self) -> tuple:
+        return (self.field_length / 2.0, 0.0)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "SoccerConfig":
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = set(d) - names
+        if unknown:
+            raise ValueError(f"unknown SoccerConfig keys: {sorted(unknown)}")
+        d = dict(d)
+        for k in ("ball_start_x", "ball_start_y"):
+            if k in d and d[k] is not None:
+                d[k] = tuple(float(v) for v in d[k])
+        return cls(**d)
+
+    @classmethod
+    def from_yaml(cls, path: Optional[str] = None) -> "SoccerConfig":
+        """Load from a YAML file (default ``config/soccer.yaml``).
+
+        The file may hold the keys at top level or under a ``soccer:`` key.
+        """
+        import yaml
+
+        path = DEFAULT_CONFIG_PATH if path is None else path
+        try:
+            with open(path) as f:
+                data = yaml.safe_load(f) or {}
+        except OSError as e:
+            raise FileNotFoundError(f"cannot read soccer config {path!r}: {e}") from e
+        if not isinstance(data, dict):
+            raise ValueError(f"soccer config {path!r} must be a mapping")
+        if "soccer" in data and isinstance(data["soccer"], dict):
+            data = data["soccer"]
+        return cls.from_dict(data)
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+# --------------------------------------------------------------------------
+# learner state
+# --------------------------------------------------------------------------
+def wrap_angle(a: float) -> float:
+    """Wrap an angle into [0, 2π)."""
+    a = math.fmod(a, TWO_PI)
+    if a < 0.0:
+        a += TWO_PI
+    if a >= TWO_PI:  # fmod of tiny negatives can round up to 2π
+        a = 0.0
+    return a
+
+
+def angle_bin(angle: float, config: SoccerConfig) -> int:
+    """Angle range index in [0, n_angle_bins); the angle is wrapped first."""
+    n = config.n_angle_bins
+    b = int(wrap_angle(float(angle)) * n / TWO_PI)
+    return min(max(b, 0), n - 1)
+
+
+def distance_bin(distance: float, config: SoccerConfig) -> int:
+    """Distance range index in [0, n_distance_bins); the last bin is open-ended."""
+    n = config.n_distance_bins
+    d = max(float(distance), 0.0)
+    b = int(d * n / config.distance_upper)
+    return min(b, n - 1)
+
+
+def state_cell(angle: float, distance: float, config: SoccerConfig) -> int:
+    """Discrete learner state: ``angle_bin * n_distance_bins + distance_bin``."""
+    return angle_bin(angle, config) * config.n_distance_bins + distance_bin(distance, config)
+
+
+def cell_to_bins(cell: int, config: SoccerConfig) -> tuple:
+    """Inverse of :func:`state_cell`: ``(angle_bin, distance_bin)``."""
+    return divmod(int(cell), config.n_distance_bins)
+
+
+def relative_ball_from(robot_pose: Sequence[float], ball_xy: Sequence[float]) -> tuple:
+    """(angle ∈ [0, 2π), distance) of the ball as seen from a robot pose."""
+    x, y, th = robot_pose
+    dx, dy = ball_xy[0] - x, ball_xy[1] - y
+    return wrap_angle(math.atan2(dy, dx) - th), math.hypot(dx, dy)
+
+
+# --------------------------------------------------------------------------
+# world
+# --------------------------------------------------------------------------
+class SoccerWorld:
+    """pymunk field + differential-drive robot + ball."""
+
+    def __init__(self, config: Optional[SoccerConfig] = None):
+        self.config = config if config is not None else SoccerConfig()
+        c = self.config
+        if c.goal_width >= c.field_width:
+            raise ValueError("goal_width must be smaller than field_width")
+        self.space: Optional[pymunk.Space] = None
+        self.robot: Optional[pymunk.Body] = None
+        self.ball: Optional[pymunk.Body] = None
+        # precomputed per-physics-step constants
+        self._ball_decay = math.exp(-c.ball_damping * c.dt)
+        self._ball_dv = c.ball_rolling_decel * c.dt
+        self._dv_max = c.max_accel * c.dt
+        self._dw_max = c.max_ang_accel * c.dt
+        self._dlat_max = c.lateral_friction * 9.81 * c.dt
+        self.steps = 0  # control steps since reset
+        self.reset()
+
+    # ---------------------------------------------------------------- build
+    def _build_space(self) -> None:
+        c = self.config
+        space = pymunk.Space()
+        space.gravity = (0.0, 0.0)
+        space.iterations = c.solver_iterations
+        hl, hw, gw, gd = c.field_length / 2, c.field_width / 2, c.goal_width / 2, c.goal_depth
+        wr = 0.01  # wall segment radius; segments are offset so inner faces lie on the lines
+        o = wr
+        segs = [
+            ((-hl - o, -hw - o), (hl + o, -hw - o)),  # bottom side
+            ((-hl - o, hw + o), (hl + o, hw + o)),  # top side
+            ((-hl - o, -hw - o), (-hl - o, hw + o)),  # own end wall (closed)
+            ((hl + o, -hw - o), (hl + o, -gw - o)),  # goal end wall, below the mouth
+            ((hl + o, gw + o), (hl + o, hw + o)),  # goal end wall, above the mouth
+            ((hl, -gw - o), (hl + gd + o, -gw - o)),  # goal box bottom
+            ((hl, gw + o), (hl + gd + o, gw + o)),  # goal box top
+            ((hl + gd + o, -gw - o), (hl + gd + o, gw + o)),  # goal box back
+        ]
+        for a, b in segs:
+            s = pymunk.Segment(space.static_body, a, b, wr)
+            s.elasticity = c.wall_elasticity
+            s.friction = c.wall_friction
+            space.add(s)
+        self.walls = segs
+
+        robot = pymunk.Body(c.robot_mass, pymunk.moment_for_box(c.robot_mass, (c.robot_size, c.robot_size)))
+        rshape = pymunk.Poly.create_box(robot, (c.robot_size, c.robot_size))
+        rshape.elasticity = c.robot_elasticity
+        rshape.friction = c.robot_friction
+        space.add(robot, rshape)
+
+        ball = pymunk.Body(c.ball_mass, pymunk.moment_for_circle(c.ball_mass, 0.0, c.ball_radius))
+        bshape = pymunk.Circle(ball, c.ball_radius)
+        bshape.elasticity = c.ball_elasticity
+        bshape.friction = c.ball_friction
+        space.add(ball, bshape)
+
+        self.space, self.robot, self.ball = space, robot, ball
+
+    # ---------------------------------------------------------------- reset
+    def sample_start(self, rng: np.random.Generator) -> tuple:
+        """Documented random start: ball uniform in ``ball_start_x × ball_start_y``;
+        robot uniform over the field minus ``start_margin``, heading uniform in
+        [0, 2π), at least ``min_start_separation`` from the ball (rejection)."""
+        c = self.config
+        bx = rng.uniform(*c.ball_start_x)
+        by = rng.uniform(*c.ball_start_y)
+        hl, hw, m = c.field_length / 2 - c.start_margin, c.field_width / 2 - c.start_margin, c.min_start_separation
+        for _ in range(1000):
+            rx, ry = rng.uniform(-hl, hl), rng.uniform(-hw, hw)
+            if math.hypot(rx - bx, ry - by) >= m:
+                break
+        th = rng.uniform(0.0, TWO_PI)
+        return (float(rx), float(ry), float(th)), (float(bx), float(by))
+
+    def reset(
+        self,
+        robot_pose: Optional[Sequence[float]] = None,
+        ball_xy: Optional[Sequence[float]] = None,
+        rng: Optional[np.random.Generator] = None,
+    ) -> None:
+        """Rebuild the world.  Missing poses are sampled from ``rng`` (see
+        :meth:`sample_start`); with no rng, the defaults are robot at
+        (-0.5, 0, 0) and ball at (0, 0)."""
+        if robot_pose is None or ball_xy is None:
+            if rng is not None:
+                rp, bp = self.sample_start(rng)
+            else:
+                rp, bp = (-0.5, 0.0, 0.0), (0.0, 0.0)
+            robot_pose = rp if robot_pose is None else robot_pose
+            ball_xy = bp if ball_xy is None else ball_xy
+        self._build_space()
+        x, y, th = (float(v) for v in robot_pose)
+        self.robot.position = (x, y)
+        self.robot.angle = th
+        self.robot.velocity = (0.0, 0.0)
+        self.robot.angular_velocity = 0.0
+        self.ball.position = (float(ball_xy[0]), float(ball_xy[1]))
+        self.ball.velocity = (0.0, 0.0)
+        self.space.reindex_shapes_for_body(self.robot)
+        self.space.reindex_shapes_for_body(self.ball)
+        self.steps = 0
+        self.command = (0.0, 0.0)  # last (linear, angular) command
+
+    # ---------------------------------------------------------------- control
+    def wheel_speeds_to_twist(self, vl: float, vr: float) -> tuple:
+        return 0.5 * (vl + vr), (vr - vl) / self.config.wheel_base
+
+    def clamp_twist(self, linear: float, angular: float) -> tuple:
+        """Clamp (v, ω) so both wheel speeds are within ``max_wheel_speed``,
+        scaling both uniformly (keeps the path curvature)."""
+        c = self.config
+        half = 0.5 * c.wheel_base * angular
+        vl, vr = linear - half, linear + half
+        m = max(abs(vl), abs(vr))
+        if m > c.max_wheel_speed:
+            s = c.max_wheel_speed / m
+            vl, vr = vl * s, vr * s
+        return self.wheel_speeds_to_twist(vl, vr)
+
+    def action_twist(self, action: int) -> tuple:
+        c = self.config
+        if action == FORWARD:
+            vl = vr = c.drive_wheel_speed
+        elif action == BACKWARD:
+            vl = vr = -c.drive_wheel_speed
+        elif action == ROTATE_CW:
+            vl, vr = c.turn_wheel_speed, -c.turn_wheel_speed
+        elif action == ROTATE_CCW:
+            vl, vr = -c.turn_wheel_speed, c.turn_wheel_speed
+        else:
+            raise ValueError(f"invalid soccer action {action!r} (expected 0..3)")
+        return self.clamp_twist(*self.wheel_speeds_to_twist(vl, vr))
+
+    def step_discrete(self, action: int) -> None:
+        """Hold discrete action (0 fwd, 1 back, 2 cw, 3 ccw) for one control period."""
+        self._run(*self.action_twist(int(action)))
+
+    def step_velocity(self, linear: float, angular: float) -> None:
+        """Hold a continuous (v m/s, ω rad/s) command for one control period
+        (clamped to the wheel-speed limit)."""
+        self._run(*self.clamp_twist(float(linear), float(angular)))
+
+    def _run(self, v_cmd: float, w_cmd: float) -> None:
+        self.command = (v_cmd, w_cmd)
+        robot, ball, space, dt = self.robot, self.ball, self.space, self.config.dt
+        dv_max, dw_max, dlat_max = self._dv_max, self._dw_max, self._dlat_max
+        decay, ball_dv = self._ball_decay, self._ball_dv
+        for _ in range(self.config.substeps):
+            # --- robot traction model
+            th = robot.angle
+            ch, sh = math.cos(th), math.sin(th)
+            vx, vy = robot.velocity
+            v_fwd = vx * ch + vy * sh
+            v_lat = -vx * sh + vy * ch
+            v_fwd += min(max(v_cmd - v_fwd, -dv_max), dv_max)
+            v_lat -= min(max(v_lat, -dlat_max), dlat_max)
+            robot.velocity = (v_fwd * ch - v_lat * sh, v_fwd * sh + v_lat * ch)
+            w = robot.angular_velocity
+            robot.angular_velocity = w + min(max(w_cmd - w, -dw_max), dw_max)
+            # --- ball rolling friction
+            bvx, bvy = ball.velocity
+            speed = math.hypot(bvx, bvy)
+            if speed > 0.0:
+                new = max(speed * decay - ball_dv, 0.0)
+                k = new / speed
+                ball.velocity = (bvx * k, bvy * k)
+            ball.angular_velocity *= decay
+            space.step(dt)
+        self.steps += 1
+
+    # ---------------------------------------------------------------- queries
+    @property
+    def robot_pose(self) -> tuple:
+        x, y = self.robot.position
+        return (float(x), float(y), wrap_angle(self.robot.angle))
+
+    @property
+    def ball_position(self) -> tuple:
+        x, y = self.ball.position
+        return (float(x), float(y))
+
+    @property
+    def ball_velocity(self) -> tuple:
+        x, y = self.ball.velocity
+        return (float(x), float(y))
+
+    @property
+    def robot_velocity(self) -> tuple:
+        """(forward speed m/s, yaw rate rad/s) in the robot frame."""
+        th = self.robot.angle
+        vx, vy = self.robot.velocity
+        return (float(vx * math.cos(th) + vy * math.sin(th)), float(self.robot.angular_velocity))
+
+    def relative_ball(self) -> tuple:
+        """(angle ∈ [0, 2π) from heading to ball direction, distance in m)."""
+        return relative_ball_from(self.robot_pose, self.ball_position)
+
+    def cell(self) -> int:
+        a, d = self.relative_ball()
+        return state_cell(a, d, self.config)
+
+    @property
+    def goal_scored(self) -> bool:
+        """Ball completely over the goal line inside the mouth."""
+        c = self.config
+        bx, by = self.ball.position
+        return bx - c.ball_radius > c.field_length / 2 and abs(by) < c.goal_width / 2
+
+    @property
+    def ball_out(self) -> bool:
+        """Ball centre outside the field and not in the goal box (should never
+        happen with the walls; a tunnelling guard)."""
+        c = self.config
+        bx, by = self.ball.position
+        hl, hw = c.field_length / 2, c.field_width / 2
+        tol = 1e-3
+        if abs(by) > hw + tol or bx < -hl - tol:
+            return True
+        if bx > hl + tol:  # past the goal line: must be inside the goal box
+            return abs(by) > c.goal_width / 2 + tol or bx > hl + c.goal_depth + tol
+        return False
+
+    @property
+    def ball_lodged(self) -> bool:
+        """Ball stuck in a field corner (within ``corner_margin`` of both a side
+        wall and an end wall); a pushing robot cannot get behind it."""
+        c = self.config
+        bx, by = self.ball.position
+        hl, hw, m = c.field_length / 2, c.field_width / 2, c.corner_margin + c.ball_radius
+        return abs(by) > hw - m and abs(bx) > hl - m
+
+    @property
+    def ball_stopped(self) -> bool:
+        vx, vy = self.ball.velocity
+        return math.hypot(vx, vy) < 1e-3
+
+    def state(self) -> dict:
+        return {
+            "robot_pose": self.robot_pose,
+            "ball_position": self.ball_position,
+            "ball_velocity": self.ball_velocity,
+        }
+
+
+# --------------------------------------------------------------------------
+# gymnasium env
+# --------------------------------------------------------------------------
+class SoccerEnv(gym.Env):
+    """
+    ## Description
+    One two-wheeled robot must push a ball into the goal in the +x end wall
+    (paper §4.3).  See the module docstring for geometry and physics.
+
+    ## Action Space
+    ``Discrete(4)``: 0 forward, 1 backward, 2 rotate clockwise, 3 rotate
+    anticlockwise, each held for one control period (``dt*substeps`` s).
+
+    ## Observation Space
+    ``Box(8,) float32``: ``[angle, distance, robot_x, robot_y, cos θ, sin θ,
+    ball_x, ball_y]`` where (angle, distance) is the robot-relative ball
+    direction/distance of :meth:`SoccerWorld.relative_ball` (angle ∈ [0, 2π)).
+    ``info["cell"]`` is the discrete 180-cell state (:func:`state_cell`).
+
+    ## Rewards
+    +1 when a goal is scored, 0 otherwise (IRL replaces it).
+
+    ## Episode End
+    terminated: goal scored, ball out (tunnelling guard) or ball lodged in a
+    corner; truncated: ``max_steps`` control steps.
+
+    ## Arguments
+    ``SoccerEnv(render_mode=None | "rgb_array", config=SoccerConfig | dict |
+    path-to-yaml | None, max_steps=None)``.  ``reset(options={"robot_pose":
+    (x, y, θ), "ball": (x, y)})`` fixes the start; missing parts are sampled
+    from ``np_random``.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(self, render_mode: Optional[str] = None, config: Any = None, max_steps: Optional[int] = None):
+        if config is None:
+            config = SoccerConfig()
+        elif isinstance(config, dict):
+            config = SoccerConfig.from_dict(config)
+        elif isinstance(config, (str, os.PathLike)):
+            config = SoccerConfig.from_yaml(str(config))
+        if max_steps is not None:
+            config = dataclasses.replace(config, max_steps=int(max_steps))
+        self.config: SoccerConfig = config
+        self.world = SoccerWorld(config)
+        self.metadata = dict(self.metadata, render_fps=max(1, int(round(1.0 / config.control_period))))
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"unsupported render_mode {render_mode!r}")
+        self.render_mode = render_mode
+
+        c = config
+        hl, hw = c.field_length / 2, c.field_width / 2
+        xmax = hl + c.goal_depth
+        dmax = math.hypot(xmax + hl, 2 * hw)
+        self._obs_low = np.array([0.0, 0.0, -hl, -hw, -1.0, -1.0, -hl, -hw], dtype=np.float32)
+        self._obs_high = np.array([TWO_PI, dmax, xmax, hw, 1.0, 1.0, xmax, hw], dtype=np.float32)
+        self.observation_space = spaces.Box(self._obs_low, self._obs_high, dtype=np.float32)
+        self.action_space = spaces.Discrete(4)
+        self.steps = 0
+        self.path: list = []  # robot (x, y) history of the episode, for rendering
+
+    def _obs(self) -> np.ndarray:
+        x, y, th = self.world.robot_pose
+        bx, by = self.world.ball_position
+        a, d = self.world.relative_ball()
+        obs = np.array([a, d, x, y, math.cos(th), math.sin(th), bx, by], dtype=np.float32)
+        return np.clip(obs, self._obs_low, self._obs_high)
+
+    def _info(self) -> dict:
+        a, d = self.world.relative_ball()
+        return {
+            "cell": state_cell(a, d, self.config),
+            "angle": a,
+            "distance": d,
+            "robot_pose": self.world.robot_pose,
+            "ball_position": self.world.ball_position,
+            "goal_scored": self.world.goal_scored,
+            "steps": self.steps,
+        }
+
+    def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
+        super().reset(seed=seed)
+        options = options or {}
+        self.world.reset(options.get("robot_pose"), options.get("ball"), rng=self.np_random)
+        self.steps = 0
+        self.path = [self.world.robot_pose[:2]]
+        return self._obs(), self._info()
+
+    def step(self, action):
+        if not self.action_space.contains(action):
+            raise ValueError(f"invalid action {action!r}")
+        self.world.step_discrete(int(action))
+        self.steps += 1
+        self.path.append(self.world.robot_pose[:2])
+        scored = self.world.goal_scored
+        terminated = bool(scored or self.world.ball_out or self.world.ball_lodged)
+        truncated = bool(not terminated and self.steps >= self.config.max_steps)
+        reward = 1.0 if scored else 0.0
+        info = self._info()
+        info["ball_out"] = self.world.ball_out
+        info["ball_lodged"] = self.world.ball_lodged
+        return self._obs(), reward, terminated, truncated, info
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        from fuzzy_irl_ros.envs.soccer_render import render_world
+
+        return render_world(self.world, agent_path=self.path)
+
+    def close(self):
+        pass
