@@ -120,7 +120,7 @@ class SoccerConfig:
     # learner state grid (paper Fig 8)
     n_angle_bins: int = 18
     n_distance_bins: int = 10
-    distance_max: Optional[float] = 1.5  # upper edge of the 9th bin; None = field diagonal
+    distance_max: Optional[float] = 1.5  # nominal upper edge of the last distance bin (distances beyond also land in it); None = field diagonal
     # random starts (env reset without options, and the expert demonstrations)
     start_margin: float = 0.2  # robot centre kept this far from the walls
     ball_start_x: tuple = (-0.7, 0.7)
@@ -258,7 +258,10 @@ class SoccerWorld:
         space.gravity = (0.0, 0.0)
         space.iterations = c.solver_iterations
         hl, hw, gw, gd = c.field_length / 2, c.field_width / 2, c.goal_width / 2, c.goal_depth
-        wr = 0.01  # wall segment radius; segments are offset so inner faces lie on the lines
+        # thick walls (segment radius wr) offset outwards so that their inner
+        # faces lie exactly on the field / goal-box lines; thick so that a robot
+        # driven into a wall can never tunnel through it
+        wr = 0.05
         o = wr
         segs = [
             ((-hl - o, -hw - o), (hl + o, -hw - o)),  # bottom side
@@ -266,8 +269,8 @@ class SoccerWorld:
             ((-hl - o, -hw - o), (-hl - o, hw + o)),  # own end wall (closed)
             ((hl + o, -hw - o), (hl + o, -gw - o)),  # goal end wall, below the mouth
             ((hl + o, gw + o), (hl + o, hw + o)),  # goal end wall, above the mouth
-            ((hl, -gw - o), (hl + gd + o, -gw - o)),  # goal box bottom
-            ((hl, gw + o), (hl + gd + o, gw + o)),  # goal box top
+            ((hl + o, -gw - o), (hl + gd + o, -gw - o)),  # goal box bottom
+            ((hl + o, gw + o), (hl + gd + o, gw + o)),  # goal box top
             ((hl + gd + o, -gw - o), (hl + gd + o, gw + o)),  # goal box back
         ]
         for a, b in segs:
@@ -456,6 +459,16 @@ class SoccerWorld:
         return False
 
     @property
+    def robot_out(self) -> bool:
+        """Robot centre outside the field and goal box (tunnelling guard)."""
+        c = self.config
+        x, y = self.robot.position
+        hl, hw = c.field_length / 2, c.field_width / 2
+        if abs(y) > hw or x < -hl or x > hl + c.goal_depth:
+            return True
+        return x > hl and abs(y) > c.goal_width / 2
+
+    @property
     def ball_lodged(self) -> bool:
         """Ball stuck in a field corner (within ``corner_margin`` of both a side
         wall and an end wall); a pushing robot cannot get behind it."""
@@ -500,8 +513,8 @@ class SoccerEnv(gym.Env):
     +1 when a goal is scored, 0 otherwise (IRL replaces it).
 
     ## Episode End
-    terminated: goal scored, ball out (tunnelling guard) or ball lodged in a
-    corner; truncated: ``max_steps`` control steps.
+    terminated: goal scored, ball or robot out (tunnelling guards, never
+    expected) or ball lodged in a corner; truncated: ``max_steps`` control steps.
 
     ## Arguments
     ``SoccerEnv(render_mode=None | "rgb_array", config=SoccerConfig | dict |
@@ -573,12 +586,13 @@ class SoccerEnv(gym.Env):
         self.steps += 1
         self.path.append(self.world.robot_pose[:2])
         scored = self.world.goal_scored
-        terminated = bool(scored or self.world.ball_out or self.world.ball_lodged)
+        terminated = bool(scored or self.world.ball_out or self.world.ball_lodged or self.world.robot_out)
         truncated = bool(not terminated and self.steps >= self.config.max_steps)
         reward = 1.0 if scored else 0.0
         info = self._info()
         info["ball_out"] = self.world.ball_out
         info["ball_lodged"] = self.world.ball_lodged
+        info["robot_out"] = self.world.robot_out
         return self._obs(), reward, terminated, truncated, info
 
     def render(self):
