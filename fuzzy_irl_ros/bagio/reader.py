@@ -1,0 +1,681 @@
+"""Reader for rosbag2 MCAP bags (a bag directory or a bare .mcap file).
+
+Complete files are read through their summary (chunk indexes, statistics).
+A file without a valid footer/summary (writer killed) is scanned record by
+record; every complete chunk is recovered and ``reader.recovered`` is set.
+All failures raise :class:`~fuzzy_irl_ros.bagio.errors.BagError` subclasses.
+"""
+
+from __future__ import annotations
+
+import heapq
+import logging
+import os
+import struct
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable, Iterator, Mapping, NamedTuple
+
+import yaml
+
+from .errors import (
+    BagDeserializeError,
+    BagEmptyError,
+    BagError,
+    BagFormatError,
+    BagNotFoundError,
+    BagProfileError,
+    BagSchemaError,
+    BagTypeNotFoundError,
+)
+from .schema import message_class, normalize_type_name, type_hash
+
+__all__ = ["BagReader", "BagMessage", "DecodedMessage"]
+
+log = logging.getLogger(__name__)
+
+_MAGIC = b"\x89MCAP0\r\n"
+_OP_HEADER, _OP_FOOTER, _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06
+_OP_METADATA, _OP_DATA_END = 0x0C, 0x0F
+_REC_HDR = struct.Struct("<BQ")
+_MSG_HDR = struct.Struct("<HIQQ")
+
+
+class BagMessage(NamedTuple):
+    topic: str
+    type_name: str
+    log_time_ns: int
+    publish_time_ns: int
+    data: bytes
+
+
+class DecodedMessage(NamedTuple):
+    topic: str
+    type_name: str
+    log_time_ns: int
+    publish_time_ns: int
+    msg: Any
+
+
+@dataclass
+class _ChunkRef:
+    offset: int  # file offset of the record (opcode byte)
+    start: int
+    end: int
+    channels: "frozenset[int] | None" = None  # None: unknown
+    loose: "tuple | None" = None  # an un-chunked message: (channel_id, log, pub, data)
+
+
+@dataclass
+class _ChannelInfo:
+    id: int
+    topic: str
+    type_name: str
+    metadata: dict
+    count: int = 0
+
+
+@dataclass
+class _McapFile:
+    path: Path
+    size: int = 0
+    profile: str = ""
+    library: str = ""
+    channels: dict = field(default_factory=dict)  # id -> _ChannelInfo
+    chunks: list = field(default_factory=list)  # _ChunkRef
+    recovered: bool = False
+    corrupt_chunks: int = 0
+    rosbag2_metadata: "dict | None" = None
+
+
+def _fmt(path, why: str) -> BagFormatError:
+    return BagFormatError(path, why)
+
+
+def _exc_text(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+def _decode_str(buf: bytes, pos: int) -> tuple[str, int]:
+    (n,) = struct.unpack_from("<I", buf, pos)
+    pos += 4
+    if pos + n > len(buf):
+        raise ValueError("string runs past record end")
+    return buf[pos:pos + n].decode("utf-8"), pos + n
+
+
+def _decode_map(buf: bytes, pos: int) -> tuple[dict, int]:
+    (n,) = struct.unpack_from("<I", buf, pos)
+    pos += 4
+    end = pos + n
+    if end > len(buf):
+        raise ValueError("map runs past record end")
+    out = {}
+    while pos < end:
+        k, pos = _decode_str(buf, pos)
+        v, pos = _decode_str(buf, pos)
+        out[k] = v
+    return out, end
+
+
+def _parse_schema(body: bytes) -> tuple[int, str, str, bytes]:
+    (sid,) = struct.unpack_from("<H", body, 0)
+    name, pos = _decode_str(body, 2)
+    enc, pos = _decode_str(body, pos)
+    (n,) = struct.unpack_from("<I", body, pos)
+    return sid, name, enc, body[pos + 4:pos + 4 + n]
+
+
+def _parse_channel(body: bytes) -> tuple[int, int, str, str, dict]:
+    cid, sid = struct.unpack_from("<HH", body, 0)
+    topic, pos = _decode_str(body, 4)
+    enc, pos = _decode_str(body, pos)
+    meta, pos = _decode_map(body, pos)
+    return cid, sid, topic, enc, meta
+
+
+def _parse_metadata(body: bytes) -> tuple[str, dict]:
+    name, pos = _decode_str(body, 0)
+    meta, _ = _decode_map(body, pos)
+    return name, meta
+
+
+def _chunk_records(body: bytes, validate: bool = True) -> Iterator[tuple[int, memoryview | bytes]]:
+    """Decompress a Chunk record body and yield (opcode, record body) of its records."""
+    start, end, usize, crc = struct.unpack_from("<QQQI", body, 0)
+    comp, pos = _decode_str(body, 28)
+    (clen,) = struct.unpack_from("<Q", body, pos)
+    pos += 8
+    if pos + clen > len(body):
+        raise ValueError("chunk data runs past record end")
+    cdata = body[pos:pos + clen]
+    if comp == "":
+        data = cdata
+    elif comp == "zstd":
+        import zstandard
+
+        data = zstandard.ZstdDecompressor().decompress(cdata, max_output_size=usize)
+    elif comp == "lz4":
+        import lz4.frame
+
+        data = lz4.frame.decompress(cdata)
+    else:
+        raise ValueError(f"unsupported chunk compression {comp!r}")
+    if len(data) != usize:
+        raise ValueError(f"chunk uncompressed size {len(data)} != {usize}")
+    if validate and crc != 0:
+        import zlib
+
+        if zlib.crc32(data) != crc:
+            raise ValueError("chunk CRC mismatch")
+    n = len(data)
+    p = 0
+    while p < n:
+        if p + 9 > n:
+            raise ValueError("truncated record inside chunk")
+        op, length = _REC_HDR.unpack_from(data, p)
+        p += 9
+        if p + length > n:
+            raise ValueError("record runs past chunk end")
+        yield op, data[p:p + length]
+        p += length
+
+
+def _load_yaml(path: Path) -> dict:
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+        raise _fmt(path, f"cannot parse metadata.yaml: {_exc_text(exc)}") from None
+    if not isinstance(data, dict) or not isinstance(data.get("rosbag2_bagfile_information"), dict):
+        raise _fmt(path, "metadata.yaml has no rosbag2_bagfile_information mapping")
+    return data["rosbag2_bagfile_information"]
+
+
+class BagReader:
+    """Read a rosbag2 MCAP bag: a bag directory (metadata.yaml, else its *.mcap) or a bare .mcap.
+
+    Attributes: ``files`` (the .mcap paths), ``metadata`` (rosbag2_bagfile_information from
+    metadata.yaml or the in-file ``rosbag2`` record, or None), ``recovered`` (True if any file
+    had no valid footer/summary and was recovered by scanning), ``corrupt_chunks``.
+    """
+
+    def __init__(self, path: "str | os.PathLike[str]", *, validate_crcs: bool = True):
+        self.path = Path(path)
+        self.validate_crcs = validate_crcs
+        self.metadata: "dict | None" = None
+        self.metadata_path: "Path | None" = None
+        self._files: list[_McapFile] = []
+        self._class_cache: dict[str, Any] = {}
+        if not self.path.exists():
+            raise BagNotFoundError(self.path, "no such bag directory or .mcap file")
+        if self.path.is_dir():
+            paths = self._files_of_dir(self.path)
+        else:
+            paths = [self.path]
+        for p in paths:
+            self._files.append(self._open_file(p))
+        if self.metadata is None:
+            for f in self._files:
+                if f.rosbag2_metadata is not None:
+                    self.metadata = f.rosbag2_metadata
+                    break
+        if self.recovered:
+            log.warning("%s: bag was not closed properly; recovered %d messages from complete chunks",
+                        self.path, self.message_count)
+
+    # ------------------------------------------------------------- opening
+    def _files_of_dir(self, d: Path) -> list[Path]:
+        meta = d / "metadata.yaml"
+        if meta.is_file():
+            info = _load_yaml(meta)
+            self.metadata = info
+            self.metadata_path = meta
+            storage = info.get("storage_identifier", "mcap")
+            if storage != "mcap":
+                raise _fmt(meta, f"storage {storage!r} not supported (only mcap)")
+            rel = info.get("relative_file_paths") or []
+            if not isinstance(rel, list) or not rel:
+                raise _fmt(meta, "metadata.yaml lists no relative_file_paths")
+            out = []
+            for r in rel:
+                p = d / str(r)
+                if not p.is_file():
+                    raise BagNotFoundError(p, "listed in metadata.yaml but missing")
+                out.append(p)
+            return out
+        found = sorted(d.glob("*.mcap"), key=lambda p: (len(p.name), p.name))
+        if not found:
+            raise BagEmptyError(d, "bag directory has no metadata.yaml and no .mcap file")
+        return found
+
+    def _open_file(self, path: Path) -> _McapFile:
+        mf = _McapFile(path=path)
+        try:
+            mf.size = path.stat().st_size
+            with open(path, "rb") as f:
+                self._scan_header(mf, f)
+                state = self._read_summary(mf, f)
+                if state is not True:
+                    # None: no valid footer (writer killed) -> recovery
+                    # False: valid footer but summary lacks statistics/chunk indexes
+                    mf.recovered = state is None
+                    mf.channels.clear()
+                    mf.chunks.clear()
+                    self._scan(mf, f)
+        except BagError:
+            raise
+        except OSError as exc:
+            raise BagFormatError(path, f"cannot read: {exc.strerror or _exc_text(exc)}") from None
+        except Exception as exc:  # any parse failure of a corrupt file
+            raise _fmt(path, f"corrupt MCAP file ({_exc_text(exc)})") from None
+        return mf
+
+    def _scan_header(self, mf: _McapFile, f) -> None:
+        if mf.size == 0:
+            raise BagEmptyError(mf.path, "empty file (0 bytes)")
+        magic = f.read(8)
+        if magic != _MAGIC:
+            raise _fmt(mf.path, "not an MCAP file (bad magic)")
+        hdr = f.read(9)
+        if len(hdr) < 9:
+            raise _fmt(mf.path, "truncated MCAP file: no header record")
+        op, length = _REC_HDR.unpack(hdr)
+        if op != _OP_HEADER or 17 + length > mf.size:
+            raise _fmt(mf.path, "corrupt MCAP file: first record is not a header")
+        body = f.read(length)
+        mf.profile, pos = _decode_str(body, 0)
+        mf.library, _ = _decode_str(body, pos)
+        if mf.profile != "ros2":
+            raise BagProfileError(mf.path, f"MCAP profile is {mf.profile!r}, not 'ros2'")
+
+    def _read_summary(self, mf: _McapFile, f) -> "bool | None":
+        """Use the footer+summary of a complete file. None: no valid footer/summary
+        (truncated); False: usable footer but not enough summary; True: done."""
+        if mf.size < 8 + 17 + 9 + 20 + 8:
+            return None
+        f.seek(mf.size - 8 - 29)
+        tail = f.read(29 + 8)
+        if tail[-8:] != _MAGIC or tail[0] != _OP_FOOTER:
+            return None
+        (flen,) = struct.unpack_from("<Q", tail, 1)
+        summary_start, _offsets, _crc = struct.unpack_from("<QQI", tail, 9)
+        if flen != 20 or summary_start >= mf.size - 37:
+            return None
+        if summary_start == 0:
+            return False
+        f.seek(summary_start)
+        summary = f.read(mf.size - 8 - 29 - summary_start)
+        schemas: dict[int, tuple[str, str]] = {}
+        channels: dict[int, tuple] = {}
+        counts: "dict[int, int] | None" = None
+        chunks: list[_ChunkRef] = []
+        meta_offsets: list[int] = []
+        p, n = 0, len(summary)
+        while p < n:
+            op, length = _REC_HDR.unpack_from(summary, p)
+            p += 9
+            if p + length > n:
+                return None
+            body = summary[p:p + length]
+            p += length
+            if op == _OP_SCHEMA:
+                sid, name, enc, _data = _parse_schema(body)
+                schemas[sid] = (name, enc)
+            elif op == _OP_CHANNEL:
+                cid, sid, topic, enc, meta = _parse_channel(body)
+                channels[cid] = (sid, topic, enc, meta)
+            elif op == 0x0B:  # statistics
+                (msg_count, _sc, _cc, _ac, _mc, _chunks, _st, _et) = struct.unpack_from("<QHIIIIQQ", body, 0)
+                cmap, _ = self._decode_counts(body, 42)
+                counts = cmap
+            elif op == 0x08:  # chunk index
+                start, end, off, _clen = struct.unpack_from("<QQQQ", body, 0)
+                (ilen,) = struct.unpack_from("<I", body, 32)
+                ids = []
+                q = 36
+                while q < 36 + ilen:
+                    (cid,) = struct.unpack_from("<H", body, q)
+                    ids.append(cid)
+                    q += 10
+                chunks.append(_ChunkRef(off, start, end, frozenset(ids) if ids else None))
+            elif op == 0x0D:  # metadata index
+                off, _mlen = struct.unpack_from("<QQ", body, 0)
+                name, _ = _decode_str(body, 16)
+                if name == "rosbag2":
+                    meta_offsets.append(off)
+        if counts is None or not chunks and sum(counts.values()) > 0:
+            return False
+        for cid, (sid, topic, _enc, meta) in channels.items():
+            tname = schemas.get(sid, ("", ""))[0]
+            mf.channels[cid] = _ChannelInfo(cid, topic, tname, meta, counts.get(cid, 0))
+        mf.chunks = chunks
+        for off in meta_offsets:
+            self._read_rosbag2_metadata(mf, f, off)
+        return True
+
+    @staticmethod
+    def _decode_counts(body: bytes, pos: int) -> tuple[dict, int]:
+        (n,) = struct.unpack_from("<I", body, pos)
+        pos += 4
+        out = {}
+        end = pos + n
+        while pos < end:
+            cid, cnt = struct.unpack_from("<HQ", body, pos)
+            out[cid] = cnt
+            pos += 10
+        return out, end
+
+    def _read_rosbag2_metadata(self, mf: _McapFile, f, off: int) -> None:
+        f.seek(off)
+        hdr = f.read(9)
+        if len(hdr) < 9:
+            return
+        op, length = _REC_HDR.unpack(hdr)
+        if op != _OP_METADATA or off + 9 + length > mf.size:
+            return
+        self._take_rosbag2_metadata(mf, f.read(length))
+
+    @staticmethod
+    def _take_rosbag2_metadata(mf: _McapFile, body: bytes) -> None:
+        try:
+            name, meta = _parse_metadata(body)
+            if name == "rosbag2" and "serialized_metadata" in meta:
+                data = yaml.safe_load(meta["serialized_metadata"])
+                if isinstance(data, dict):
+                    mf.rosbag2_metadata = data.get("rosbag2_bagfile_information", data)
+        except Exception:  # metadata is informative only
+            pass
+
+    def _scan(self, mf: _McapFile, f) -> None:
+        """Walk the data section; keep every complete, valid chunk."""
+        schemas: dict[int, str] = {}
+        pending: dict[int, tuple] = {}  # channels whose schema comes later (unusual)
+        pos = 8
+        f.seek(pos)
+
+        def add_channel(body):
+            cid, sid, topic, _enc, meta = _parse_channel(body)
+            if cid not in mf.channels:
+                mf.channels[cid] = _ChannelInfo(cid, topic, schemas.get(sid, ""), meta)
+                if sid not in schemas:
+                    pending[cid] = sid
+
+        while True:
+            hdr = f.read(9)
+            if len(hdr) < 9:
+                break  # truncated (or exactly at EOF)
+            op, length = _REC_HDR.unpack(hdr)
+            if pos + 9 + length > mf.size:
+                break  # record cut off by the crash
+            if op in (_OP_DATA_END, _OP_FOOTER):
+                break
+            if op in (_OP_SCHEMA, _OP_CHANNEL, _OP_CHUNK, _OP_MESSAGE, _OP_METADATA):
+                body = f.read(length)
+            else:
+                f.seek(length, os.SEEK_CUR)
+                body = None
+            rec_off = pos
+            pos += 9 + length
+            if op == _OP_SCHEMA:
+                sid, name, _enc, _data = _parse_schema(body)
+                schemas[sid] = name
+            elif op == _OP_CHANNEL:
+                add_channel(body)
+            elif op == _OP_METADATA:
+                self._take_rosbag2_metadata(mf, body)
+            elif op == _OP_MESSAGE:
+                cid, _seq, lt, pt = _MSG_HDR.unpack_from(body, 0)
+                mf.chunks.append(_ChunkRef(rec_off, lt, lt, frozenset((cid,)), (cid, lt, pt, bytes(body[22:]))))
+                if cid in mf.channels:
+                    mf.channels[cid].count += 1
+            elif op == _OP_CHUNK:
+                try:
+                    recs = list(_chunk_records(body, self.validate_crcs))
+                except Exception as exc:
+                    mf.corrupt_chunks += 1
+                    log.warning("%s: skipping corrupt chunk at offset %d (%s)", mf.path, rec_off, _exc_text(exc))
+                    continue
+                ids = set()
+                start = end = None
+                counts: dict[int, int] = {}
+                for rop, rbody in recs:
+                    if rop == _OP_SCHEMA:
+                        sid, name, _enc, _data = _parse_schema(rbody)
+                        schemas[sid] = name
+                    elif rop == _OP_CHANNEL:
+                        add_channel(rbody)
+                    elif rop == _OP_MESSAGE:
+                        cid, _seq, lt, _pt = _MSG_HDR.unpack_from(rbody, 0)
+                        ids.add(cid)
+                        counts[cid] = counts.get(cid, 0) + 1
+                        start = lt if start is None or lt < start else start
+                        end = lt if end is None or lt > end else end
+                if ids:
+                    mf.chunks.append(_ChunkRef(rec_off, start, end, frozenset(ids)))
+                    for cid, c in counts.items():
+                        if cid in mf.channels:
+                            mf.channels[cid].count += c
+        for cid, sid in pending.items():
+            if sid in schemas and not mf.channels[cid].type_name:
+                mf.channels[cid].type_name = schemas[sid]
+
+    # ---------------------------------------------------------- properties
+    @property
+    def files(self) -> list[Path]:
+        return [f.path for f in self._files]
+
+    @property
+    def recovered(self) -> bool:
+        return any(f.recovered for f in self._files)
+
+    @property
+    def corrupt_chunks(self) -> int:
+        return sum(f.corrupt_chunks for f in self._files)
+
+    @property
+    def message_count(self) -> int:
+        return sum(c.count for f in self._files for c in f.channels.values())
+
+    def _where(self) -> Path:
+        return self._files[0].path if len(self._files) == 1 else self.path
+
+    def topics(self) -> dict[str, tuple[str, int]]:
+        """``{topic: (type_name, message_count)}``."""
+        out: dict[str, tuple[str, int]] = {}
+        for f in self._files:
+            for ch in f.channels.values():
+                if ch.topic in out:
+                    t, c = out[ch.topic]
+                    out[ch.topic] = (t or ch.type_name, c + ch.count)
+                else:
+                    out[ch.topic] = (ch.type_name, ch.count)
+        return out
+
+    def topic_metadata(self, topic: str) -> dict:
+        """Channel metadata (``offered_qos_profiles``, ``topic_type_hash``) of ``topic``."""
+        for f in self._files:
+            for ch in f.channels.values():
+                if ch.topic == topic:
+                    return dict(ch.metadata)
+        raise BagSchemaError(self._where(), f"topic {topic} not in bag", topic=topic)
+
+    @property
+    def start_time_ns(self) -> "int | None":
+        times = [c.start for f in self._files for c in f.chunks]
+        return min(times) if times else None
+
+    @property
+    def end_time_ns(self) -> "int | None":
+        times = [c.end for f in self._files for c in f.chunks]
+        return max(times) if times else None
+
+    # ------------------------------------------------------------- checks
+    def require(self, spec, type_name=None) -> "BagReader":
+        """Check topics and their types: ``require({"/pose": "geometry_msgs/msg/PoseStamped"})``
+        or ``require("/pose", "geometry_msgs/msg/PoseStamped")``. Values may be ``pkg/Type``
+        or message classes. When both the bag and the installed package have a type hash,
+        they must match too. Raises BagSchemaError naming topic, expected and found type."""
+        if isinstance(spec, str):
+            if type_name is None:
+                raise TypeError("require(topic, type_name) needs a type name")
+            spec = {spec: type_name}
+        topics = self.topics()
+        where = self._where()
+        for topic, want in spec.items():
+            expected = normalize_type_name(want)
+            if topic not in topics:
+                raise BagSchemaError(
+                    where, f"topic {topic} not in bag (expected type {expected})",
+                    topic=topic, expected=expected, found=None)
+            found = topics[topic][0]
+            try:
+                found_c = normalize_type_name(found)
+            except BagError:
+                found_c = found
+            if found_c != expected:
+                raise BagSchemaError(
+                    where, f"topic {topic}: expected type {expected}, found {found or '(no schema)'}",
+                    topic=topic, expected=expected, found=found)
+            have = self.topic_metadata(topic).get("topic_type_hash")
+            if have:
+                try:
+                    installed = type_hash(expected)
+                except BagTypeNotFoundError:
+                    installed = None
+                if installed and installed != have:
+                    raise BagSchemaError(
+                        where,
+                        f"topic {topic}: type {expected} in bag has hash {have}, installed definition has {installed}",
+                        topic=topic, expected=expected, found=found)
+        return self
+
+    # ----------------------------------------------------------- messages
+    def messages(self, topics: "Iterable[str] | str | None" = None) -> Iterator[BagMessage]:
+        """Yield BagMessage(topic, type_name, log_time_ns, publish_time_ns, data) in log-time order."""
+        if isinstance(topics, str):
+            topics = [topics]
+        wanted = None if topics is None else set(topics)
+        iters = [self._iter_file(f, wanted) for f in self._files]
+        if len(iters) == 1:
+            return iters[0]
+        return heapq.merge(*iters, key=lambda m: m.log_time_ns)
+
+    def __iter__(self) -> Iterator[BagMessage]:
+        return self.messages()
+
+    def _iter_file(self, mf: _McapFile, wanted: "set[str] | None") -> Iterator[BagMessage]:
+        chan = {cid: (c.topic, c.type_name) for cid, c in mf.channels.items()
+                if wanted is None or c.topic in wanted}
+        if not chan:
+            return
+        ids = frozenset(chan)
+        refs = [c for c in mf.chunks if c.channels is None or (c.channels & ids)]
+        refs.sort(key=lambda c: (c.start, c.offset))
+        recovered = mf.recovered
+        validate = self.validate_crcs
+        path = mf.path
+        try:
+            f = open(path, "rb")
+        except OSError as exc:
+            raise BagNotFoundError(path, f"cannot open: {exc.strerror or exc}") from None
+
+        def load(ref: _ChunkRef) -> list:
+            if ref.loose is not None:
+                cid, lt, pt, data = ref.loose
+                return [(lt, pt, cid, data)] if cid in chan else []
+            f.seek(ref.offset)
+            hdr = f.read(9)
+            if len(hdr) < 9:
+                raise ValueError(f"chunk at offset {ref.offset} cut off")
+            op, length = _REC_HDR.unpack(hdr)
+            if op != _OP_CHUNK:
+                raise ValueError(f"no chunk record at offset {ref.offset}")
+            body = f.read(length)
+            if len(body) != length:
+                raise ValueError(f"chunk at offset {ref.offset} cut off")
+            out = []
+            for rop, rbody in _chunk_records(body, validate):
+                if rop == _OP_MESSAGE:
+                    cid, _seq, lt, pt = _MSG_HDR.unpack_from(rbody, 0)
+                    if cid in chan:
+                        out.append((lt, pt, cid, bytes(rbody[22:])))
+                    elif cid not in mf.channels and not recovered:
+                        raise ValueError(f"message on unknown channel {cid}")
+            return out
+
+        def make(item) -> BagMessage:
+            lt, pt, cid, data = item
+            t, ty = chan[cid]
+            return BagMessage(t, ty, lt, pt, data)
+
+        try:
+            with f:
+                heap: list = []
+                seq = 0
+                i, n = 0, len(refs)
+                while i < n or heap:
+                    if not heap:
+                        items = load(refs[i])
+                        i += 1
+                        if not items:
+                            continue
+                        ordered = all(items[k][0] <= items[k + 1][0] for k in range(len(items) - 1))
+                        last = items[-1][0] if ordered else None
+                        if ordered and (i >= n or refs[i].start >= last):
+                            for it in items:
+                                yield make(it)
+                            continue
+                        for it in items:
+                            heapq.heappush(heap, (it[0], seq, it))
+                            seq += 1
+                        continue
+                    while i < n and refs[i].start <= heap[0][0]:
+                        for it in load(refs[i]):
+                            heapq.heappush(heap, (it[0], seq, it))
+                            seq += 1
+                        i += 1
+                    yield make(heapq.heappop(heap)[2])
+        except BagError:
+            raise
+        except Exception as exc:
+            raise _fmt(path, f"corrupt MCAP data ({_exc_text(exc)})") from None
+
+    def read_messages(self, topics: "Iterable[str] | str | None" = None) -> Iterator[DecodedMessage]:
+        """Like :meth:`messages`, deserialized with rclpy: DecodedMessage(topic, type_name,
+        log_time_ns, publish_time_ns, msg)."""
+        from rclpy.serialization import deserialize_message
+
+        cache = self._class_cache
+        where = self._where()
+        for m in self.messages(topics):
+            cls = cache.get(m.type_name)
+            if cls is None:
+                try:
+                    cls = message_class(m.type_name)
+                except BagTypeNotFoundError as exc:
+                    raise BagTypeNotFoundError(m.type_name, f"topic {m.topic}: {exc.reason}", path=where) from None
+                cache[m.type_name] = cls
+            try:
+                msg = deserialize_message(m.data, cls)
+            except Exception as exc:
+                raise BagDeserializeError(
+                    where,
+                    f"topic {m.topic} ({m.type_name}) message at log time {m.log_time_ns} "
+                    f"fails to deserialize: {_exc_text(exc)}",
+                ) from None
+            yield DecodedMessage(m.topic, m.type_name, m.log_time_ns, m.publish_time_ns, msg)
+
+    # -------------------------------------------------------------- misc
+    def close(self) -> None:
+        """Nothing is held open between calls; provided for symmetry."""
+
+    def __enter__(self) -> "BagReader":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        flag = " recovered" if self.recovered else ""
+        return f"<BagReader {self.path} topics={len(self.topics())} messages={self.message_count}{flag}>"

@@ -1,0 +1,397 @@
+"""rosbag2-compatible (Jazzy, mcap storage) bag writer in pure Python.
+
+Writes a bag directory ``<path>/`` holding ``<name>_0.mcap`` and, on close,
+``metadata.yaml`` (``rosbag2_bagfile_information`` version 9). The .mcap file
+is chunked with message indexes, has header profile ``ros2``, channels carry
+``offered_qos_profiles`` and ``topic_type_hash``, and a ``rosbag2`` metadata
+record holds the serialized bag metadata, so the bare .mcap reads too.
+
+Chunks are closed and flushed to the OS when they reach ``chunk_size`` bytes
+or after ``flush_interval_s`` seconds, so a writer killed without ``close()``
+loses at most the open chunk; :class:`~fuzzy_irl_ros.bagio.reader.BagReader`
+recovers the rest.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+from .errors import BagError, BagWriteError
+from .schema import normalize_type_name, schema_text, type_hash, type_name_of
+
+__all__ = ["BagWriter", "default_qos", "normalize_qos", "ROS_DISTRO"]
+
+ROS_DISTRO = "jazzy"
+METADATA_VERSION = 9
+_INFINITE = {"sec": 9223372036, "nsec": 854775807}
+_POLICIES = {
+    "history": ("system_default", "keep_last", "keep_all", "unknown"),
+    "reliability": ("system_default", "reliable", "best_effort", "unknown", "best_available"),
+    "durability": ("system_default", "transient_local", "volatile", "unknown", "best_available"),
+    "liveliness": ("system_default", "automatic", "manual_by_topic", "unknown", "best_available"),
+}
+_DURATIONS = ("deadline", "lifespan", "liveliness_lease_duration")
+_QOS_KEYS = (
+    "history", "depth", "reliability", "durability", "deadline", "lifespan",
+    "liveliness", "liveliness_lease_duration", "avoid_ros_namespace_conventions",
+)
+# rough per-message bytes in a chunk besides the payload (record header + fields)
+_MSG_OVERHEAD = 31
+
+
+def default_qos() -> dict:
+    """A fresh QoS dict (every field, string policies): keep_last 10, reliable, volatile."""
+    return {
+        "history": "keep_last",
+        "depth": 10,
+        "reliability": "reliable",
+        "durability": "volatile",
+        "deadline": dict(_INFINITE),
+        "lifespan": dict(_INFINITE),
+        "liveliness": "automatic",
+        "liveliness_lease_duration": dict(_INFINITE),
+        "avoid_ros_namespace_conventions": False,
+    }
+
+
+def _duration(value, key: str) -> dict:
+    if isinstance(value, Mapping):
+        return {"sec": int(value["sec"]), "nsec": int(value["nsec"])}
+    ns = getattr(value, "nanoseconds", value)  # rclpy Duration or int ns
+    if ns is None:
+        return dict(_INFINITE)
+    ns = int(ns)
+    if ns == 0:
+        # rclpy uses 0 for "default"/infinite in QoSProfile durations
+        return dict(_INFINITE)
+    return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+
+
+def _policy(value, key: str) -> str:
+    name = getattr(value, "name", value)  # rclpy enum -> its name
+    if isinstance(name, str):
+        name = name.lower()
+        if name in _POLICIES[key]:
+            return name
+    raise ValueError(f"invalid QoS {key} {value!r} (one of {', '.join(_POLICIES[key])})")
+
+
+def normalize_qos(qos: Any = None) -> dict:
+    """A complete rosbag2 QoS dict from None, a partial dict, or an rclpy QoSProfile."""
+    out = default_qos()
+    if qos is None:
+        return out
+    if isinstance(qos, Mapping):
+        items = dict(qos)
+        unknown = set(items) - set(_QOS_KEYS)
+        if unknown:
+            raise ValueError(f"unknown QoS field(s) {sorted(unknown)}")
+    else:  # QoSProfile-like object
+        items = {k: getattr(qos, k) for k in _QOS_KEYS if hasattr(qos, k)}
+        # rclpy names the lease duration this way
+        if hasattr(qos, "liveliness_lease_duration"):
+            items["liveliness_lease_duration"] = qos.liveliness_lease_duration
+    for key, value in items.items():
+        if key in _POLICIES:
+            out[key] = _policy(value, key)
+        elif key in _DURATIONS:
+            out[key] = _duration(value, key)
+        elif key == "depth":
+            out[key] = int(value)
+        elif key == "avoid_ros_namespace_conventions":
+            out[key] = bool(value)
+    return out
+
+
+def _dump_yaml(data) -> str:
+    return yaml.safe_dump(data, default_flow_style=False, sort_keys=False)
+
+
+class _Topic:
+    __slots__ = ("name", "type_name", "channel_id", "qos", "type_hash", "count")
+
+    def __init__(self, name, type_name, channel_id, qos, thash):
+        self.name = name
+        self.type_name = type_name
+        self.channel_id = channel_id
+        self.qos = qos
+        self.type_hash = thash
+        self.count = 0
+
+
+class BagWriter:
+    """Write a rosbag2 (Jazzy) MCAP bag directory.
+
+    >>> with BagWriter("/tmp/run1") as bag:               # doctest: +SKIP
+    ...     bag.add_topic("/chatter", "std_msgs/msg/String")
+    ...     bag.write("/chatter", cdr_bytes, log_time_ns)
+    """
+
+    def __init__(
+        self,
+        path: "str | os.PathLike[str]",
+        *,
+        chunk_size: int = 64 * 1024,
+        compression: "str | None" = "zstd",
+        flush_interval_s: "float | None" = 1.0,
+        overwrite: bool = False,
+    ):
+        from mcap.writer import CompressionType, IndexType, Writer
+
+        self.path = Path(path)
+        name = self.path.name or self.path.resolve().name
+        self.mcap_path = self.path / f"{name}_0.mcap"
+        self.metadata_path = self.path / "metadata.yaml"
+        comp = (compression or "none").lower()
+        comp_map = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE, "": CompressionType.NONE}
+        if comp not in comp_map:
+            raise BagWriteError(self.path, f"unknown compression {compression!r} (zstd, lz4 or none)")
+        if int(chunk_size) <= 0:
+            raise BagWriteError(self.path, f"chunk_size must be positive, got {chunk_size!r}")
+        self.chunk_size = int(chunk_size)
+        self.compression = "" if comp_map[comp] is CompressionType.NONE else comp
+        self.flush_interval_s = flush_interval_s
+
+        if self.path.exists():
+            if not self.path.is_dir():
+                raise BagWriteError(self.path, "exists and is not a directory")
+            existing = list(self.path.iterdir())
+            if existing and not overwrite:
+                raise BagWriteError(self.path, "bag directory exists and is not empty")
+            if overwrite:
+                for p in (self.mcap_path, self.metadata_path):
+                    if p.exists():
+                        p.unlink()
+        try:
+            self.path.mkdir(parents=True, exist_ok=True)
+            self._file = open(self.mcap_path, "wb")
+        except OSError as exc:
+            raise BagWriteError(self.path, f"cannot create bag: {exc.strerror or exc}") from None
+
+        self._lock = threading.Lock()
+        self._writer = Writer(
+            self._file,
+            # chunks are closed by us (size/time), never by the library
+            chunk_size=1 << 62,
+            compression=comp_map[comp],
+            index_types=IndexType.ALL,
+            repeat_channels=True,
+            repeat_schemas=True,
+            use_chunking=True,
+            use_statistics=True,
+            use_summary_offsets=True,
+        )
+        self._writer.start(profile="ros2", library="fuzzy_irl_ros.bagio")
+        self._schemas: dict[str, int] = {}
+        self._topics: dict[str, _Topic] = {}
+        self._channel_of: dict[str, int] = {}
+        self._chunk_bytes = 0
+        self._last_flush = time.monotonic()
+        self._min_time: "int | None" = None
+        self._max_time: "int | None" = None
+        self._count = 0
+        self._closed = False
+
+    # ------------------------------------------------------------------ topics
+    def add_topic(self, topic: str, type_name, qos: "dict | Any | None" = None) -> int:
+        """Register ``topic`` with message type ``type_name`` (``pkg/msg/Type``,
+        ``pkg/Type`` or a message class). ``qos``: offered QoS as a (partial) dict
+        with string policies, or an rclpy QoSProfile; defaults to keep_last 10,
+        reliable, volatile. Re-adding a topic with the same type is a no-op;
+        with another type it raises BagWriteError. Returns the channel id."""
+        with self._lock:
+            self._check_open()
+            try:
+                canonical = normalize_type_name(type_name)
+            except BagError as exc:
+                raise BagWriteError(self.mcap_path, f"topic {topic}: {exc}") from None
+            known = self._topics.get(topic)
+            if known is not None:
+                if known.type_name != canonical:
+                    raise BagWriteError(
+                        self.mcap_path,
+                        f"topic {topic} already added with type {known.type_name}, not {canonical}",
+                    )
+                return known.channel_id
+            if not isinstance(topic, str) or not topic:
+                raise BagWriteError(self.mcap_path, f"invalid topic name {topic!r}")
+            try:
+                qos_dict = normalize_qos(qos)
+            except (ValueError, TypeError, KeyError) as exc:
+                raise BagWriteError(self.mcap_path, f"topic {topic}: {exc}") from None
+            # raises BagTypeNotFoundError (a BagError) naming the type if not installed
+            thash = type_hash(canonical)
+            schema_id = self._schemas.get(canonical)
+            if schema_id is None:
+                text = schema_text(canonical)
+                schema_id = self._writer.register_schema(
+                    name=canonical, encoding="ros2msg", data=text.encode("utf-8")
+                )
+                self._schemas[canonical] = schema_id
+            channel_id = self._writer.register_channel(
+                topic=topic,
+                message_encoding="cdr",
+                schema_id=schema_id,
+                metadata={
+                    "offered_qos_profiles": _dump_yaml([qos_dict]).rstrip("\n"),
+                    "topic_type_hash": thash,
+                },
+            )
+            self._topics[topic] = _Topic(topic, canonical, channel_id, qos_dict, thash)
+            self._channel_of[topic] = channel_id
+            return channel_id
+
+    def topics(self) -> dict[str, tuple[str, int]]:
+        """``{topic: (type_name, messages written)}``."""
+        return {t.name: (t.type_name, t.count) for t in self._topics.values()}
+
+    # ---------------------------------------------------------------- writing
+    def write(self, topic: str, cdr_bytes: bytes, log_time_ns: int, publish_time_ns: "int | None" = None) -> None:
+        """Append one serialized (CDR) message. ``log_time_ns``: receive time;
+        ``publish_time_ns`` defaults to ``log_time_ns``."""
+        with self._lock:
+            if self._closed:
+                raise BagWriteError(self.mcap_path, "write to a closed bag")
+            channel_id = self._channel_of.get(topic)
+            if channel_id is None:
+                raise BagWriteError(self.mcap_path, f"topic {topic} was not added (call add_topic first)")
+            log_time_ns = int(log_time_ns)
+            if log_time_ns < 0:
+                raise BagWriteError(self.mcap_path, f"topic {topic}: negative log time {log_time_ns}")
+            data = bytes(cdr_bytes) if not isinstance(cdr_bytes, bytes) else cdr_bytes
+            self._writer.add_message(
+                channel_id=channel_id,
+                log_time=log_time_ns,
+                data=data,
+                publish_time=log_time_ns if publish_time_ns is None else int(publish_time_ns),
+                sequence=0,
+            )
+            self._topics[topic].count += 1
+            self._count += 1
+            if self._min_time is None or log_time_ns < self._min_time:
+                self._min_time = log_time_ns
+            if self._max_time is None or log_time_ns > self._max_time:
+                self._max_time = log_time_ns
+            self._chunk_bytes += len(data) + _MSG_OVERHEAD
+            if self._chunk_bytes >= self.chunk_size:
+                self._flush_locked()
+            elif self.flush_interval_s is not None and (
+                time.monotonic() - self._last_flush >= self.flush_interval_s
+            ):
+                self._flush_locked()
+
+    def write_message(self, topic: str, msg, log_time_ns: int, publish_time_ns: "int | None" = None) -> None:
+        """Serialize ``msg`` with rclpy and write it. Adds the topic (default QoS)
+        with the message's type if it was not added."""
+        from rclpy.serialization import serialize_message
+
+        if topic not in self._channel_of:
+            self.add_topic(topic, type_name_of(msg))
+        try:
+            data = serialize_message(msg)
+        except Exception as exc:  # rclpy raises TypeError/RuntimeError variants
+            raise BagWriteError(
+                self.mcap_path, f"topic {topic}: cannot serialize {type(msg).__name__}: {exc}"
+            ) from None
+        self.write(topic, data, log_time_ns, publish_time_ns)
+
+    def flush(self) -> None:
+        """Close the open chunk and flush it to the OS (not fsync)."""
+        with self._lock:
+            if not self._closed:
+                self._flush_locked()
+
+    def _flush_locked(self) -> None:
+        self._writer.flush()
+        self._chunk_bytes = 0
+        self._last_flush = time.monotonic()
+
+    # ---------------------------------------------------------------- closing
+    def _check_open(self) -> None:
+        if self._closed:
+            raise BagWriteError(self.mcap_path, "bag is closed")
+
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
+    @property
+    def message_count(self) -> int:
+        return self._count
+
+    def bag_metadata(self) -> dict:
+        """The ``rosbag2_bagfile_information`` content (fresh dicts, no shared objects)."""
+        start = self._min_time or 0
+        duration = 0 if self._min_time is None else self._max_time - self._min_time
+        rel = self.mcap_path.name
+        return {
+            "version": METADATA_VERSION,
+            "storage_identifier": "mcap",
+            "duration": {"nanoseconds": duration},
+            "starting_time": {"nanoseconds_since_epoch": start},
+            "message_count": self._count,
+            "topics_with_message_count": [
+                {
+                    "topic_metadata": {
+                        "name": t.name,
+                        "type": t.type_name,
+                        "serialization_format": "cdr",
+                        "offered_qos_profiles": [
+                            {k: (dict(v) if isinstance(v, dict) else v) for k, v in t.qos.items()}
+                        ],
+                        "type_description_hash": t.type_hash,
+                    },
+                    "message_count": t.count,
+                }
+                for t in self._topics.values()
+            ],
+            "compression_format": "",
+            "compression_mode": "",
+            "relative_file_paths": [rel],
+            "files": [
+                {
+                    "path": rel,
+                    "starting_time": {"nanoseconds_since_epoch": start},
+                    "duration": {"nanoseconds": duration},
+                    "message_count": self._count,
+                }
+            ],
+            "custom_data": {},
+            "ros_distro": ROS_DISTRO,
+        }
+
+    def close(self) -> None:
+        """Finish the .mcap (summary, indexes, rosbag2 metadata record) and write
+        metadata.yaml. Idempotent."""
+        with self._lock:
+            if self._closed:
+                return
+            self._closed = True
+            try:
+                info = self.bag_metadata()
+                self._writer.add_metadata("rosbag2", {"serialized_metadata": _dump_yaml(info)})
+                self._writer.finish()
+                self._file.flush()
+                os.fsync(self._file.fileno())
+            finally:
+                self._file.close()
+            text = _dump_yaml({"rosbag2_bagfile_information": self.bag_metadata()})
+            tmp = self.metadata_path.with_name("metadata.yaml.tmp")
+            tmp.write_text(text, encoding="utf-8")
+            os.replace(tmp, self.metadata_path)
+
+    def __enter__(self) -> "BagWriter":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        state = "closed" if self._closed else "open"
+        return f"<BagWriter {self.path} {state} topics={len(self._topics)} messages={self._count}>"
