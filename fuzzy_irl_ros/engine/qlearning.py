@@ -1,0 +1,145 @@
+"""Tabular and fuzzy Q-learning (the RL step of Algorithm 1, step 2).
+
+The inner loops are numba-compiled (``cache=True``, so a warm cache costs nothing at
+import) because they dominate the cost of every IRL method: 200 rounds × 50 steps per
+IRL iteration with the paper's Table 1 settings.
+
+Conventions: the reward is received on entering a state, r_{t+1} = R(s_{t+1}); a
+terminal state ends the round and has no successor value.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from numba import njit
+
+
+@dataclass(frozen=True)
+class QLearningConfig:
+    """Q-learning settings; defaults are the paper's Table 1."""
+
+    alpha: float = 0.7
+    gamma: float = 0.9
+    epsilon: float = 0.05
+    rounds: int = 200
+    max_steps: int = 50
+    warm_start: bool = True  # carry Q across IRL iterations (docs/method.md, "Warm start")
+
+    def __post_init__(self):
+        checks = {
+            "alpha": 0.0 < self.alpha <= 1.0,
+            "gamma": 0.0 <= self.gamma < 1.0,
+            "epsilon": 0.0 <= self.epsilon <= 1.0,
+            "rounds": self.rounds >= 1,
+            "max_steps": self.max_steps >= 1,
+        }
+        bad = [name for name, ok in checks.items() if not ok]
+        if bad:
+            raise ValueError(f"invalid Q-learning setting(s): {', '.join(f'{b}={getattr(self, b)}' for b in bad)}")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@njit(cache=True)
+def _greedy_action_random_ties(q_row):
+    best = q_row[0]
+    chosen = 0
+    ties = 1
+    for a in range(1, q_row.shape[0]):
+        v = q_row[a]
+        if v > best:
+            best = v
+            chosen = a
+            ties = 1
+        elif v == best:
+            ties += 1
+            if np.random.randint(ties) == 0:  # reservoir sampling: uniform among ties
+                chosen = a
+    return chosen
+
+
+@njit(cache=True)
+def seed_kernels(seed):
+    """Seed numba's own RNG (separate from NumPy's global RNG)."""
+    np.random.seed(seed)
+
+
+@njit(cache=True)
+def q_learning_tabular(q, next_state, terminal, reward, start, rounds, max_steps, alpha, gamma, epsilon):
+    """Run ``rounds`` ε-greedy Q-learning rounds of at most ``max_steps`` from ``start``.
+
+    ``q`` (S, A) is updated in place; ``next_state`` (S, A) is the deterministic
+    transition table; ``reward`` (S,) is R(s) = ω·φ(s). Returns the number of steps taken.
+    """
+    n_actions = q.shape[1]
+    steps = 0
+    for _ in range(rounds):
+        s = start
+        for _t in range(max_steps):
+            if np.random.random() < epsilon:
+                a = np.random.randint(n_actions)
+            else:
+                a = _greedy_action_random_ties(q[s])
+            s2 = next_state[s, a]
+            target = reward[s2]
+            if not terminal[s2]:
+                best = q[s2, 0]
+                for b in range(1, n_actions):
+                    if q[s2, b] > best:
+                        best = q[s2, b]
+                target += gamma * best
+            q[s, a] += alpha * (target - q[s, a])
+            steps += 1
+            s = s2
+            if terminal[s]:
+                break
+    return steps
+
+
+@njit(cache=True)
+def greedy_rollout_tabular(q, next_state, terminal, start, max_steps):
+    """States visited by the greedy policy (first maximum on ties) from ``start``.
+
+    Returns s_0 … s_T, ending at a terminal state or after ``max_steps`` moves.
+    """
+    path = np.empty(max_steps + 1, dtype=np.int64)
+    path[0] = start
+    s = start
+    n = 1
+    for _ in range(max_steps):
+        s = next_state[s, np.argmax(q[s])]
+        path[n] = s
+        n += 1
+        if terminal[s]:
+            break
+    return path[:n]
+
+
+@njit(cache=True)
+def fuzzy_action_values(q, cells, weights):
+    """Q(x, ·) = Σ_c m_c(x) Q[c, ·] over the active cells of a fuzzy state (§3.3)."""
+    out = np.zeros(q.shape[1])
+    for i in range(cells.shape[0]):
+        w = weights[i]
+        if w != 0.0:
+            out += w * q[cells[i]]
+    return out
+
+
+@njit(cache=True)
+def fuzzy_q_update(q, cells, weights, action, target, alpha):
+    """Membership-weighted Q update: Q[c, a] += α m_c(x) (target − Q(x, a))."""
+    td = target - fuzzy_action_values(q, cells, weights)[action]
+    for i in range(cells.shape[0]):
+        q[cells[i], action] += alpha * weights[i] * td
+
+
+@njit(cache=True)
+def epsilon_greedy(values, epsilon):
+    """ε-greedy choice over action values with uniform random tie-breaking."""
+    if np.random.random() < epsilon:
+        return np.random.randint(values.shape[0])
+    return _greedy_action_random_ties(values)

@@ -1,0 +1,53 @@
+"""Named sets of decisions on the paper's ambiguities (docs/method.md, "Readings").
+
+``paper`` is the literal reproduction: Table 1 settings, Q re-learned from zero in every
+IRL iteration ("compute the optimal policy π_i"), Algorithm 1 step 5 as printed (D
+squared), eq. (11) as one scalar. ``ours`` is our best documented reading: Q warm-started
+across iterations, AdaBoost.M1's D update, per-feature dissimilarity. Both use the exact
+feature test of Algorithm 1 step 4 and ω₀ = 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, replace
+
+
+@dataclass(frozen=True)
+class Reading:
+    name: str
+    warm_start: bool
+    ensemble_literal_squared: bool
+    dissimilarity_per_feature: bool
+    feature_match_atol: float = 1e-6
+    omega_init: str = "zero"
+    fuzzy_width: float = 2.0  # triangle half-width in cells for the maze's fuzzy features
+    maxent_learning_rate: float = 1.0
+
+    def rule_options(self, method: str) -> dict:
+        """Options for :func:`fuzzy_irl_ros.engine.loop.make_rule`."""
+        if method == "ensemble":
+            return {"atol": self.feature_match_atol, "literal_squared": self.ensemble_literal_squared}
+        if method in ("dissimilarity", "fuzzy"):
+            return {"per_feature": self.dissimilarity_per_feature, "omega_init": self.omega_init}
+        if method == "maxent":
+            return {"learning_rate": self.maxent_learning_rate}
+        return {}
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    def with_options(self, **changes) -> "Reading":
+        return replace(self, **changes)
+
+
+READINGS = {
+    "paper": Reading("paper", warm_start=False, ensemble_literal_squared=True, dissimilarity_per_feature=False),
+    "ours": Reading("ours", warm_start=True, ensemble_literal_squared=False, dissimilarity_per_feature=True),
+}
+
+
+def get_reading(name: str) -> Reading:
+    try:
+        return READINGS[name]
+    except KeyError:
+        raise ValueError(f"unknown reading {name!r}; choose from {', '.join(READINGS)}") from None

@@ -1,0 +1,138 @@
+"""Learners for tabular tasks with a deterministic transition table (the maze).
+
+:class:`TabularQLearner` is the paper's model-free learner (Algorithm 1, step 2);
+:class:`SoftValueIterationLearner` is the model-based learner of maximum causal entropy
+IRL (Ziebart 2010), which uses the known transition table instead of sampling.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .expectations import tabular_feature_expectations
+from .features import linear_reward
+from .loop import PolicyEvaluation
+from .qlearning import QLearningConfig, greedy_rollout_tabular, q_learning_tabular, seed_kernels
+
+
+@dataclass
+class TabularTask:
+    """A deterministic tabular MDP with a feature matrix Φ (S, K) and one start state."""
+
+    next_state: np.ndarray  # (S, A) int64
+    terminal: np.ndarray  # (S,) bool
+    start: int
+    features: np.ndarray  # (S, K) float64, row s = φ(s)
+
+    def __post_init__(self):
+        self.next_state = np.ascontiguousarray(self.next_state, dtype=np.int64)
+        self.terminal = np.ascontiguousarray(self.terminal, dtype=np.bool_)
+        self.features = np.ascontiguousarray(self.features, dtype=np.float64)
+        s, _ = self.next_state.shape
+        if self.terminal.shape != (s,) or self.features.shape[0] != s:
+            raise ValueError("next_state, terminal and features disagree on the number of states")
+
+    @property
+    def n_states(self) -> int:
+        return self.next_state.shape[0]
+
+    @property
+    def n_actions(self) -> int:
+        return self.next_state.shape[1]
+
+    @property
+    def n_features(self) -> int:
+        return self.features.shape[1]
+
+    def mu(self, path, gamma: float) -> np.ndarray:
+        return tabular_feature_expectations([path], self.features, gamma)
+
+
+class TabularQLearner:
+    """ε-greedy Q-learning on a :class:`TabularTask`; μ_i from one greedy rollout.
+
+    One greedy rollout gives μ of the greedy policy exactly, since the task is deterministic.
+    """
+
+    def __init__(self, task: TabularTask, config: QLearningConfig, seed: int):
+        self.task = task
+        self.config = config
+        self.rng = np.random.default_rng(seed)
+        self.q = np.zeros((task.n_states, task.n_actions))
+        self.n_features = task.n_features
+        self.total_steps = 0
+
+    def learn(self, omega: np.ndarray) -> PolicyEvaluation:
+        c, task = self.config, self.task
+        if not c.warm_start:
+            self.q[:] = 0.0
+        reward = linear_reward(omega, task.features)
+        seed_kernels(int(self.rng.integers(2**31 - 1)))
+        self.total_steps += q_learning_tabular(
+            self.q, task.next_state, task.terminal, reward, task.start,
+            c.rounds, c.max_steps, c.alpha, c.gamma, c.epsilon,
+        )
+        path = greedy_rollout_tabular(self.q, task.next_state, task.terminal, task.start, c.max_steps)
+        return PolicyEvaluation(
+            mu=task.mu(path, c.gamma),
+            trajectory=path.tolist(),
+            goal_reached=bool(task.terminal[path[-1]]),
+            steps=len(path) - 1,
+        )
+
+
+def soft_value_iteration(task: TabularTask, reward: np.ndarray, gamma: float, tol: float = 1e-8, max_sweeps: int = 10_000):
+    """Soft Bellman backup Q(s,a) = R(s') + γ V(s'), V(s) = log Σ_a exp Q(s,a) (Ziebart 2010, eq. 6.8).
+
+    Terminal states have V = 0 (the round ends there). Returns (Q, log-policy).
+    """
+    nxt, term = task.next_state, task.terminal
+    v = np.zeros(task.n_states)
+    for _ in range(max_sweeps):
+        q = reward[nxt] + gamma * np.where(term[nxt], 0.0, v[nxt])
+        m = q.max(axis=1)
+        v_new = m + np.log(np.exp(q - m[:, None]).sum(axis=1))
+        if np.max(np.abs(v_new - v)) < tol:
+            v = v_new
+            break
+        v = v_new
+    q = reward[nxt] + gamma * np.where(term[nxt], 0.0, v[nxt])
+    return q, q - v[:, None]
+
+
+def soft_feature_expectations(task: TabularTask, log_policy: np.ndarray, gamma: float, horizon: int) -> np.ndarray:
+    """μ of the stochastic soft-optimal policy: Σ_t γ^t Σ_s P(s_t = s) φ(s), t ≤ horizon (eq. 3)."""
+    policy = np.exp(log_policy)
+    occupancy = np.zeros(task.n_states)
+    occupancy[task.start] = 1.0
+    visitation = np.zeros(task.n_states)
+    for t in range(horizon + 1):
+        visitation += gamma**t * occupancy
+        alive = np.where(task.terminal, 0.0, occupancy)
+        occupancy = np.bincount(
+            task.next_state.ravel(), weights=(alive[:, None] * policy).ravel(), minlength=task.n_states
+        )
+    return visitation @ task.features
+
+
+class SoftValueIterationLearner:
+    """The model-based learner of maximum causal entropy IRL, reported like a Q-learner."""
+
+    def __init__(self, task: TabularTask, config: QLearningConfig):
+        self.task = task
+        self.config = config
+        self.n_features = task.n_features
+
+    def learn(self, omega: np.ndarray) -> PolicyEvaluation:
+        c, task = self.config, self.task
+        reward = linear_reward(omega, task.features)
+        q, log_policy = soft_value_iteration(task, reward, c.gamma)
+        path = greedy_rollout_tabular(q, task.next_state, task.terminal, task.start, c.max_steps)
+        return PolicyEvaluation(
+            mu=soft_feature_expectations(task, log_policy, c.gamma, c.max_steps),
+            trajectory=path.tolist(),
+            goal_reached=bool(task.terminal[path[-1]]),
+            steps=len(path) - 1,
+        )

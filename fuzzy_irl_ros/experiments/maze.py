@@ -1,0 +1,91 @@
+"""The maze experiment of §4.1 / Table 2: tasks, learners and one seeded run."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..engine.features import FuzzyGrid, OneHotFeatures
+from ..engine.loop import IrlLoop, exact_path_match
+from ..engine.qlearning import QLearningConfig
+from ..engine.readings import Reading
+from ..engine.tabular import SoftValueIterationLearner, TabularQLearner, TabularTask
+from ..envs.maze import Maze, shortest_path
+
+
+def maze_features(maze: Maze, method: str, reading: Reading) -> np.ndarray:
+    """Φ for a method: one-hot cells, or for ``fuzzy`` triangular memberships of each cell centre."""
+    if method != "fuzzy":
+        return OneHotFeatures(maze.n_cells).matrix()
+    h, w = maze.shape
+    grid = FuzzyGrid(lows=(0.0, 0.0), highs=(float(h), float(w)), counts=(h, w), width=reading.fuzzy_width)
+    return grid.matrix_at(grid.cell_centres())
+
+
+def maze_task(maze: Maze, features: np.ndarray) -> TabularTask:
+    terminal = np.zeros(maze.n_cells, dtype=bool)
+    terminal[maze.index(maze.goal)] = True
+    return TabularTask(maze.transition_table(), terminal, maze.index(maze.start), features)
+
+
+@dataclass
+class RunResult:
+    method: str
+    seed: int
+    iterations: int | None  # first matching iteration, None if the cap was hit
+    matched: bool
+    epsilon_iteration: int | None
+    goal_reached: bool
+    steps: int
+    wall_s: float
+    delta_mu_norms: list[float] = field(default_factory=list)
+    omega: list[float] | None = None
+    agent_path: list[int] | None = None
+
+
+def run_maze(
+    maze: Maze,
+    method: str,
+    seed: int,
+    reading: Reading,
+    q_config: QLearningConfig,
+    max_iterations: int = 300,
+    epsilon: float = 1e-3,
+    keep_detail: bool = False,
+) -> RunResult:
+    """One IRL run of ``method`` on ``maze``, deterministic for ``seed``."""
+    started = time.perf_counter()
+    q_config = QLearningConfig(**{**q_config.to_dict(), "warm_start": reading.warm_start})
+    task = maze_task(maze, maze_features(maze, method, reading))
+    expert_path = shortest_path(maze)
+    mu_expert = task.mu(expert_path, q_config.gamma)
+    learner = (
+        SoftValueIterationLearner(task, q_config)
+        if method == "maxent"
+        else TabularQLearner(task, q_config, seed=seed)
+    )
+    loop = IrlLoop(
+        method, mu_expert, exact_path_match(expert_path),
+        rule_options=reading.rule_options(method), max_iterations=max_iterations, epsilon=epsilon, seed=seed,
+    )
+    last = None
+    path: list[int] = []
+    while not loop.done:
+        evaluation = learner.learn(loop.omega.copy())
+        last = loop.observe(evaluation)
+        path = list(evaluation.trajectory)
+    return RunResult(
+        method=method,
+        seed=seed,
+        iterations=loop.matched_at,
+        matched=loop.matched_at is not None,
+        epsilon_iteration=loop.epsilon_at,
+        goal_reached=last.goal_reached,
+        steps=last.steps,
+        wall_s=time.perf_counter() - started,
+        delta_mu_norms=[r.delta_mu_norm for r in loop.history] if keep_detail else [],
+        omega=loop.omega.tolist() if keep_detail else None,
+        agent_path=path if keep_detail else None,
+    )
