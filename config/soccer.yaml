@@ -28,6 +28,7 @@ soccer:
   dt: 0.01  # physics step (s)
   substeps: 10  # physics steps per control step (control period = dt*substeps)
   solver_iterations: 10
+  collision_slop: 0.0005  # allowed shape overlap (m); pymunk's default 0.1 is pixel-scale
   max_steps: 400  # truncation cap (control steps)
   corner_margin: 0.07  # ball within this of two walls at a corner = lodged
   n_angle_bins: 18

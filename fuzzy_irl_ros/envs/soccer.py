@@ -114,6 +114,7 @@ class SoccerConfig:
     dt: float = 0.01  # physics step (s)
     substeps: int = 10  # physics steps per control step (control period = dt*substeps)
     solver_iterations: int = 10
+    collision_slop: float = 0.0005  # allowed shape overlap (m); pymunk's default 0.1 is pixel-scale
     # episode / termination
     max_steps: int = 400  # truncation cap (control steps)
     corner_margin: float = 0.07  # ball within this of two walls at a corner = lodged
@@ -257,6 +258,9 @@ class SoccerWorld:
         space = pymunk.Space()
         space.gravity = (0.0, 0.0)
         space.iterations = c.solver_iterations
+        # pymunk's defaults assume pixel units (collision_slop=0.1 would allow
+        # 10 cm of overlap here); use a metric slop
+        space.collision_slop = c.collision_slop
         hl, hw, gw, gd = c.field_length / 2, c.field_width / 2, c.goal_width / 2, c.goal_depth
         # thick walls (segment radius wr) offset outwards so that their inner
         # faces lie exactly on the field / goal-box lines; thick so that a robot
@@ -446,12 +450,12 @@ class SoccerWorld:
 
     @property
     def ball_out(self) -> bool:
-        """Ball centre outside the field and not in the goal box (should never
-        happen with the walls; a tunnelling guard)."""
+        """Ball centre more than a ball radius beyond the inner wall faces
+        (field or goal box) -- a tunnelling guard, never expected."""
         c = self.config
         bx, by = self.ball.position
         hl, hw = c.field_length / 2, c.field_width / 2
-        tol = 1e-3
+        tol = c.ball_radius
         if abs(by) > hw + tol or bx < -hl - tol:
             return True
         if bx > hl + tol:  # past the goal line: must be inside the goal box

@@ -81,10 +81,11 @@ class _ExpertLogic:
         self.pushing = False
 
     def aim_point(self, ball):
+        """Aim at the back of the goal box, at the ball's own height clipped to a
+        band where the robot itself still fits in the mouth."""
         c = self.c
-        # aim at the goal mouth, slightly towards the ball's own side when it is already in front
-        gy = max(-0.3 * c.goal_width / 2, min(0.3 * c.goal_width / 2, ball[1]))
-        return (self.hl + c.goal_depth * 0.5, gy)
+        band = max(0.0, c.goal_width / 2 - c.robot_size / 2 - 0.01)
+        return (self.hl + c.goal_depth, max(-band, min(band, ball[1])))
 
     def clamp(self, p):
         m = self.wall_margin
