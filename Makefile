@@ -1,0 +1,39 @@
+# fuzzy_irl_ros -- `make demo`, `make test`.
+# Every ROS process started from here stays on loopback (LOCALHOST discovery)
+# with a per-run ROS_DOMAIN_ID (pytest picks its own unique one in conftest.py).
+
+VENV      := $(CURDIR)/.venv
+PY        := $(VENV)/bin/python
+ROS_ENV   := ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \
+             ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-$$(( $$$$ % 101 + 1 ))} \
+             AMENT_PREFIX_PATH=$(VENV)$${AMENT_PREFIX_PATH:+:$$AMENT_PREFIX_PATH}
+PYTEST_ARGS ?=
+DEMO_ARGS   ?= --seeds 20 --jobs 2 --out out/maze
+
+.PHONY: help venv test demo bench clean-venv
+
+help:
+	@echo "make venv   - create/update .venv (ROS 2 Jazzy wheels, msgs, this package)"
+	@echo "make test   - run the test suite (loopback-only ROS)"
+	@echo "make demo   - maze experiment: fuzzy-irl experiment maze $(DEMO_ARGS)"
+	@echo "make bench  - run the benchmarks in bench/"
+
+venv:
+	@bash scripts/setup_env.sh
+
+test: venv
+	@$(ROS_ENV) $(PY) -m pytest -q test $(PYTEST_ARGS)
+
+demo: venv
+	@$(ROS_ENV) $(VENV)/bin/fuzzy-irl experiment maze $(DEMO_ARGS)
+
+bench: venv
+	@set -e; found=0; \
+	for f in bench/*.py; do \
+	  [ -f "$$f" ] || continue; found=1; \
+	  echo "== $$f"; $(ROS_ENV) $(PY) "$$f"; \
+	done; \
+	[ $$found = 1 ] || { echo "no benchmarks in bench/*.py yet"; exit 1; }
+
+clean-venv:
+	rm -rf $(VENV) build/setup_env build/fuzzy_irl_ros_msgs

@@ -1,0 +1,157 @@
+"""Loopback-only ROS 2 environment helpers (no rclpy import here).
+
+Every process of this project that touches ROS must keep DDS discovery on the
+loopback interface (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) and use its
+own ``ROS_DOMAIN_ID``, so parallel runs (tests, experiments) never see each
+other and nothing leaves the machine.
+
+* :func:`ensure_loopback` -- nodes call it before ``rclpy.init()``.
+* :func:`loopback_env` -- environment dict for a subprocess.
+* :func:`unique_domain_id` -- a domain id in 1..101 derived from pid and time,
+  reserved machine-wide (lock file) so concurrent runs do not share it.
+"""
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+import time
+from collections.abc import Mapping
+
+DISCOVERY_RANGE_VAR = "ROS_AUTOMATIC_DISCOVERY_RANGE"
+DOMAIN_ID_VAR = "ROS_DOMAIN_ID"
+LOCALHOST = "LOCALHOST"
+
+#: Valid ROS_DOMAIN_ID values used by this project (232 is the DDS maximum on
+#: Linux, but ids above 101 collide with the ephemeral port range).
+DOMAIN_ID_MIN = 1
+DOMAIN_ID_MAX = 101
+
+__all__ = [
+    "DISCOVERY_RANGE_VAR",
+    "DOMAIN_ID_VAR",
+    "DOMAIN_ID_MAX",
+    "DOMAIN_ID_MIN",
+    "LOCALHOST",
+    "ament_prefix_path",
+    "ensure_loopback",
+    "loopback_env",
+    "release_domain_id",
+    "unique_domain_id",
+]
+
+
+# Lock files (one per domain id) held for the life of the process that took
+# the id, so concurrent test runs / experiments on this machine do not collide.
+_LOCK_DIR = os.path.join(tempfile.gettempdir(), "fuzzy_irl_ros_domain_locks")
+_held_locks: dict[int, object] = {}
+
+
+def _try_lock(domain_id: int) -> bool:
+    try:
+        import fcntl
+    except ImportError:  # not POSIX: no reservation, the hash alone decides
+        return True
+    try:
+        os.makedirs(_LOCK_DIR, exist_ok=True)
+        fh = open(os.path.join(_LOCK_DIR, f"{domain_id}.lock"), "a+")
+    except OSError:
+        return True
+    try:
+        fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        fh.close()
+        return False
+    fh.seek(0)
+    fh.truncate()
+    fh.write(f"{os.getpid()}\n")
+    fh.flush()
+    _held_locks[domain_id] = fh
+    return True
+
+
+def unique_domain_id(salt: int = 0) -> int:
+    """A ROS_DOMAIN_ID in ``DOMAIN_ID_MIN..DOMAIN_ID_MAX`` for a new ROS "world".
+
+    The start value is derived from pid, time and ``salt``; from there the first
+    id not reserved by another live process is taken and reserved (an flock on
+    ``$TMPDIR/fuzzy_irl_ros_domain_locks/<id>.lock``, released when this process
+    exits).  Each call returns a different id while ids remain; child processes
+    given the id through :func:`loopback_env` share it with their parent.
+    """
+    span = DOMAIN_ID_MAX - DOMAIN_ID_MIN + 1
+    mix = (os.getpid() * 7919) ^ (time.time_ns() // 1_000_000) ^ (salt * 104729)
+    start = mix % span
+    for k in range(span):
+        candidate = DOMAIN_ID_MIN + (start + k) % span
+        if candidate in _held_locks:
+            continue
+        if _try_lock(candidate):
+            return candidate
+    return DOMAIN_ID_MIN + start  # everything reserved: fall back to the hash
+
+
+def release_domain_id(domain_id: int) -> None:
+    """Give back an id reserved by :func:`unique_domain_id` (optional)."""
+    fh = _held_locks.pop(int(domain_id), None)
+    if fh is not None:
+        fh.close()
+
+
+def _valid_domain(value) -> bool:
+    try:
+        return DOMAIN_ID_MIN <= int(value) <= DOMAIN_ID_MAX
+    except (TypeError, ValueError):
+        return False
+
+
+def ament_prefix_path(base: Mapping[str, str] | None = None) -> str:
+    """``AMENT_PREFIX_PATH`` from ``base`` with ``sys.prefix`` (the venv) first."""
+    base = os.environ if base is None else base
+    parts = [p for p in base.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+    prefix = sys.prefix
+    parts = [prefix] + [p for p in parts if os.path.normpath(p) != os.path.normpath(prefix)]
+    return os.pathsep.join(parts)
+
+
+def loopback_env(domain_id: int | None = None, base: Mapping[str, str] | None = None) -> dict:
+    """Copy of ``base`` (default ``os.environ``) set up for a loopback-only ROS process.
+
+    * ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` (always forced),
+    * ``ROS_DOMAIN_ID``: ``domain_id`` if given, else the one in ``base`` if valid,
+      else a fresh :func:`unique_domain_id`,
+    * ``AMENT_PREFIX_PATH`` including ``sys.prefix`` (so ament_index finds the
+      venv's packages),
+    * ``ROS_STATIC_PEERS`` removed and ``ROS_LOCALHOST_ONLY`` dropped (deprecated;
+      it conflicts with the range variable in Jazzy).
+    """
+    base = os.environ if base is None else base
+    env = dict(base)
+    env[DISCOVERY_RANGE_VAR] = LOCALHOST
+    env.pop("ROS_STATIC_PEERS", None)
+    env.pop("ROS_LOCALHOST_ONLY", None)
+    if domain_id is None:
+        current = env.get(DOMAIN_ID_VAR)
+        domain_id = int(current) if _valid_domain(current) else unique_domain_id()
+    if not _valid_domain(domain_id):
+        raise ValueError(f"ROS domain id {domain_id!r} outside {DOMAIN_ID_MIN}..{DOMAIN_ID_MAX}")
+    env[DOMAIN_ID_VAR] = str(int(domain_id))
+    env["AMENT_PREFIX_PATH"] = ament_prefix_path(base)
+    return env
+
+
+def ensure_loopback() -> None:
+    """Make this process loopback-only before ``rclpy.init()``.
+
+    Sets ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` if unset (``LOCALHOST`` and
+    ``OFF`` are kept; range-widening values ``SUBNET``/``SYSTEM_DEFAULT`` are
+    overridden), drops ``ROS_STATIC_PEERS``, and puts ``sys.prefix`` on
+    ``AMENT_PREFIX_PATH``. ``ROS_DOMAIN_ID`` is left as inherited.
+    """
+    if not os.environ.get(DISCOVERY_RANGE_VAR):
+        os.environ[DISCOVERY_RANGE_VAR] = LOCALHOST
+    if os.environ.get(DISCOVERY_RANGE_VAR, "").upper() in ("SUBNET", "SYSTEM_DEFAULT"):
+        # Never leave the machine: widen-range values are overridden.
+        os.environ[DISCOVERY_RANGE_VAR] = LOCALHOST
+    os.environ.pop("ROS_STATIC_PEERS", None)
+    os.environ["AMENT_PREFIX_PATH"] = ament_prefix_path(os.environ)

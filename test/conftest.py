@@ -1,0 +1,111 @@
+"""Session-wide test set-up: loopback-only ROS with a unique domain id.
+
+At import time (before any test module imports rclpy) this sets, in
+``os.environ`` for the whole pytest process and every subprocess it starts:
+
+* ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``
+* ``ROS_DOMAIN_ID`` = an id in 1..101 reserved for this pytest run
+  (machine-wide lock, see ``fuzzy_irl_ros.rosenv.unique_domain_id``)
+* ``AMENT_PREFIX_PATH`` starting with ``sys.prefix`` (the venv)
+
+Fixtures for other test modules:
+
+* ``ros_env``        -- dict env for subprocesses (session domain, loopback).
+* ``fresh_ros_env``  -- like ``ros_env`` but with a newly reserved domain id,
+                        for a test that needs a ROS graph of its own.
+* ``ros_domain_id``  -- the session's domain id (int).
+* ``rclpy_session``  -- session-scoped: initialises rclpy's default context
+                        once (if nobody else did) and shuts it down at the end;
+                        yields the ``rclpy`` module.
+* ``rclpy_context``  -- function-scoped: a fresh, initialised
+                        ``rclpy.context.Context`` (shut down afterwards), for
+                        tests that want isolation from the default context.
+"""
+from __future__ import annotations
+
+import os
+import sys
+
+import pytest
+
+_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+if _ROOT not in sys.path:  # the editable install adds it too; be robust
+    sys.path.insert(0, _ROOT)
+
+
+def _load_rosenv():
+    """fuzzy_irl_ros/rosenv.py loaded by path, without importing the package
+    (whose __init__ may import rclpy or heavy modules before the env is set)."""
+    import importlib.util
+
+    path = os.path.join(_ROOT, "fuzzy_irl_ros", "rosenv.py")
+    spec = importlib.util.spec_from_file_location("_fuzzy_irl_ros_test_rosenv", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+rosenv = _load_rosenv()
+
+SESSION_DOMAIN_ID = rosenv.unique_domain_id()
+os.environ.update(rosenv.loopback_env(SESSION_DOMAIN_ID))
+
+
+def pytest_report_header(config):
+    return (
+        f"ROS: {rosenv.DISCOVERY_RANGE_VAR}={os.environ[rosenv.DISCOVERY_RANGE_VAR]} "
+        f"{rosenv.DOMAIN_ID_VAR}={os.environ[rosenv.DOMAIN_ID_VAR]} prefix={sys.prefix}"
+    )
+
+
+@pytest.fixture(scope="session")
+def ros_domain_id() -> int:
+    return SESSION_DOMAIN_ID
+
+
+@pytest.fixture
+def ros_env() -> dict:
+    """Environment for subprocesses: loopback discovery, the session's domain."""
+    return rosenv.loopback_env(SESSION_DOMAIN_ID)
+
+
+@pytest.fixture
+def fresh_ros_env():
+    """Environment for subprocesses with a domain id of its own (released after)."""
+    domain = rosenv.unique_domain_id()
+    try:
+        yield rosenv.loopback_env(domain)
+    finally:
+        rosenv.release_domain_id(domain)
+
+
+@pytest.fixture(scope="session")
+def rclpy_session():
+    """rclpy's default context, initialised once for the session."""
+    import rclpy
+
+    owned = False
+    if not rclpy.ok():
+        rclpy.init()
+        owned = True
+    try:
+        yield rclpy
+    finally:
+        if owned and rclpy.ok():
+            rclpy.shutdown()
+
+
+@pytest.fixture
+def rclpy_context():
+    """A fresh initialised rclpy Context, shut down after the test."""
+    import rclpy
+    from rclpy.context import Context
+
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        yield ctx
+    finally:
+        if ctx.ok():
+            rclpy.shutdown(context=ctx)
