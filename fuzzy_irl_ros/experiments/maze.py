@@ -43,6 +43,7 @@ class RunResult:
     delta_mu_norms: list[float] = field(default_factory=list)
     omega: list[float] | None = None
     agent_path: list[int] | None = None
+    reading: str = ""
 
 
 def run_maze(

@@ -1,0 +1,57 @@
+"""``fuzzy-irl``: experiments, rendering, and every ROS node under one command."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+NODES = ("simulator", "expert", "recorder", "expert_player", "learner", "coordinator")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from .experiments import maze_cli
+
+    parser = argparse.ArgumentParser(
+        prog="fuzzy-irl",
+        description="Ensemble-fuzzy inverse reinforcement learning: experiments and ROS 2 nodes.",
+        epilog=f"ROS nodes: fuzzy-irl {{{','.join(NODES)}}} [--ros-args ...]",
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+    experiment = sub.add_parser("experiment", help="reproduce a paper experiment")
+    envs = experiment.add_subparsers(dest="env", required=True)
+    maze_cli.add_parser(envs)
+    for name, module in (("mountain-car", "mountain_car_cli"), ("soccer", "soccer_cli")):
+        try:
+            importlib.import_module(f".experiments.{module}", __package__).add_parser(envs)
+        except ModuleNotFoundError as err:
+            if err.name != f"{__package__}.experiments.{module}":
+                raise
+    try:
+        importlib.import_module(".experiments.render_cli", __package__).add_parser(sub)
+    except ModuleNotFoundError as err:
+        if err.name != f"{__package__}.experiments.render_cli":
+            raise
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in NODES:
+        node = importlib.import_module(f".nodes.{argv[0]}", __package__)
+        return node.main([f"fuzzy-irl {argv[0]}", *argv[1:]]) or 0
+    args = build_parser().parse_args(argv)
+    from .envs.maze import MazeMapError
+
+    try:
+        return args.run(args)
+    except MazeMapError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

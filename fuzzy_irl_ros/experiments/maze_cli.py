@@ -1,0 +1,136 @@
+"""``fuzzy-irl experiment maze``: N seeds per method, Table-2-style report, CSV, JSON, plots."""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from ..engine.loop import METHODS
+from ..engine.qlearning import QLearningConfig
+from ..engine.readings import READINGS, get_reading
+from ..envs.maze import DEFAULT_MAP, load_maze, shortest_path
+from . import plots, report
+from .maze import maze_features, run_maze
+from .runner import run_many
+
+PAPER_TABLE_2 = {"projection": (26.844, 3.280), "proposed": (23.299, 2.582)}
+
+
+def comma_list(choices):
+    def parse(text):
+        items = [t.strip() for t in text.split(",") if t.strip()]
+        bad = [t for t in items if t not in choices]
+        if bad or not items:
+            raise argparse.ArgumentTypeError(f"choose from {', '.join(choices)} (got {text!r})")
+        return items
+    return parse
+
+
+def positive_int(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a number >= 1, got {value}")
+    return value
+
+
+def add_common_options(p: argparse.ArgumentParser, default_methods: str) -> None:
+    """Options shared by every experiment (maze, mountain car, soccer)."""
+    p.add_argument("--methods", type=comma_list(METHODS), default=default_methods.split(","),
+                   help=f"comma-separated IRL methods from {', '.join(METHODS)} (default {default_methods})")
+    p.add_argument("--seeds", type=positive_int, default=100, help="seeds per method (default 100)")
+    p.add_argument("--first-seed", type=int, default=0, help="first seed (default 0)")
+    p.add_argument("--jobs", type=positive_int, default=2, help="worker processes (default 2)")
+    p.add_argument("--max-iterations", type=positive_int, default=300,
+                   help="cap on IRL iterations; a run that has not matched by then is a failure (default 300)")
+    p.add_argument("--epsilon", type=float, default=1e-3, help="also record the first iteration with ‖μ_E − μ_i‖₂ ≤ ε")
+    p.add_argument("--readings", type=comma_list(tuple(READINGS)), default=["paper", "ours"],
+                   help="decision sets on the paper's ambiguities, see docs/method.md (default paper,ours)")
+    p.add_argument("--out", type=Path, default=None, help="output folder for CSV and PNG files")
+    p.add_argument("--json", type=Path, default=None, help="write all runs as JSON to this file")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("maze", help="the maze of §4.1 (paper Table 2)")
+    p.add_argument("--map", type=Path, default=DEFAULT_MAP, help="maze map file (default: the shipped 20×20 map)")
+    add_common_options(p, "projection,ensemble,dissimilarity,fuzzy")
+    p.add_argument("--alpha", type=float, default=0.7, help="Q-learning rate (Table 1: 0.7)")
+    p.add_argument("--gamma", type=float, default=0.9, help="discount (Table 1: 0.9)")
+    p.add_argument("--exploration", type=float, default=0.05, help="ε-greedy exploration rate (Table 1: 5%%)")
+    p.add_argument("--rounds", type=positive_int, default=200, help="Q-learning rounds per IRL iteration (Table 1: 200)")
+    p.add_argument("--max-steps", type=positive_int, default=50, help="steps per round (Table 1: 50)")
+    p.add_argument("--fuzzy-width", type=float, default=None, help="triangle half-width in cells for the fuzzy method")
+    p.set_defaults(run=main)
+
+
+def _maze_job(method, seed, *, map_path, reading, q_config, max_iterations, epsilon):
+    # Runs in a worker: reload the map there (cheap) instead of pickling arrays per task.
+    return run_maze(load_maze(map_path), method, seed, reading, q_config, max_iterations, epsilon)
+
+
+def main(args: argparse.Namespace) -> int:
+    maze = load_maze(args.map)
+    try:
+        q_config = QLearningConfig(alpha=args.alpha, gamma=args.gamma, epsilon=args.exploration,
+                                   rounds=args.rounds, max_steps=args.max_steps)
+    except ValueError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    expert = shortest_path(maze)
+    if len(expert) - 1 > q_config.max_steps:
+        print(f"warning: {args.map}: the expert path has {len(expert) - 1} moves, more than --max-steps "
+              f"{q_config.max_steps}; no round can reach the goal", file=sys.stderr)
+    out = args.out
+    if out:
+        out.mkdir(parents=True, exist_ok=True)
+    print(f"maze {args.map} ({maze.shape[0]}×{maze.shape[1]}, expert path {len(expert) - 1} moves), "
+          f"{args.seeds} seeds × {', '.join(args.methods)}, cap {args.max_iterations} iterations")
+    all_runs = []
+    for name in args.readings:
+        reading = get_reading(name)
+        if args.fuzzy_width is not None:
+            reading = reading.with_options(fuzzy_width=args.fuzzy_width)
+        job = functools.partial(_maze_job, map_path=str(args.map), reading=reading, q_config=q_config,
+                                max_iterations=args.max_iterations, epsilon=args.epsilon)
+        seeds = range(args.first_seed, args.first_seed + args.seeds)
+        runs = run_many(job, args.methods, seeds, args.jobs, desc=f"maze/{name}", progress=not args.no_progress)
+        for r in runs:
+            r.reading = name
+        all_runs += runs
+        print(f"\n### reading `{name}` ({'Q warm-started' if reading.warm_start else 'Q re-learned from 0'} "
+              f"each iteration)\n")
+        print(report.markdown_table(report.summarize(runs, args.methods), args.max_iterations))
+        if out:
+            _plots(maze, args, reading, q_config, runs, out / name)
+    print(f"\npaper Table 2: projection {PAPER_TABLE_2['projection'][0]} ± {PAPER_TABLE_2['projection'][1]}, "
+          f"proposed {PAPER_TABLE_2['proposed'][0]} ± {PAPER_TABLE_2['proposed'][1]}")
+    if out:
+        report.write_csv(all_runs, out / "runs.csv")
+        print(f"wrote {out}/runs.csv and plots under {out}/")
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        report.write_json(all_runs, args.json, "maze", {"map": str(args.map)})
+        print(f"wrote {args.json}")
+    return 0
+
+
+def _plots(maze, args, reading, q_config, runs, folder: Path) -> None:
+    folder.mkdir(parents=True, exist_ok=True)
+    plots.iterations_boxplot(runs, args.methods, args.max_iterations, folder / "iterations.png",
+                             f"maze, reading '{reading.name}', {args.seeds} seeds")
+    seed = args.first_seed
+    detail = {m: run_maze(maze, m, seed, reading, q_config, args.max_iterations, args.epsilon, keep_detail=True)
+              for m in args.methods}
+    plots.delta_mu_curves({m: d.delta_mu_norms for m, d in detail.items()}, folder / "delta_mu.png",
+                          f"maze, reading '{reading.name}', seed {seed}")
+    rewards = {m: maze_features(maze, m, reading) @ np.asarray(d.omega) for m, d in detail.items()}
+    paths = {m: [maze.cell(s) for s in d.agent_path] for m, d in detail.items()}
+    plots.maze_reward_maps(maze.free, rewards, paths, [maze.cell(s) for s in shortest_path(maze)],
+                           folder / "reward_map.png", f"learned R(s) = ω·φ(s), reading '{reading.name}', seed {seed}")

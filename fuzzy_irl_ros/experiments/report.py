@@ -1,0 +1,98 @@
+"""Tables and files of an experiment: Table-2-style markdown, per-seed CSV, JSON."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+
+
+@dataclass
+class MethodSummary:
+    method: str
+    runs: int
+    matched: int
+    mean: float | None
+    sd: float | None
+    mean_wall_s: float
+    ratio: float | None  # mean iterations / projection's mean iterations
+    p_value: float | None  # Welch t-test of iterations against projection
+
+    @property
+    def failures(self) -> int:
+        return self.runs - self.matched
+
+
+def _iterations(runs, method):
+    return np.array([r.iterations for r in runs if r.method == method and r.matched], dtype=float)
+
+
+def summarize(runs: Sequence, methods: Sequence[str], baseline: str = "projection") -> list[MethodSummary]:
+    """Per-method mean and SD of iterations to match (matched runs only; failures counted apart)."""
+    base = _iterations(runs, baseline) if baseline in methods else np.array([])
+    out = []
+    for method in methods:
+        mine = [r for r in runs if r.method == method]
+        its = _iterations(runs, method)
+        mean = float(its.mean()) if its.size else None
+        sd = float(its.std(ddof=1)) if its.size > 1 else None
+        ratio = mean / float(base.mean()) if mean is not None and base.size else None
+        p = None
+        if method != baseline and its.size > 1 and base.size > 1:
+            if np.ptp(its) == 0 and np.ptp(base) == 0:
+                p = 1.0 if its[0] == base[0] else 0.0
+            else:
+                with warnings.catch_warnings():  # near-constant samples: scipy warns, the p-value is still right
+                    warnings.simplefilter("ignore", RuntimeWarning)
+                    p = float(stats.ttest_ind(its, base, equal_var=False).pvalue)
+        out.append(
+            MethodSummary(method, len(mine), int(its.size), mean, sd,
+                          float(np.mean([r.wall_s for r in mine])) if mine else 0.0, ratio, p)
+        )
+    return out
+
+
+def _fmt(value, spec):
+    return "—" if value is None or (isinstance(value, float) and math.isnan(value)) else format(value, spec)
+
+
+def markdown_table(summaries: Sequence[MethodSummary], cap: int) -> str:
+    """The Table-2-style table: iterations to match (mean ± SD), failures, time, ratio, p."""
+    lines = [
+        "| method | runs | failures (> %d it.) | mean iterations | SD | ratio to projection | Welch p vs projection | mean wall s/run |" % cap,
+        "|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for s in summaries:
+        lines.append(
+            f"| {s.method} | {s.runs} | {s.failures} | {_fmt(s.mean, '.3f')} | {_fmt(s.sd, '.3f')} | "
+            f"{_fmt(s.ratio, '.3f')} | {_fmt(s.p_value, '.3g')} | {s.mean_wall_s:.3f} |"
+        )
+    return "\n".join(lines)
+
+
+CSV_FIELDS = ("reading", "method", "seed", "iterations", "matched", "epsilon_iteration", "goal_reached", "steps", "wall_s")
+
+
+def write_csv(runs: Sequence, path: Path) -> None:
+    with open(path, "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=CSV_FIELDS)
+        writer.writeheader()
+        for r in runs:
+            writer.writerow({k: getattr(r, k) for k in CSV_FIELDS})
+
+
+def write_json(runs: Sequence, path: Path, env: str, extra: dict) -> None:
+    """``{"env", <extra>, "runs": [{"method", "seed", "iterations", "matched", "wall_s", ...}]}``."""
+    doc = {"env": env, **extra, "runs": [
+        {"reading": r.reading, "method": r.method, "seed": r.seed, "iterations": r.iterations, "matched": r.matched,
+         "wall_s": round(r.wall_s, 6), "epsilon_iteration": r.epsilon_iteration}
+        for r in runs
+    ]}
+    Path(path).write_text(json.dumps(doc, indent=1) + "\n")
