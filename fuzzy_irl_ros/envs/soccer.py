@@ -402,11 +402,11 @@ class SoccerWorld:
             # --- ball rolling friction
             bvx, bvy = ball.velocity
             speed = math.hypot(bvx, bvy)
-            if speed > 0.0:
+            if speed > 0.0:  # (a resting ball is left alone: saves two cffi calls)
                 new = max(speed * decay - ball_dv, 0.0)
                 k = new / speed
                 ball.velocity = (bvx * k, bvy * k)
-            ball.angular_velocity *= decay
+                ball.angular_velocity *= decay
             space.step(dt)
         self.steps += 1
 
@@ -556,48 +556,51 @@ class SoccerEnv(gym.Env):
         self.steps = 0
         self.path: list = []  # robot (x, y) history of the episode, for rendering
 
-    def _obs(self) -> np.ndarray:
-        x, y, th = self.world.robot_pose
-        bx, by = self.world.ball_position
-        a, d = self.world.relative_ball()
-        obs = np.array([a, d, x, y, math.cos(th), math.sin(th), bx, by], dtype=np.float32)
-        return np.clip(obs, self._obs_low, self._obs_high)
-
-    def _info(self) -> dict:
-        a, d = self.world.relative_ball()
-        return {
-            "cell": state_cell(a, d, self.config),
+    def _obs_info(self) -> tuple:
+        """Observation and info from one snapshot of the world."""
+        w, c = self.world, self.config
+        pose = w.robot_pose
+        ball = w.ball_position
+        a, d = relative_ball_from(pose, ball)
+        x, y, th = pose
+        obs = np.array([a, d, x, y, math.cos(th), math.sin(th), ball[0], ball[1]], dtype=np.float32)
+        np.clip(obs, self._obs_low, self._obs_high, out=obs)
+        info = {
+            "cell": state_cell(a, d, c),
             "angle": a,
             "distance": d,
-            "robot_pose": self.world.robot_pose,
-            "ball_position": self.world.ball_position,
-            "goal_scored": self.world.goal_scored,
+            "robot_pose": pose,
+            "ball_position": ball,
+            "goal_scored": w.goal_scored,
             "steps": self.steps,
         }
+        return obs, info
 
     def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
         super().reset(seed=seed)
         options = options or {}
         self.world.reset(options.get("robot_pose"), options.get("ball"), rng=self.np_random)
         self.steps = 0
-        self.path = [self.world.robot_pose[:2]]
-        return self._obs(), self._info()
+        obs, info = self._obs_info()
+        self.path = [info["robot_pose"][:2]]
+        return obs, info
 
     def step(self, action):
-        if not self.action_space.contains(action):
-            raise ValueError(f"invalid action {action!r}")
+        if not isinstance(action, (int, np.integer)) or not 0 <= action < 4:
+            if not self.action_space.contains(action):  # e.g. a 0-d array
+                raise ValueError(f"invalid action {action!r}")
         self.world.step_discrete(int(action))
         self.steps += 1
-        self.path.append(self.world.robot_pose[:2])
-        scored = self.world.goal_scored
-        terminated = bool(scored or self.world.ball_out or self.world.ball_lodged or self.world.robot_out)
+        obs, info = self._obs_info()
+        self.path.append(info["robot_pose"][:2])
+        scored = info["goal_scored"]
+        info["ball_out"] = ball_out = self.world.ball_out
+        info["ball_lodged"] = lodged = self.world.ball_lodged
+        info["robot_out"] = robot_out = self.world.robot_out
+        terminated = bool(scored or ball_out or lodged or robot_out)
         truncated = bool(not terminated and self.steps >= self.config.max_steps)
         reward = 1.0 if scored else 0.0
-        info = self._info()
-        info["ball_out"] = self.world.ball_out
-        info["ball_lodged"] = self.world.ball_lodged
-        info["robot_out"] = self.world.robot_out
-        return self._obs(), reward, terminated, truncated, info
+        return obs, reward, terminated, truncated, info
 
     def render(self):
         if self.render_mode != "rgb_array":
