@@ -26,6 +26,7 @@ T0=$(date +%s)
 say()  { printf '[setup_env] %s\n' "$*"; }
 die()  { printf '[setup_env] ERROR: %s\n' "$*" >&2; exit 1; }
 elapsed() { echo "$(( $(date +%s) - $1 ))s"; }
+trap 'rc=$?; printf "[setup_env] ERROR: unexpected failure (exit %s) at line %s: %s\n" "$rc" "$LINENO" "$BASH_COMMAND" >&2' ERR
 
 # run_logged NAME CMD... : run CMD with output to $LOGDIR/NAME.log; on failure
 # show the log's tail and stop.
@@ -61,7 +62,7 @@ hash_files() {  # sha256 over the names and contents of the given files/dirs
 hash_names_sizes() {  # cheap key for possibly large data (bags/): names + sizes
   local d
   for d in "$@"; do
-    [ -d "$d" ] && find "$d" -type f -printf '%p %s\n'
+    if [ -d "$d" ]; then find "$d" -type f -printf '%p %s\n'; fi
   done | LC_ALL=C sort | sha256sum | cut -c1-16
 }
 
