@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 
 def linear_reward(omega: np.ndarray, phi: np.ndarray) -> np.ndarray:
@@ -37,6 +38,55 @@ class OneHotFeatures:
         return np.eye(self.n_features)
 
 
+@njit(cache=True)
+def _memberships_1d(x, low, high, count, wrap, width):
+    step = (high - low) / count
+    u = (x - low) / step - 0.5  # position in cell units; centre i sits at u == i
+    reach = int(np.ceil(width))
+    base = int(np.floor(u))
+    cells = np.empty(2 * reach, dtype=np.int64)
+    weights = np.zeros(2 * reach)
+    n = 0
+    for i in range(base - reach + 1, base + reach + 1):
+        w = 1.0 - abs(u - i) / width
+        if w <= 0.0:
+            continue
+        c = i % count if wrap else min(max(i, 0), count - 1)
+        for j in range(n):  # clipped or wrapped indices may coincide: merge them
+            if cells[j] == c:
+                weights[j] += w
+                break
+        else:
+            cells[n] = c
+            weights[n] = w
+            n += 1
+    if n == 0:
+        cells[0] = int(round(u)) % count if wrap else min(max(int(round(u)), 0), count - 1)
+        weights[0] = 1.0
+        n = 1
+    total = weights[:n].sum()
+    return cells[:n], weights[:n] / total
+
+
+@njit(cache=True)
+def grid_memberships(x, lows, highs, counts, wrap, width):
+    """Product memberships over a C-ordered grid (compiled; see :class:`FuzzyGrid`)."""
+    cells = np.zeros(1, dtype=np.int64)
+    weights = np.ones(1)
+    for d in range(counts.shape[0]):
+        c, w = _memberships_1d(x[d], lows[d], highs[d], counts[d], wrap[d], width)
+        new_cells = np.empty(cells.shape[0] * c.shape[0], dtype=np.int64)
+        new_weights = np.empty(cells.shape[0] * c.shape[0])
+        k = 0
+        for i in range(cells.shape[0]):
+            for j in range(c.shape[0]):
+                new_cells[k] = cells[i] * counts[d] + c[j]
+                new_weights[k] = weights[i] * w[j]
+                k += 1
+        cells, weights = new_cells, new_weights
+    return cells, weights
+
+
 def triangular_memberships_1d(
     x: float, low: float, high: float, count: int, wrap: bool, width: float = 1.0
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -50,26 +100,7 @@ def triangular_memberships_1d(
 
     Returns (cell indices, memberships), both 1-D, memberships summing to 1.
     """
-    step = (high - low) / count
-    u = (x - low) / step - 0.5  # position in units of cells, centre i at u == i
-    reach = int(np.ceil(width))
-    base = int(np.floor(u))
-    cells = np.arange(base - reach + 1, base + reach + 1)
-    dist = np.abs(u - cells)
-    weights = np.maximum(0.0, 1.0 - dist / width)
-    if wrap:
-        cells = np.mod(cells, count)
-    else:
-        cells = np.clip(cells, 0, count - 1)
-    keep = weights > 0.0
-    cells, weights = cells[keep], weights[keep]
-    if weights.size == 0:  # only possible when x lies on a boundary beyond the outer centre
-        nearest = int(np.clip(np.rint(u), 0, count - 1)) if not wrap else int(np.rint(u)) % count
-        return np.array([nearest]), np.array([1.0])
-    unique, inverse = np.unique(cells, return_inverse=True)
-    merged = np.zeros(unique.size)
-    np.add.at(merged, inverse, weights)
-    return unique, merged / merged.sum()
+    return _memberships_1d(float(x), float(low), float(high), int(count), bool(wrap), float(width))
 
 
 @dataclass
@@ -104,6 +135,10 @@ class FuzzyGrid:
         if self.width <= 0:
             raise ValueError(f"width must be > 0, got {self.width}")
         self.n_features = int(np.prod(self.counts))
+        self._lows = np.asarray(self.lows, dtype=np.float64)
+        self._highs = np.asarray(self.highs, dtype=np.float64)
+        self._counts = np.asarray(self.counts, dtype=np.int64)
+        self._wrap = np.asarray(self.wrap, dtype=np.bool_)
 
     def crisp_cell(self, x) -> int:
         """Index of the grid cell containing ``x`` (the one-hot counterpart)."""
@@ -116,13 +151,9 @@ class FuzzyGrid:
 
     def memberships(self, x) -> tuple[np.ndarray, np.ndarray]:
         """Active cells of ``x`` and their memberships (product of 1-D triangles), summing to 1."""
-        cells = np.zeros(1, dtype=np.int64)
-        weights = np.ones(1)
-        for xi, lo, hi, n, wraps in zip(x, self.lows, self.highs, self.counts, self.wrap):
-            c, w = triangular_memberships_1d(float(xi), lo, hi, n, wraps, self.width)
-            cells = (cells[:, None] * n + c[None, :]).ravel()
-            weights = (weights[:, None] * w[None, :]).ravel()
-        return cells, weights
+        return grid_memberships(
+            np.asarray(x, dtype=np.float64), self._lows, self._highs, self._counts, self._wrap, float(self.width)
+        )
 
     def phi(self, x) -> np.ndarray:
         """Dense fuzzy feature vector φ(x) of length ``n_features``."""

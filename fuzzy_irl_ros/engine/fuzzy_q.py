@@ -26,12 +26,24 @@ class GridQAgent:
         self.fuzzy = bool(fuzzy)
         self.rng = np.random.default_rng(seed)
         self.q = np.zeros((grid.n_features, self.n_actions))
+        self._cache: dict = {}
 
     def active(self, x) -> tuple[np.ndarray, np.ndarray]:
-        """Active cells and weights of state ``x`` (memberships, or the crisp cell with weight 1)."""
-        if self.fuzzy:
-            return self.grid.memberships(x)
-        return np.array([self.grid.crisp_cell(x)]), np.ones(1)
+        """Active cells and weights of state ``x`` (memberships, or the crisp cell with weight 1).
+
+        The last few states are cached: one transition asks for the same x several times.
+        """
+        key = tuple(float(v) for v in x)
+        hit = self._cache.get(key)
+        if hit is None:
+            if self.fuzzy:
+                hit = self.grid.memberships(key)
+            else:
+                hit = (np.array([self.grid.crisp_cell(key)]), np.ones(1))
+            if len(self._cache) >= 4:
+                self._cache.pop(next(iter(self._cache)))
+            self._cache[key] = hit
+        return hit
 
     def phi(self, x) -> np.ndarray:
         """Feature vector of ``x`` under this agent's view (fuzzy memberships or one-hot)."""
