@@ -15,6 +15,7 @@ recovers the rest.
 from __future__ import annotations
 
 import os
+import struct
 import threading
 import time
 from pathlib import Path
@@ -22,8 +23,9 @@ from typing import Any, Mapping
 
 import yaml
 
-from .errors import BagError, BagWriteError
-from .schema import normalize_type_name, schema_text, type_hash, type_name_of
+from ._mcap import McapStreamWriter
+from .errors import BagError, BagTypeNotFoundError, BagWriteError
+from .schema import normalize_type_name, schema_text, type_hash
 
 __all__ = ["BagWriter", "default_qos", "normalize_qos", "ROS_DISTRO"]
 
@@ -41,8 +43,6 @@ _QOS_KEYS = (
     "history", "depth", "reliability", "durability", "deadline", "lifespan",
     "liveliness", "liveliness_lease_duration", "avoid_ros_namespace_conventions",
 )
-# rough per-message bytes in a chunk besides the payload (record header + fields)
-_MSG_OVERHEAD = 31
 
 
 def default_qos() -> dict:
@@ -142,21 +142,20 @@ class BagWriter:
         flush_interval_s: "float | None" = 1.0,
         overwrite: bool = False,
     ):
-        from mcap.writer import CompressionType, IndexType, Writer
-
         self.path = Path(path)
         name = self.path.name or self.path.resolve().name
         self.mcap_path = self.path / f"{name}_0.mcap"
         self.metadata_path = self.path / "metadata.yaml"
         comp = (compression or "none").lower()
-        comp_map = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE, "": CompressionType.NONE}
+        comp_map = {"zstd": "zstd", "lz4": "lz4", "none": "", "": ""}
         if comp not in comp_map:
             raise BagWriteError(self.path, f"unknown compression {compression!r} (zstd, lz4 or none)")
         if int(chunk_size) <= 0:
             raise BagWriteError(self.path, f"chunk_size must be positive, got {chunk_size!r}")
         self.chunk_size = int(chunk_size)
-        self.compression = "" if comp_map[comp] is CompressionType.NONE else comp
+        self.compression = comp_map[comp]
         self.flush_interval_s = flush_interval_s
+        self._flush_interval = None if flush_interval_s is None else float(flush_interval_s)
 
         if self.path.exists():
             if not self.path.is_dir():
@@ -175,27 +174,16 @@ class BagWriter:
             raise BagWriteError(self.path, f"cannot create bag: {exc.strerror or exc}") from None
 
         self._lock = threading.Lock()
-        self._writer = Writer(
-            self._file,
-            # chunks are closed by us (size/time), never by the library
-            chunk_size=1 << 62,
-            compression=comp_map[comp],
-            index_types=IndexType.ALL,
-            repeat_channels=True,
-            repeat_schemas=True,
-            use_chunking=True,
-            use_statistics=True,
-            use_summary_offsets=True,
-        )
-        self._writer.start(profile="ros2", library="fuzzy_irl_ros.bagio")
+        try:
+            self._writer = McapStreamWriter(
+                self._file, profile="ros2", library="fuzzy_irl_ros.bagio", compression=self.compression
+            )
+        except ImportError as exc:
+            self._file.close()
+            raise BagWriteError(self.path, f"compression {comp} unavailable: {exc}") from None
         self._schemas: dict[str, int] = {}
         self._topics: dict[str, _Topic] = {}
-        self._channel_of: dict[str, int] = {}
-        self._chunk_bytes = 0
         self._last_flush = time.monotonic()
-        self._min_time: "int | None" = None
-        self._max_time: "int | None" = None
-        self._count = 0
         self._closed = False
 
     # ------------------------------------------------------------------ topics
@@ -210,7 +198,9 @@ class BagWriter:
             try:
                 canonical = normalize_type_name(type_name)
             except BagError as exc:
-                raise BagWriteError(self.mcap_path, f"topic {topic}: {exc}") from None
+                raise BagTypeNotFoundError(
+                    str(type_name), f"topic {topic}: {exc.reason}", path=self.mcap_path
+                ) from None
             known = self._topics.get(topic)
             if known is not None:
                 if known.type_name != canonical:
@@ -225,26 +215,27 @@ class BagWriter:
                 qos_dict = normalize_qos(qos)
             except (ValueError, TypeError, KeyError) as exc:
                 raise BagWriteError(self.mcap_path, f"topic {topic}: {exc}") from None
-            # raises BagTypeNotFoundError (a BagError) naming the type if not installed
-            thash = type_hash(canonical)
-            schema_id = self._schemas.get(canonical)
+            try:
+                thash = type_hash(canonical)
+                schema_id = self._schemas.get(canonical)
+                text = schema_text(canonical) if schema_id is None else None
+            except BagTypeNotFoundError as exc:
+                raise BagTypeNotFoundError(
+                    canonical, f"topic {topic}: {exc.reason}", path=self.mcap_path
+                ) from None
             if schema_id is None:
-                text = schema_text(canonical)
-                schema_id = self._writer.register_schema(
-                    name=canonical, encoding="ros2msg", data=text.encode("utf-8")
-                )
+                schema_id = self._writer.add_schema(canonical, "ros2msg", text.encode("utf-8"))
                 self._schemas[canonical] = schema_id
-            channel_id = self._writer.register_channel(
-                topic=topic,
-                message_encoding="cdr",
-                schema_id=schema_id,
-                metadata={
+            channel_id = self._writer.add_channel(
+                topic,
+                "cdr",
+                schema_id,
+                {
                     "offered_qos_profiles": _dump_yaml([qos_dict]).rstrip("\n"),
                     "topic_type_hash": thash,
                 },
             )
             self._topics[topic] = _Topic(topic, canonical, channel_id, qos_dict, thash)
-            self._channel_of[topic] = channel_id
             return channel_id
 
     def topics(self) -> dict[str, tuple[str, int]]:
@@ -256,34 +247,28 @@ class BagWriter:
         """Append one serialized (CDR) message. ``log_time_ns``: receive time;
         ``publish_time_ns`` defaults to ``log_time_ns``."""
         with self._lock:
-            if self._closed:
-                raise BagWriteError(self.mcap_path, "write to a closed bag")
-            channel_id = self._channel_of.get(topic)
-            if channel_id is None:
+            t = self._topics.get(topic)
+            if t is None or self._closed:
+                if self._closed:
+                    raise BagWriteError(self.mcap_path, "write to a closed bag")
                 raise BagWriteError(self.mcap_path, f"topic {topic} was not added (call add_topic first)")
-            log_time_ns = int(log_time_ns)
-            if log_time_ns < 0:
-                raise BagWriteError(self.mcap_path, f"topic {topic}: negative log time {log_time_ns}")
-            data = bytes(cdr_bytes) if not isinstance(cdr_bytes, bytes) else cdr_bytes
-            self._writer.add_message(
-                channel_id=channel_id,
-                log_time=log_time_ns,
-                data=data,
-                publish_time=log_time_ns if publish_time_ns is None else int(publish_time_ns),
-                sequence=0,
-            )
-            self._topics[topic].count += 1
-            self._count += 1
-            if self._min_time is None or log_time_ns < self._min_time:
-                self._min_time = log_time_ns
-            if self._max_time is None or log_time_ns > self._max_time:
-                self._max_time = log_time_ns
-            self._chunk_bytes += len(data) + _MSG_OVERHEAD
-            if self._chunk_bytes >= self.chunk_size:
+            if type(cdr_bytes) is not bytes:
+                cdr_bytes = bytes(cdr_bytes)
+            try:
+                self._writer.add_message(
+                    t.channel_id, log_time_ns,
+                    log_time_ns if publish_time_ns is None else publish_time_ns, cdr_bytes,
+                )
+            except struct.error:
+                raise BagWriteError(
+                    self.mcap_path,
+                    f"topic {topic}: times must be integers in [0, 2**64) ns, got "
+                    f"log={log_time_ns!r} publish={publish_time_ns!r}",
+                ) from None
+            t.count += 1
+            if self._writer.chunk_bytes >= self.chunk_size:
                 self._flush_locked()
-            elif self.flush_interval_s is not None and (
-                time.monotonic() - self._last_flush >= self.flush_interval_s
-            ):
+            elif self._flush_interval is not None and time.monotonic() - self._last_flush >= self._flush_interval:
                 self._flush_locked()
 
     def write_message(self, topic: str, msg, log_time_ns: int, publish_time_ns: "int | None" = None) -> None:
@@ -291,8 +276,8 @@ class BagWriter:
         with the message's type if it was not added."""
         from rclpy.serialization import serialize_message
 
-        if topic not in self._channel_of:
-            self.add_topic(topic, type_name_of(msg))
+        if topic not in self._topics:
+            self.add_topic(topic, type(msg))
         try:
             data = serialize_message(msg)
         except Exception as exc:  # rclpy raises TypeError/RuntimeError variants
@@ -308,8 +293,8 @@ class BagWriter:
                 self._flush_locked()
 
     def _flush_locked(self) -> None:
-        self._writer.flush()
-        self._chunk_bytes = 0
+        self._writer.close_chunk()
+        self._file.flush()
         self._last_flush = time.monotonic()
 
     # ---------------------------------------------------------------- closing
@@ -323,19 +308,21 @@ class BagWriter:
 
     @property
     def message_count(self) -> int:
-        return self._count
+        return sum(t.count for t in self._topics.values())
 
     def bag_metadata(self) -> dict:
         """The ``rosbag2_bagfile_information`` content (fresh dicts, no shared objects)."""
-        start = self._min_time or 0
-        duration = 0 if self._min_time is None else self._max_time - self._min_time
+        w = self._writer
+        start = w.start_time or 0
+        duration = 0 if w.start_time is None else w.end_time - w.start_time
+        count = self.message_count
         rel = self.mcap_path.name
         return {
             "version": METADATA_VERSION,
             "storage_identifier": "mcap",
             "duration": {"nanoseconds": duration},
             "starting_time": {"nanoseconds_since_epoch": start},
-            "message_count": self._count,
+            "message_count": count,
             "topics_with_message_count": [
                 {
                     "topic_metadata": {
@@ -359,7 +346,7 @@ class BagWriter:
                     "path": rel,
                     "starting_time": {"nanoseconds_since_epoch": start},
                     "duration": {"nanoseconds": duration},
-                    "message_count": self._count,
+                    "message_count": count,
                 }
             ],
             "custom_data": {},
@@ -374,6 +361,7 @@ class BagWriter:
                 return
             self._closed = True
             try:
+                self._writer.close_chunk()  # times in bag_metadata() cover every message
                 info = self.bag_metadata()
                 self._writer.add_metadata("rosbag2", {"serialized_metadata": _dump_yaml(info)})
                 self._writer.finish()
@@ -394,4 +382,4 @@ class BagWriter:
 
     def __repr__(self) -> str:
         state = "closed" if self._closed else "open"
-        return f"<BagWriter {self.path} {state} topics={len(self._topics)} messages={self._count}>"
+        return f"<BagWriter {self.path} {state} topics={len(self._topics)} messages={self.message_count}>"
