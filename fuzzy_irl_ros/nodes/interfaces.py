@@ -1,0 +1,88 @@
+"""Topic names, QoS profiles and message conversions shared by the nodes.
+
+Standard message types wherever they fit, so any ROS tool can listen without our package:
+poses are geometry_msgs/PoseStamped in frame ``field``, commands geometry_msgs/Twist,
+ω std_msgs/Float64MultiArray. The richer project messages live in fuzzy_irl_ros_msgs.
+"""
+
+from __future__ import annotations
+
+import math
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+FRAME_ID = "field"
+
+# simulator
+ROBOT_POSE = "/soccer/robot_pose"  # geometry_msgs/PoseStamped
+BALL_POSE = "/soccer/ball_pose"  # geometry_msgs/PoseStamped
+CMD_VEL = "/cmd_vel"  # geometry_msgs/Twist: continuous command (real-time mode)
+ACTION = "/soccer/action"  # std_msgs/UInt8: discrete action 0..3 (lockstep: one control period each)
+EPISODE = "/soccer/episode"  # std_msgs/UInt32: id of the episode that starts now (published on reset)
+MARKERS = "/soccer/markers"  # visualization_msgs/MarkerArray
+RESET_SERVICE = "/soccer/reset"  # fuzzy_irl_ros_msgs/srv/ResetWorld
+
+# demonstrations replayed from a bag land under this prefix (expert_player parameter topic_prefix)
+DEMO_PREFIX = "/demo"
+
+# IRL
+REWARD_WEIGHTS = "/irl/reward_weights"  # std_msgs/Float64MultiArray, the plain ω
+REWARD_WEIGHTS_FULL = "/irl/reward_weights_full"  # fuzzy_irl_ros_msgs/RewardWeights
+STATUS = "/irl/status"  # fuzzy_irl_ros_msgs/IrlStatus
+LEARNER_MU = "/irl/learner_feature_expectations"  # fuzzy_irl_ros_msgs/FeatureExpectation
+EXPERT_MU = "/irl/expert_feature_expectations"  # fuzzy_irl_ros_msgs/FeatureExpectation (coordinator's μ_E)
+
+# A late joiner still gets the latest ω.
+LATCHED = QoSProfile(
+    depth=1,
+    history=HistoryPolicy.KEEP_LAST,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+# Streams where every message matters (lockstep actions/poses, demonstrations).
+RELIABLE_STREAM = QoSProfile(
+    depth=100,
+    history=HistoryPolicy.KEEP_LAST,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+
+def yaw_to_quaternion(yaw: float) -> tuple[float, float, float, float]:
+    """(x, y, z, w) of a rotation by ``yaw`` about z."""
+    return (0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0))
+
+
+def quaternion_to_yaw(x: float, y: float, z: float, w: float) -> float:
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def pose_stamped(msg_cls, stamp, x: float, y: float, yaw: float = 0.0):
+    """A geometry_msgs/PoseStamped in the field frame."""
+    msg = msg_cls()
+    msg.header.stamp = stamp
+    msg.header.frame_id = FRAME_ID
+    msg.pose.position.x = float(x)
+    msg.pose.position.y = float(y)
+    qx, qy, qz, qw = yaw_to_quaternion(yaw)
+    msg.pose.orientation.x, msg.pose.orientation.y = qx, qy
+    msg.pose.orientation.z, msg.pose.orientation.w = qz, qw
+    return msg
+
+
+def pose_xy_yaw(msg) -> tuple[float, float, float]:
+    o = msg.pose.orientation
+    return msg.pose.position.x, msg.pose.position.y, quaternion_to_yaw(o.x, o.y, o.z, o.w)
+
+
+def reward_weights_array(msg_cls, dim_cls, weights, dims: tuple[tuple[str, int], ...]):
+    """ω as std_msgs/Float64MultiArray with a layout naming each grid dimension (e.g. angle 18, distance 10)."""
+    msg = msg_cls()
+    stride = len(weights)
+    for label, size in dims:
+        d = dim_cls()
+        d.label, d.size, d.stride = label, int(size), int(stride)
+        msg.layout.dim.append(d)
+        stride //= max(int(size), 1)
+    msg.data = [float(w) for w in weights]
+    return msg
