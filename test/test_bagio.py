@@ -395,20 +395,30 @@ def test_writer_refuses_nonempty_dir(tmp_path):
 
 
 # ----------------------------------------------------------------- recovery
+def _chunk_layout(mcap):
+    """[(chunk end offset, messages in chunk)] from the complete file, via the mcap library."""
+    from mcap.data_stream import ReadDataStream
+    from mcap.reader import make_reader
+    from mcap.records import Chunk, Message
+    from mcap.stream_reader import breakup_chunk
+
+    out = []
+    with open(mcap, "rb") as f:
+        for ci in make_reader(f).get_summary().chunk_indexes:
+            f.seek(ci.chunk_start_offset + 9)
+            chunk = Chunk.read(ReadDataStream(f))
+            n = sum(isinstance(x, Message) for x in breakup_chunk(chunk, validate_crc=True))
+            out.append((ci.chunk_start_offset + ci.chunk_length, n))
+    return out
+
+
 def _multi_chunk_file(tmp_path, n=400):
     p = tmp_path / "multi"
     expected = write_sample_bag(p, n=n, chunk_size=4096)
     mcap = p / "multi_0.mcap"
-    from mcap.stream_reader import StreamReader, breakup_chunk
-    from mcap.records import Chunk, Message
-
-    per_chunk = []
-    with open(mcap, "rb") as f:
-        for rec in StreamReader(f, emit_chunks=True).records:
-            if isinstance(rec, Chunk):
-                per_chunk.append(sum(isinstance(x, Message) for x in breakup_chunk(rec)))
-    assert len(per_chunk) > 10
-    return mcap, expected, max(per_chunk)
+    layout = _chunk_layout(mcap)
+    assert len(layout) > 10
+    return mcap, expected, max(c for _, c in layout)
 
 
 def _check_recovered(reader, expected, min_count):
@@ -437,19 +447,62 @@ def test_truncated_file_recovery(tmp_path):
         cut_probe.write_bytes(data[: len(data) // 2])
         with AnyReader([cut_probe]) as ar:
             list(ar.messages())
+    layout = _chunk_layout(mcap)
     for frac in (0.5, 0.73, 0.97):
+        size = int(len(data) * frac)
         cut = tmp_path / f"cut_{frac}.mcap"
-        cut.write_bytes(data[: int(len(data) * frac)])
+        cut.write_bytes(data[:size])
+        complete = sum(n for end, n in layout if end <= size)  # messages in whole chunks
         r = BagReader(cut)
         assert r.recovered is True
-        msgs = _check_recovered(r, expected, int(total * frac * 0.9) - 2 * per_chunk)
-        assert len(msgs) < total or frac > 0.95
+        msgs = _check_recovered(r, expected, complete)
+        # exactly the complete chunks: at most the one cut chunk is lost
+        assert len(msgs) == complete
+        if frac < 0.9:  # cut inside the data section
+            assert total - per_chunk * len([1 for end, _ in layout if end > size]) <= len(msgs) < total
     # cut just before the footer: everything is still there
     cut = tmp_path / "cut_tail.mcap"
     cut.write_bytes(data[:-10])
     r = BagReader(cut)
     assert r.recovered
     assert len(_check_recovered(r, expected, total)) == total
+
+
+def test_complete_file_crcs(sample):
+    """Chunk CRCs and the footer's summary CRC are right (checked independently)."""
+    import struct
+    import zlib
+
+    from mcap.stream_reader import StreamReader
+
+    path, expected = sample
+    mcap = path / f"{path.name}_0.mcap"
+    with open(mcap, "rb") as f:
+        n = sum(type(r).__name__ == "Message" for r in StreamReader(f, validate_crcs=True).records)
+    assert n == len(expected)
+    data = mcap.read_bytes()
+    footer = data[-8 - 29:-8]
+    assert footer[0] == 0x02
+    summary_start, summary_offset_start, crc = struct.unpack_from("<QQI", footer, 9)
+    assert 0 < summary_start <= summary_offset_start < len(data)
+    assert zlib.crc32(data[summary_start:len(data) - 8 - 4]) == crc
+
+
+def test_read_while_writing(tmp_path):
+    """An open writer's flushed chunks are readable (recovered) before close."""
+    from std_msgs.msg import String
+
+    p = tmp_path / "live"
+    bag = BagWriter(p, flush_interval_s=0.0)  # every write closes its chunk
+    for i in range(5):
+        bag.write_message("/s", String(data=str(i)), 100 + i)
+    r = BagReader(p / "live_0.mcap")
+    assert r.recovered
+    assert [m.msg.data for m in r.read_messages()] == [str(i) for i in range(5)]
+    bag.write_message("/s", String(data="5"), 105)
+    bag.close()
+    r = BagReader(p)
+    assert not r.recovered and r.message_count == 6
 
 
 def test_truncation_never_raises_foreign_exceptions(tmp_path):

@@ -14,10 +14,12 @@ recovers the rest.
 
 from __future__ import annotations
 
+import atexit
 import os
 import struct
 import threading
 import time
+import weakref
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -113,6 +115,15 @@ def _dump_yaml(data) -> str:
     return yaml.safe_dump(data, default_flow_style=False, sort_keys=False)
 
 
+def _make_atexit(ref):
+    def _close_at_exit():
+        writer = ref()
+        if writer is not None:
+            writer.close()
+
+    return _close_at_exit
+
+
 class _Topic:
     __slots__ = ("name", "type_name", "channel_id", "qos", "type_hash", "count")
 
@@ -185,6 +196,9 @@ class BagWriter:
         self._topics: dict[str, _Topic] = {}
         self._last_flush = time.monotonic()
         self._closed = False
+        # a normal interpreter exit (incl. SystemExit from a signal handler) still closes the bag
+        self._atexit = _make_atexit(weakref.ref(self))
+        atexit.register(self._atexit)
 
     # ------------------------------------------------------------------ topics
     def add_topic(self, topic: str, type_name, qos: "dict | Any | None" = None) -> int:
@@ -360,6 +374,7 @@ class BagWriter:
             if self._closed:
                 return
             self._closed = True
+            atexit.unregister(self._atexit)
             try:
                 self._writer.close_chunk()  # times in bag_metadata() cover every message
                 info = self.bag_metadata()
