@@ -708,3 +708,31 @@ def test_error_unknown_message_type_in_bag(tmp_path):
         list(r.read_messages())
     _assert_bag_error(ei, BagTypeNotFoundError, "foreign.mcap")
     assert "foreign_msgs/msg/Thing" in str(ei.value)
+
+
+def test_reads_bags_from_other_writers(tmp_path):
+    """Bags written by rosbags' rosbag2 writer and by mcap_ros2's writer read with ours."""
+    from mcap_ros2.writer import Writer as Ros2Writer
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    String = ts.types["std_msgs/msg/String"]
+    d = tmp_path / "by_rosbags"
+    with Writer(d, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        c = w.add_connection("/s", "std_msgs/msg/String", typestore=ts)
+        for i in range(10):
+            w.write(c, 100 + i, ts.serialize_cdr(String(data=f"x{i}"), "std_msgs/msg/String"))
+    r = BagReader(d).require({"/s": "std_msgs/msg/String"})
+    assert [m.msg.data for m in r.read_messages()] == [f"x{i}" for i in range(10)]
+
+    f = tmp_path / "by_mcap_ros2.mcap"
+    with open(f, "wb") as fh:
+        w = Ros2Writer(fh)
+        schema = w.register_msgdef("std_msgs/msg/String", "string data\n")
+        for i in range(5):
+            w.write_message("/t", schema, {"data": f"y{i}"}, log_time=200 + i, publish_time=200 + i)
+        w.finish()
+    r = BagReader(f)
+    assert r.topics() == {"/t": ("std_msgs/msg/String", 5)}
+    assert [m.msg.data for m in r.read_messages()] == [f"y{i}" for i in range(5)]
