@@ -1,0 +1,193 @@
+"""Tabular and fuzzy Q-learning kernels (engine/qlearning.py) and TabularQLearner (engine/tabular.py)."""
+
+import numpy as np
+import pytest
+
+from fuzzy_irl_ros.engine.features import OneHotFeatures
+from fuzzy_irl_ros.engine.qlearning import (
+    QLearningConfig,
+    epsilon_greedy,
+    fuzzy_action_values,
+    fuzzy_q_update,
+    greedy_rollout_tabular,
+    q_learning_tabular,
+    seed_kernels,
+)
+from fuzzy_irl_ros.engine.tabular import TabularQLearner, TabularTask
+
+LEFT, RIGHT, STAY = 0, 1, 2
+
+
+def corridor(n=8):
+    """1×n corridor, start at 0, goal (terminal) at n−1; actions left, right, stay."""
+    nxt = np.empty((n, 3), dtype=np.int64)
+    for s in range(n):
+        nxt[s] = (max(s - 1, 0), min(s + 1, n - 1), s)
+    terminal = np.zeros(n, dtype=bool)
+    terminal[-1] = True
+    return TabularTask(nxt, terminal, 0, OneHotFeatures(n).matrix())
+
+
+def goal_reward(task):
+    omega = np.zeros(task.n_features)
+    omega[-1] = 1.0  # +1 on entering the goal, 0 elsewhere
+    return omega
+
+
+def test_q_learning_finds_the_straight_path_in_a_corridor():
+    task = corridor(8)
+    learner = TabularQLearner(task, QLearningConfig(), seed=0)
+    ev = learner.learn(goal_reward(task))
+    assert ev.trajectory == list(range(8))
+    assert ev.goal_reached and ev.steps == 7
+    # μ of the straight path: γ^t on cell t
+    np.testing.assert_allclose(ev.mu, 0.9 ** np.arange(8))
+    # Q of the optimal action approaches γ^(distance − 1) (reward on entering the goal)
+    q = learner.q
+    assert q[6, RIGHT] == pytest.approx(1.0, abs=1e-6)
+    assert q[5, RIGHT] == pytest.approx(0.9, abs=1e-3)
+    assert all(q[s, RIGHT] > q[s, LEFT] and q[s, RIGHT] > q[s, STAY] for s in range(7))
+    assert learner.total_steps > 200 * 7  # every round ran at least the 7 moves to the goal
+    assert learner.total_steps <= 200 * 50
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_corridor_solved_for_several_seeds(seed):
+    task = corridor(8)
+    ev = TabularQLearner(task, QLearningConfig(), seed=seed).learn(goal_reward(task))
+    assert ev.trajectory == list(range(8))
+
+
+def test_q_learning_tabular_hand_update():
+    """One round of one step: Q[s, a] += α (R(s') + γ max Q[s'] − Q[s, a])."""
+    task = corridor(4)
+    q = np.zeros((4, 3))
+    q[1] = (0.0, 2.0, 1.0)
+    q[0, RIGHT] = 1.0  # greedy from 0 is RIGHT (ε = 0)
+    reward = np.array([0.0, 0.5, 0.0, 1.0])
+    seed_kernels(0)
+    steps = q_learning_tabular(q, task.next_state, task.terminal, reward, 0, 1, 1, 0.5, 0.9, 0.0)
+    assert steps == 1
+    assert q[0, RIGHT] == pytest.approx(1.0 + 0.5 * (0.5 + 0.9 * 2.0 - 1.0))
+    # a terminal successor has no successor value: from 2 RIGHT enters the goal
+    q = np.zeros((4, 3))
+    q[2, RIGHT] = 0.2
+    q[3] = 100.0  # must be ignored
+    q_learning_tabular(q, task.next_state, task.terminal, reward, 2, 1, 5, 0.5, 0.9, 0.0)
+    assert q[2, RIGHT] == pytest.approx(0.2 + 0.5 * (1.0 - 0.2))
+
+
+def test_warm_start_false_resets_q():
+    task = corridor(6)
+    zero = np.zeros(task.n_features)
+    cold = TabularQLearner(task, QLearningConfig(warm_start=False), seed=1)
+    cold.learn(goal_reward(task))
+    assert np.any(cold.q != 0.0)
+    cold.learn(zero)  # learning from Q = 0 with a zero reward leaves Q at exactly 0
+    assert np.all(cold.q == 0.0)
+
+    warm = TabularQLearner(task, QLearningConfig(warm_start=True), seed=1)
+    warm.learn(goal_reward(task))
+    warm.learn(zero)
+    assert np.any(warm.q != 0.0)  # carried over (and only partly forgotten)
+
+
+def test_warm_start_false_equals_fresh_learning_each_iteration():
+    task = corridor(6)
+    omegas = [goal_reward(task), np.linspace(-1, 1, task.n_features)]
+    cold = TabularQLearner(task, QLearningConfig(warm_start=False), seed=7)
+    for omega in omegas:
+        cold.learn(omega)
+    # the same second iteration done by hand: Q from 0, the learner's second kernel seed
+    seeds = np.random.default_rng(7)
+    seeds.integers(2**31 - 1)
+    q = np.zeros((task.n_states, task.n_actions))
+    seed_kernels(int(seeds.integers(2**31 - 1)))
+    c = QLearningConfig()
+    q_learning_tabular(q, task.next_state, task.terminal, task.features @ omegas[1], task.start,
+                       c.rounds, c.max_steps, c.alpha, c.gamma, c.epsilon)
+    np.testing.assert_array_equal(cold.q, q)
+
+
+def test_learner_is_deterministic_for_a_seed():
+    task = corridor(8)
+    rng = np.random.default_rng(0)
+    omegas = [rng.normal(size=task.n_features) for _ in range(4)]
+
+    def run(seed):
+        learner = TabularQLearner(task, QLearningConfig(), seed=seed)
+        paths = [learner.learn(w).trajectory for w in omegas]
+        return learner.q.copy(), paths, learner.total_steps
+
+    q_a, paths_a, steps_a = run(3)
+    q_b, paths_b, steps_b = run(3)
+    np.testing.assert_array_equal(q_a, q_b)
+    assert paths_a == paths_b and steps_a == steps_b
+    q_c, _, _ = run(4)
+    assert not np.array_equal(q_a, q_c)
+
+
+def test_numba_rng_is_separate_from_numpy_global_rng():
+    task = corridor(8)
+    a = TabularQLearner(task, QLearningConfig(), seed=2)
+    a.learn(goal_reward(task))
+    np.random.seed(123)  # touching NumPy's global RNG must not change the learner
+    b = TabularQLearner(task, QLearningConfig(), seed=2)
+    np.random.random(10)
+    b.learn(goal_reward(task))
+    np.testing.assert_array_equal(a.q, b.q)
+
+
+def test_greedy_rollout_first_maximum_and_step_cap():
+    task = corridor(5)
+    q = np.zeros((5, 3))
+    q[:, RIGHT] = 1.0
+    q[:, STAY] = 1.0  # tie: first maximum (RIGHT) wins
+    path = greedy_rollout_tabular(q, task.next_state, task.terminal, 0, 50)
+    assert path.tolist() == [0, 1, 2, 3, 4]
+    q = np.zeros((5, 3))  # all ties → LEFT at 0 → stays at 0 until the cap
+    path = greedy_rollout_tabular(q, task.next_state, task.terminal, 0, 3)
+    assert path.tolist() == [0, 0, 0, 0]
+
+
+def test_fuzzy_action_values_and_update_by_hand():
+    q = np.array([[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]])
+    cells = np.array([0, 2, 0], dtype=np.int64)  # the last slot is padding (weight 0)
+    weights = np.array([0.25, 0.75, 0.0])
+    # Q(x, ·) = 0.25 Q[0] + 0.75 Q[2] = [0.25 + 3.75, 0.5 + 4.5]
+    np.testing.assert_allclose(fuzzy_action_values(q, cells, weights), [4.0, 5.0])
+    # target 7 for action 1, α 0.5: td = 7 − 5 = 2; Q[0,1] += 0.5·0.25·2, Q[2,1] += 0.5·0.75·2
+    fuzzy_q_update(q, cells, weights, 1, 7.0, 0.5)
+    np.testing.assert_allclose(q, [[1.0, 2.25], [3.0, 4.0], [5.0, 6.75]])
+    # repeated updates drive Q(x, a) to the target
+    for _ in range(60):
+        fuzzy_q_update(q, cells, weights, 0, -1.0, 0.5)
+    assert fuzzy_action_values(q, cells, weights)[0] == pytest.approx(-1.0, abs=1e-9)
+    np.testing.assert_allclose(q[1], [3.0, 4.0])  # an inactive cell is untouched
+
+
+def test_epsilon_greedy_ties_are_uniform_and_epsilon_explores():
+    seed_kernels(0)
+    values = np.array([1.0, 3.0, 3.0, 0.0])
+    picks = np.array([epsilon_greedy(values, 0.0) for _ in range(4000)])
+    assert set(picks.tolist()) == {1, 2}
+    assert 0.45 < np.mean(picks == 1) < 0.55
+    picks = np.array([epsilon_greedy(values, 1.0) for _ in range(4000)])
+    assert set(picks.tolist()) == {0, 1, 2, 3}
+    assert 0.2 < np.mean(picks == 0) < 0.3
+
+
+def test_config_validation_and_table_1_defaults():
+    c = QLearningConfig()
+    assert (c.alpha, c.gamma, c.epsilon, c.rounds, c.max_steps) == (0.7, 0.9, 0.05, 200, 50)
+    assert c.to_dict()["warm_start"] is True
+    for bad in ({"alpha": 0.0}, {"gamma": 1.0}, {"epsilon": 1.5}, {"rounds": 0}, {"max_steps": 0}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            QLearningConfig(**bad)
+
+
+def test_tabular_task_checks_shapes():
+    with pytest.raises(ValueError):
+        TabularTask(np.zeros((3, 2), dtype=np.int64), np.zeros(4, dtype=bool), 0, np.eye(3))
+    with pytest.raises(ValueError):
+        TabularTask(np.zeros((3, 2), dtype=np.int64), np.zeros(3, dtype=bool), 0, np.eye(4))
