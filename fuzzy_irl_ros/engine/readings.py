@@ -3,8 +3,8 @@
 ``paper`` is the literal reproduction: Table 1 settings, Q re-learned from zero in every
 IRL iteration ("compute the optimal policy π_i"), Algorithm 1 step 5 as printed (D
 squared), eq. (11) as one scalar. ``ours`` is our best documented reading: Q warm-started
-across iterations, AdaBoost.M1's D update, per-feature dissimilarity. Both use the exact
-feature test of Algorithm 1 step 4 and ω₀ = 0.
+across iterations, AdaBoost.M1's D update, per-feature dissimilarity. ``extended`` is our
+extension beyond the paper. All use the exact feature test of Algorithm 1 step 4 and ω₀ = 0.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ class Reading:
     name: str
     warm_start: bool
     ensemble_literal_squared: bool
-    dissimilarity_per_feature: bool
+    dissimilarity_scale: str
     feature_match_atol: float = 1e-6
     omega_init: str = "zero"
     fuzzy_width: float = 2.0  # triangle half-width in cells for the maze's fuzzy features
@@ -28,7 +28,7 @@ class Reading:
         if method == "ensemble":
             return {"atol": self.feature_match_atol, "literal_squared": self.ensemble_literal_squared}
         if method in ("dissimilarity", "fuzzy"):
-            return {"per_feature": self.dissimilarity_per_feature, "omega_init": self.omega_init}
+            return {"scale": self.dissimilarity_scale, "omega_init": self.omega_init}
         if method == "maxent":
             return {"learning_rate": self.maxent_learning_rate}
         return {}
@@ -41,8 +41,13 @@ class Reading:
 
 
 READINGS = {
-    "paper": Reading("paper", warm_start=False, ensemble_literal_squared=True, dissimilarity_per_feature=False),
-    "ours": Reading("ours", warm_start=True, ensemble_literal_squared=False, dissimilarity_per_feature=True),
+    "paper": Reading("paper", warm_start=False, ensemble_literal_squared=True, dissimilarity_scale="rms"),
+    "ours": Reading("ours", warm_start=True, ensemble_literal_squared=False, dissimilarity_scale="per_feature"),
+    # Our extension, reported beside the reproduction: eq. (11)'s normalised difference as the
+    # step and a narrow fuzzy neighbour credit (docs/method.md, "Beyond the reproduction").
+    "extended": Reading(
+        "extended", warm_start=True, ensemble_literal_squared=False, dissimilarity_scale="normalized", fuzzy_width=1.1
+    ),
 }
 
 

@@ -83,13 +83,17 @@ class TabularQLearner:
         )
 
 
-def soft_value_iteration(task: TabularTask, reward: np.ndarray, gamma: float, tol: float = 1e-8, max_sweeps: int = 10_000):
+def soft_value_iteration(
+    task: TabularTask, reward: np.ndarray, gamma: float, v0: np.ndarray | None = None,
+    tol: float = 1e-8, max_sweeps: int = 10_000,
+):
     """Soft Bellman backup Q(s,a) = R(s') + γ V(s'), V(s) = log Σ_a exp Q(s,a) (Ziebart 2010, eq. 6.8).
 
-    Terminal states have V = 0 (the round ends there). Returns (Q, log-policy).
+    Terminal states have V = 0 (the round ends there). ``v0`` warm-starts the sweeps (the
+    fixed point does not depend on it). Returns (Q, log-policy, V).
     """
     nxt, term = task.next_state, task.terminal
-    v = np.zeros(task.n_states)
+    v = np.zeros(task.n_states) if v0 is None else v0.copy()
     for _ in range(max_sweeps):
         q = reward[nxt] + gamma * np.where(term[nxt], 0.0, v[nxt])
         m = q.max(axis=1)
@@ -99,7 +103,7 @@ def soft_value_iteration(task: TabularTask, reward: np.ndarray, gamma: float, to
             break
         v = v_new
     q = reward[nxt] + gamma * np.where(term[nxt], 0.0, v[nxt])
-    return q, q - v[:, None]
+    return q, q - v[:, None], v
 
 
 def soft_feature_expectations(task: TabularTask, log_policy: np.ndarray, gamma: float, horizon: int) -> np.ndarray:
@@ -124,11 +128,12 @@ class SoftValueIterationLearner:
         self.task = task
         self.config = config
         self.n_features = task.n_features
+        self.v: np.ndarray | None = None
 
     def learn(self, omega: np.ndarray) -> PolicyEvaluation:
         c, task = self.config, self.task
         reward = linear_reward(omega, task.features)
-        q, log_policy = soft_value_iteration(task, reward, c.gamma)
+        q, log_policy, self.v = soft_value_iteration(task, reward, c.gamma, self.v)
         path = greedy_rollout_tabular(q, task.next_state, task.terminal, task.start, c.max_steps)
         return PolicyEvaluation(
             mu=soft_feature_expectations(task, log_policy, c.gamma, c.max_steps),

@@ -56,18 +56,28 @@ def adaboost_feature_weights(
     return unnormalised / z
 
 
-def dissimilarity(delta_mu: np.ndarray, feature_range: np.ndarray, per_feature: bool) -> np.ndarray:
-    """Eq. (11): the dissimilarity between the expert's and the agent's feature expectations.
+DISSIMILARITY_SCALES = ("rms", "per_feature", "normalized")
 
-    Literal (``per_feature=False``): one scalar S = sqrt(mean_j (Δμ_j / range_j)²), broadcast
-    to every feature. Per-feature reading: S_j = |Δμ_j| / range_j. Features with zero
-    observed range (never visited by anyone) get S_j = 0 (their Δμ_j is 0 as well).
+
+def dissimilarity(delta_mu: np.ndarray, feature_range: np.ndarray, scale: str = "per_feature") -> np.ndarray:
+    """Eq. (11): the step size S of eq. (12) from the range-normalised differences Δμ_j / range_j.
+
+    ``rms`` (literal): one scalar S = sqrt(mean_j (Δμ_j / range_j)²) for every feature.
+    ``per_feature``: S_j = |Δμ_j| / range_j, each feature's own term of eq. (11).
+    ``normalized`` (our extension): S_j = 1 / range_j, so that S_j Δμ_j is eq. (11)'s
+    normalised difference itself and late-path features move as fast as early ones.
+    Features with zero observed range (never visited by anyone) get S_j = 0.
     """
-    safe = np.where(feature_range > 0.0, feature_range, 1.0)
-    scaled = np.where(feature_range > 0.0, delta_mu / safe, 0.0)
-    if per_feature:
+    visited = feature_range > 0.0
+    safe = np.where(visited, feature_range, 1.0)
+    scaled = np.where(visited, delta_mu / safe, 0.0)
+    if scale == "per_feature":
         return np.abs(scaled)
-    return np.full_like(delta_mu, np.sqrt(np.mean(scaled**2)))
+    if scale == "normalized":
+        return np.where(visited, 1.0 / safe, 0.0)
+    if scale == "rms":
+        return np.full_like(delta_mu, np.sqrt(np.mean(scaled**2)))
+    raise ValueError(f"unknown dissimilarity scale {scale!r}; choose from {', '.join(DISSIMILARITY_SCALES)}")
 
 
 def projection_point(mu_bar: np.ndarray, mu_agent: np.ndarray, mu_expert: np.ndarray) -> np.ndarray:
@@ -170,12 +180,14 @@ class DissimilarityRule(UpdateRule):
     already carries credit to the neighbouring states through the memberships.
     """
 
-    per_feature: bool = True
+    scale: str = "per_feature"
     omega_init: str = "zero"  # "zero" (Algorithm 1) or "random" (§3.2)
     omega_init_scale: float = 0.01
     name = "dissimilarity"
 
     def __post_init__(self):
+        if self.scale not in DISSIMILARITY_SCALES:
+            raise ValueError(f"unknown dissimilarity scale {self.scale!r}; choose from {', '.join(DISSIMILARITY_SCALES)}")
         self.low: np.ndarray | None = None
         self.high: np.ndarray | None = None
         self.last_s: float = 0.0
@@ -193,7 +205,7 @@ class DissimilarityRule(UpdateRule):
             self.low = np.minimum(self.low, mu_agent)
             self.high = np.maximum(self.high, mu_agent)
         delta_mu = feature_expectation_difference(mu_expert, mu_agent)
-        s = dissimilarity(delta_mu, self.high - self.low, self.per_feature)
+        s = dissimilarity(delta_mu, self.high - self.low, self.scale)
         self.last_s = float(np.sqrt(np.mean(s**2)))
         return omega + s * delta_mu, {"dissimilarity": self.last_s}
 
