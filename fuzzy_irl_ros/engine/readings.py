@@ -20,7 +20,7 @@ class Reading:
     dissimilarity_scale: str
     feature_match_atol: float = 1e-6
     omega_init: str = "zero"
-    fuzzy_width: float = 2.0  # triangle half-width in cells for the maze's fuzzy features
+    fuzzy_width: float = 1.1  # triangle half-width in cells for the maze's fuzzy features (docs/method.md)
     maxent_learning_rate: float = 1.0
 
     def rule_options(self, method: str) -> dict:
@@ -46,7 +46,7 @@ READINGS = {
     # Our extension, reported beside the reproduction: eq. (11)'s normalised difference as the
     # step and a narrow fuzzy neighbour credit (docs/method.md, "Beyond the reproduction").
     "extended": Reading(
-        "extended", warm_start=True, ensemble_literal_squared=False, dissimilarity_scale="normalized", fuzzy_width=1.1
+        "extended", warm_start=True, ensemble_literal_squared=False, dissimilarity_scale="normalized"
     ),
 }
 
