@@ -21,6 +21,12 @@ ACTION = "/soccer/action"  # std_msgs/UInt8: discrete action 0..3 (lockstep: one
 EPISODE = "/soccer/episode"  # std_msgs/UInt32: id of the episode that starts now (published on reset)
 MARKERS = "/soccer/markers"  # visualization_msgs/MarkerArray
 RESET_SERVICE = "/soccer/reset"  # fuzzy_irl_ros_msgs/srv/ResetWorld
+# added by the simulator (see fuzzy_irl_ros/nodes/simulator.py for the lockstep protocol)
+TERMINAL = "/soccer/terminal"  # std_msgs/Bool: one per pose pair, after it; True once the episode ended (latched until reset)
+EVENT = "/soccer/event"  # std_msgs/String: "goal" | "ball_out" | "ball_lodged" | "robot_out", once per episode end
+EPISODE_START = "/soccer/episode_start"  # std_msgs/Header: stamp = sim time of the episode's first pose pair
+CLOCK = "/clock"  # rosgraph_msgs/Clock: simulated time
+TERMINAL_REASONS = ("goal", "ball_out", "ball_lodged", "robot_out")
 
 # demonstrations replayed from a bag land under this prefix (expert_player parameter topic_prefix)
 DEMO_PREFIX = "/demo"
@@ -86,3 +92,15 @@ def reward_weights_array(msg_cls, dim_cls, weights, dims: tuple[tuple[str, int],
         stride //= max(int(size), 1)
     msg.data = [float(w) for w in weights]
     return msg
+
+
+def time_msg(msg_cls, ns: int):
+    """builtin_interfaces/Time from integer nanoseconds."""
+    t = msg_cls()
+    t.sec, t.nanosec = divmod(int(ns), 1_000_000_000)
+    return t
+
+
+def stamp_ns(stamp) -> int:
+    """Integer nanoseconds of a builtin_interfaces/Time."""
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)

@@ -1,0 +1,150 @@
+"""Run one node: loopback env, ``rclpy.init``, spin, clean shutdown, exit code.
+
+    def main(args=None):
+        return run_node(MyNode, args)
+
+* :func:`~fuzzy_irl_ros.rosenv.ensure_loopback` before ``rclpy.init`` (DDS discovery stays on
+  the loopback interface).
+* SIGINT and SIGTERM: rclpy's own handlers (installed by ``rclpy.init``) shut the context
+  down, ``spin`` raises ``ExternalShutdownException`` and the ``finally`` block runs, so
+  ``node.close()`` (e.g. finishing a bag) happens on either signal. Exit code 0.
+* A node that is done (expert after its episodes, player after the bag) calls
+  ``node.finish(code)``; spinning stops and ``code`` is the process exit code.
+* Startup errors raised as :class:`NodeStartupError` (or an invalid parameter value given
+  with ``-p``) are logged as ONE error line and give exit code 2 (1 for
+  ``NodeStartupError(..., code=1)``), without a traceback.
+* Python ``logging`` records of ``fuzzy_irl_ros.*`` (e.g. bagio recovery warnings) go to
+  the node's ROS logger.
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+
+from ..rosenv import ensure_loopback
+
+__all__ = ["NodeStartupError", "FinishMixin", "run_node", "make_executor"]
+
+
+class NodeStartupError(Exception):
+    """A node cannot start (bad bag, bad config). ``str()`` is one line."""
+
+    def __init__(self, message: str, code: int = 2):
+        super().__init__(" ".join(str(message).split()))
+        self.code = code
+
+
+class _RosLogHandler(logging.Handler):
+    def __init__(self, ros_logger):
+        super().__init__(logging.INFO)
+        self.ros_logger = ros_logger
+
+    def emit(self, record):  # pragma: no cover - trivial
+        try:
+            text = " ".join(record.getMessage().split())
+            if record.levelno >= logging.ERROR:
+                self.ros_logger.error(text)
+            elif record.levelno >= logging.WARNING:
+                self.ros_logger.warning(text)
+            else:
+                self.ros_logger.info(text)
+        except Exception:
+            pass
+
+
+def make_executor(kind: str = "single", context=None):
+    """``single`` (rclpy SingleThreadedExecutor) or ``events`` (rclpy.experimental EventsExecutor)."""
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor(context=context)
+    from rclpy.executors import SingleThreadedExecutor
+
+    return SingleThreadedExecutor(context=context)
+
+
+class FinishMixin:
+    """Mixin for rclpy Nodes: ``finish(code)`` ends spinning with that exit code;
+    ``close()`` is called after spinning (override to release resources)."""
+
+    exit_code = None
+    _done_future = None
+
+    def finish(self, code: int = 0) -> None:
+        if self.exit_code is None:
+            self.exit_code = int(code)
+        if self._done_future is not None and not self._done_future.done():
+            self._done_future.set_result(self.exit_code)
+
+    def close(self) -> None:
+        pass
+
+
+def _param_error_text(exc) -> str:
+    return " ".join(str(exc).split())
+
+
+def run_node(node_factory, args=None, *, executor: str = "single") -> int:
+    """Create the node with ``node_factory()`` after ``rclpy.init(args=args)``, spin it until
+    shutdown or ``node.finish()``, and return the exit code (0 on SIGINT/SIGTERM)."""
+    ensure_loopback()
+    import rclpy
+    from rclpy.exceptions import InvalidParameterValueException, ParameterException
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.task import Future
+
+    rclpy.init(args=sys.argv if args is None else args)
+    node = None
+    handler = None
+    pkg_log = logging.getLogger("fuzzy_irl_ros")
+    code = 0
+    try:
+        try:
+            node = node_factory()
+        except NodeStartupError as exc:
+            rclpy.logging.get_logger(getattr(node_factory, "NODE_NAME", "fuzzy_irl_ros")).error(str(exc))
+            return exc.code
+        except (InvalidParameterValueException, ParameterException) as exc:
+            rclpy.logging.get_logger(getattr(node_factory, "NODE_NAME", "fuzzy_irl_ros")).error(
+                f"invalid parameter: {_param_error_text(exc)}")
+            return 2
+        handler = _RosLogHandler(node.get_logger())
+        pkg_log.addHandler(handler)
+        pkg_log.propagate = False
+        if node.exit_code is not None:  # finished during construction
+            return node.exit_code
+        kind = node.get_parameter("executor").value if node.has_parameter("executor") else executor
+        ex = make_executor(kind)
+        ex.add_node(node)
+        done = Future()
+        node._done_future = done
+        if node.exit_code is not None:
+            done.set_result(node.exit_code)
+        try:
+            ex.spin_until_future_complete(done)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        finally:
+            try:
+                ex.shutdown(timeout_sec=1.0)
+            except Exception:
+                pass
+        code = node.exit_code or 0
+    except (KeyboardInterrupt, ExternalShutdownException):
+        code = (node.exit_code or 0) if node is not None else 0
+    finally:
+        if node is not None:
+            try:
+                node.close()
+            except Exception as exc:  # one line, no traceback
+                node.get_logger().error(f"error while closing: {' '.join(str(exc).split())}")
+                code = code or 1
+            if handler is not None:
+                pkg_log.removeHandler(handler)
+            try:
+                node.destroy_node()
+            except Exception:
+                pass
+        rclpy.try_shutdown()
+    return code
