@@ -17,6 +17,11 @@ from pathlib import Path
 from typing import Any, Iterable, Iterator, NamedTuple
 
 import yaml
+from mcap.data_stream import ReadDataStream
+from mcap.opcode import Opcode
+from mcap.reader import make_reader
+from mcap.records import Channel, Chunk, DataEnd, Footer, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader, breakup_chunk
 
 from .errors import (
     BagDeserializeError,
@@ -35,10 +40,7 @@ __all__ = ["BagReader", "BagMessage", "DecodedMessage"]
 log = logging.getLogger(__name__)
 
 _MAGIC = b"\x89MCAP0\r\n"
-_OP_HEADER, _OP_FOOTER, _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06
-_OP_METADATA, _OP_DATA_END = 0x0C, 0x0F
 _REC_HDR = struct.Struct("<BQ")
-_MSG_HDR = struct.Struct("<HIQQ")
 
 
 class BagMessage(NamedTuple):
@@ -97,89 +99,34 @@ def _exc_text(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
 
-def _decode_str(buf: bytes, pos: int) -> tuple[str, int]:
-    (n,) = struct.unpack_from("<I", buf, pos)
-    pos += 4
-    if pos + n > len(buf):
-        raise ValueError("string runs past record end")
-    return buf[pos:pos + n].decode("utf-8"), pos + n
+def _read_chunk(f, offset: int, size: int) -> Chunk:
+    """The Chunk record at file ``offset`` (parsed by the mcap library)."""
+    f.seek(offset)
+    hdr = f.read(9)
+    if len(hdr) < 9:
+        raise ValueError(f"chunk at offset {offset} cut off")
+    op, length = _REC_HDR.unpack(hdr)
+    if op != Opcode.CHUNK:
+        raise ValueError(f"no chunk record at offset {offset}")
+    if offset + 9 + length > size:
+        raise ValueError(f"chunk at offset {offset} cut off")
+    return Chunk.read(ReadDataStream(f))
 
 
-def _decode_map(buf: bytes, pos: int) -> tuple[dict, int]:
-    (n,) = struct.unpack_from("<I", buf, pos)
-    pos += 4
-    end = pos + n
-    if end > len(buf):
-        raise ValueError("map runs past record end")
-    out = {}
-    while pos < end:
-        k, pos = _decode_str(buf, pos)
-        v, pos = _decode_str(buf, pos)
-        out[k] = v
-    return out, end
+def _chunk_records(chunk: Chunk, validate: bool) -> list:
+    """The Schema/Channel/Message records of a chunk (mcap library); raises on a bad chunk."""
+    return breakup_chunk(chunk, validate_crc=validate)
 
 
-def _parse_schema(body: bytes) -> tuple[int, str, str, bytes]:
-    (sid,) = struct.unpack_from("<H", body, 0)
-    name, pos = _decode_str(body, 2)
-    enc, pos = _decode_str(body, pos)
-    (n,) = struct.unpack_from("<I", body, pos)
-    return sid, name, enc, body[pos + 4:pos + 4 + n]
-
-
-def _parse_channel(body: bytes) -> tuple[int, int, str, str, dict]:
-    cid, sid = struct.unpack_from("<HH", body, 0)
-    topic, pos = _decode_str(body, 4)
-    enc, pos = _decode_str(body, pos)
-    meta, pos = _decode_map(body, pos)
-    return cid, sid, topic, enc, meta
-
-
-def _parse_metadata(body: bytes) -> tuple[str, dict]:
-    name, pos = _decode_str(body, 0)
-    meta, _ = _decode_map(body, pos)
-    return name, meta
-
-
-def _chunk_records(body: bytes, validate: bool = True) -> Iterator[tuple[int, memoryview | bytes]]:
-    """Decompress a Chunk record body and yield (opcode, record body) of its records."""
-    start, end, usize, crc = struct.unpack_from("<QQQI", body, 0)
-    comp, pos = _decode_str(body, 28)
-    (clen,) = struct.unpack_from("<Q", body, pos)
-    pos += 8
-    if pos + clen > len(body):
-        raise ValueError("chunk data runs past record end")
-    cdata = body[pos:pos + clen]
-    if comp == "":
-        data = cdata
-    elif comp == "zstd":
-        import zstandard
-
-        data = zstandard.ZstdDecompressor().decompress(cdata, max_output_size=usize)
-    elif comp == "lz4":
-        import lz4.frame
-
-        data = lz4.frame.decompress(cdata)
-    else:
-        raise ValueError(f"unsupported chunk compression {comp!r}")
-    if len(data) != usize:
-        raise ValueError(f"chunk uncompressed size {len(data)} != {usize}")
-    if validate and crc != 0:
-        import zlib
-
-        if zlib.crc32(data) != crc:
-            raise ValueError("chunk CRC mismatch")
-    n = len(data)
-    p = 0
-    while p < n:
-        if p + 9 > n:
-            raise ValueError("truncated record inside chunk")
-        op, length = _REC_HDR.unpack_from(data, p)
-        p += 9
-        if p + length > n:
-            raise ValueError("record runs past chunk end")
-        yield op, data[p:p + length]
-        p += length
+def _rosbag2_from(metadata: Metadata) -> "dict | None":
+    try:
+        if metadata.name == "rosbag2" and "serialized_metadata" in metadata.metadata:
+            data = yaml.safe_load(metadata.metadata["serialized_metadata"])
+            if isinstance(data, dict):
+                return data.get("rosbag2_bagfile_information", data)
+    except Exception:  # metadata is informative only
+        pass
+    return None
 
 
 def _load_yaml(path: Path) -> dict:
@@ -254,14 +201,15 @@ class BagReader:
         try:
             mf.size = path.stat().st_size
             with open(path, "rb") as f:
-                self._scan_header(mf, f)
-                state = self._read_summary(mf, f)
+                reader = self._scan_header(mf, f)
+                state = self._read_summary(mf, f, reader)
                 if state is not True:
-                    # None: no valid footer (writer killed) -> recovery
+                    # None: no valid footer/summary (writer killed) -> recovery
                     # False: valid footer but summary lacks statistics/chunk indexes
                     mf.recovered = state is None
                     mf.channels.clear()
                     mf.chunks.clear()
+                    mf.rosbag2_metadata = None
                     self._scan(mf, f)
         except BagError:
             raise
@@ -271,191 +219,137 @@ class BagReader:
             raise _fmt(path, f"corrupt MCAP file ({_exc_text(exc)})") from None
         return mf
 
-    def _scan_header(self, mf: _McapFile, f) -> None:
+    def _scan_header(self, mf: _McapFile, f):
         if mf.size == 0:
             raise BagEmptyError(mf.path, "empty file (0 bytes)")
-        magic = f.read(8)
-        if magic != _MAGIC:
-            raise _fmt(mf.path, "not an MCAP file (bad magic)")
-        hdr = f.read(9)
-        if len(hdr) < 9:
+        try:
+            reader = make_reader(f, validate_crcs=self.validate_crcs)
+        except Exception:  # InvalidMagic, or fewer than 8 bytes
+            raise _fmt(mf.path, "not an MCAP file (bad magic)") from None
+        if mf.size < 8 + 9:
             raise _fmt(mf.path, "truncated MCAP file: no header record")
-        op, length = _REC_HDR.unpack(hdr)
-        if op != _OP_HEADER or 17 + length > mf.size:
+        f.seek(8)
+        op, length = _REC_HDR.unpack(f.read(9))
+        if op != Opcode.HEADER or 17 + length > mf.size:
             raise _fmt(mf.path, "corrupt MCAP file: first record is not a header")
-        body = f.read(length)
-        mf.profile, pos = _decode_str(body, 0)
-        mf.library, _ = _decode_str(body, pos)
+        header = reader.get_header()
+        mf.profile, mf.library = header.profile, header.library
         if mf.profile != "ros2":
             raise BagProfileError(mf.path, f"MCAP profile is {mf.profile!r}, not 'ros2'")
+        return reader
 
-    def _read_summary(self, mf: _McapFile, f) -> "bool | None":
-        """Use the footer+summary of a complete file. None: no valid footer/summary
-        (truncated); False: usable footer but not enough summary; True: done."""
+    def _read_summary(self, mf: _McapFile, f, reader) -> "bool | None":
+        """Use the footer+summary of a complete file (mcap seeking reader). None: no valid
+        footer/summary (truncated); False: usable footer but not enough summary; True: done."""
         if mf.size < 8 + 17 + 9 + 20 + 8:
             return None
-        f.seek(mf.size - 8 - 29)
-        tail = f.read(29 + 8)
-        if tail[-8:] != _MAGIC or tail[0] != _OP_FOOTER:
-            return None
-        (flen,) = struct.unpack_from("<Q", tail, 1)
-        summary_start, _offsets, _crc = struct.unpack_from("<QQI", tail, 9)
-        if flen != 20 or summary_start >= mf.size - 37:
-            return None
-        if summary_start == 0:
+        f.seek(mf.size - 8)
+        if f.read(8) != _MAGIC:
+            return None  # no closing magic: cut short
+        try:
+            summary = reader.get_summary()
+        except Exception:
+            return None  # no footer, or a summary that does not parse
+        if summary is None:
             return False
-        f.seek(summary_start)
-        summary = f.read(mf.size - 8 - 29 - summary_start)
-        schemas: dict[int, tuple[str, str]] = {}
-        channels: dict[int, tuple] = {}
-        counts: "dict[int, int] | None" = None
-        chunks: list[_ChunkRef] = []
-        meta_offsets: list[int] = []
-        p, n = 0, len(summary)
-        while p < n:
-            op, length = _REC_HDR.unpack_from(summary, p)
-            p += 9
-            if p + length > n:
-                return None
-            body = summary[p:p + length]
-            p += length
-            if op == _OP_SCHEMA:
-                sid, name, enc, _data = _parse_schema(body)
-                schemas[sid] = (name, enc)
-            elif op == _OP_CHANNEL:
-                cid, sid, topic, enc, meta = _parse_channel(body)
-                channels[cid] = (sid, topic, enc, meta)
-            elif op == 0x0B:  # statistics
-                (msg_count, _sc, _cc, _ac, _mc, _chunks, _st, _et) = struct.unpack_from("<QHIIIIQQ", body, 0)
-                cmap, _ = self._decode_counts(body, 42)
-                counts = cmap
-            elif op == 0x08:  # chunk index
-                start, end, off, _clen = struct.unpack_from("<QQQQ", body, 0)
-                (ilen,) = struct.unpack_from("<I", body, 32)
-                ids = []
-                q = 36
-                while q < 36 + ilen:
-                    (cid,) = struct.unpack_from("<H", body, q)
-                    ids.append(cid)
-                    q += 10
-                chunks.append(_ChunkRef(off, start, end, frozenset(ids) if ids else None))
-            elif op == 0x0D:  # metadata index
-                off, _mlen = struct.unpack_from("<QQ", body, 0)
-                name, _ = _decode_str(body, 16)
-                if name == "rosbag2":
-                    meta_offsets.append(off)
-        if counts is None or not chunks and sum(counts.values()) > 0:
+        stats = summary.statistics
+        if stats is None or not summary.chunk_indexes and stats.message_count > 0:
             return False
-        for cid, (sid, topic, _enc, meta) in channels.items():
-            tname = schemas.get(sid, ("", ""))[0]
-            mf.channels[cid] = _ChannelInfo(cid, topic, tname, meta, counts.get(cid, 0))
-        mf.chunks = chunks
-        for off in meta_offsets:
-            self._read_rosbag2_metadata(mf, f, off)
+        counts = stats.channel_message_counts
+        for cid, ch in summary.channels.items():
+            sch = summary.schemas.get(ch.schema_id)
+            tname = sch.name if sch is not None else ""
+            mf.channels[cid] = _ChannelInfo(cid, ch.topic, tname, dict(ch.metadata), counts.get(cid, 0))
+        for ci in summary.chunk_indexes:
+            ids = frozenset(ci.message_index_offsets)
+            mf.chunks.append(_ChunkRef(ci.chunk_start_offset, ci.message_start_time,
+                                       ci.message_end_time, ids if ids else None))
+        if any(mi.name == "rosbag2" for mi in summary.metadata_indexes):
+            try:
+                for md in reader.iter_metadata():
+                    got = _rosbag2_from(md)
+                    if got is not None:
+                        mf.rosbag2_metadata = got
+            except Exception:  # metadata is informative only
+                pass
         return True
 
-    @staticmethod
-    def _decode_counts(body: bytes, pos: int) -> tuple[dict, int]:
-        (n,) = struct.unpack_from("<I", body, pos)
-        pos += 4
-        out = {}
-        end = pos + n
-        while pos < end:
-            cid, cnt = struct.unpack_from("<HQ", body, pos)
-            out[cid] = cnt
-            pos += 10
-        return out, end
-
-    def _read_rosbag2_metadata(self, mf: _McapFile, f, off: int) -> None:
-        f.seek(off)
-        hdr = f.read(9)
-        if len(hdr) < 9:
-            return
-        op, length = _REC_HDR.unpack(hdr)
-        if op != _OP_METADATA or off + 9 + length > mf.size:
-            return
-        self._take_rosbag2_metadata(mf, f.read(length))
-
-    @staticmethod
-    def _take_rosbag2_metadata(mf: _McapFile, body: bytes) -> None:
-        try:
-            name, meta = _parse_metadata(body)
-            if name == "rosbag2" and "serialized_metadata" in meta:
-                data = yaml.safe_load(meta["serialized_metadata"])
-                if isinstance(data, dict):
-                    mf.rosbag2_metadata = data.get("rosbag2_bagfile_information", data)
-        except Exception:  # metadata is informative only
-            pass
-
     def _scan(self, mf: _McapFile, f) -> None:
-        """Walk the data section; keep every complete, valid chunk."""
+        """Walk the data section with the mcap StreamReader; keep every complete, valid chunk."""
         schemas: dict[int, str] = {}
-        pending: dict[int, tuple] = {}  # channels whose schema comes later (unusual)
-        pos = 8
-        f.seek(pos)
+        pending: dict[int, int] = {}  # channels whose schema comes later (unusual)
+        validate = self.validate_crcs
 
-        def add_channel(body):
-            cid, sid, topic, _enc, meta = _parse_channel(body)
-            if cid not in mf.channels:
-                mf.channels[cid] = _ChannelInfo(cid, topic, schemas.get(sid, ""), meta)
-                if sid not in schemas:
-                    pending[cid] = sid
+        def add_schema(rec: Schema) -> None:
+            schemas[rec.id] = rec.name
 
+        def add_channel(rec: Channel) -> None:
+            if rec.id not in mf.channels:
+                mf.channels[rec.id] = _ChannelInfo(rec.id, rec.topic, schemas.get(rec.schema_id, ""),
+                                                   dict(rec.metadata))
+                if rec.schema_id not in schemas:
+                    pending[rec.id] = rec.schema_id
+
+        f.seek(0)
+        records = StreamReader(f, emit_chunks=True, validate_crcs=False).records
+        next(records)  # magic + header (checked by _scan_header)
+        fd = f.fileno()
         while True:
-            hdr = f.read(9)
+            pos = f.tell()  # end of the last record read: start of the next one
+            hdr = os.pread(fd, 9, pos)
             if len(hdr) < 9:
                 break  # truncated (or exactly at EOF)
             op, length = _REC_HDR.unpack(hdr)
             if pos + 9 + length > mf.size:
                 break  # record cut off by the crash
-            if op in (_OP_DATA_END, _OP_FOOTER):
+            if op in (Opcode.DATA_END, Opcode.FOOTER):
                 break
-            if op in (_OP_SCHEMA, _OP_CHANNEL, _OP_CHUNK, _OP_MESSAGE, _OP_METADATA):
-                body = f.read(length)
-            else:
-                f.seek(length, os.SEEK_CUR)
-                body = None
-            rec_off = pos
-            pos += 9 + length
-            if op == _OP_SCHEMA:
-                sid, name, _enc, _data = _parse_schema(body)
-                schemas[sid] = name
-            elif op == _OP_CHANNEL:
-                add_channel(body)
-            elif op == _OP_METADATA:
-                self._take_rosbag2_metadata(mf, body)
-            elif op == _OP_MESSAGE:
-                cid, _seq, lt, pt = _MSG_HDR.unpack_from(body, 0)
-                mf.chunks.append(_ChunkRef(rec_off, lt, lt, frozenset((cid,)), (cid, lt, pt, bytes(body[22:]))))
+            try:
+                rec = next(records)
+            except StopIteration:
+                break
+            if isinstance(rec, Schema):
+                add_schema(rec)
+            elif isinstance(rec, Channel):
+                add_channel(rec)
+            elif isinstance(rec, Metadata):
+                got = _rosbag2_from(rec)
+                if got is not None:
+                    mf.rosbag2_metadata = got
+            elif isinstance(rec, Message):
+                cid, lt = rec.channel_id, rec.log_time
+                mf.chunks.append(_ChunkRef(pos, lt, lt, frozenset((cid,)),
+                                           (cid, lt, rec.publish_time, bytes(rec.data))))
                 if cid in mf.channels:
                     mf.channels[cid].count += 1
-            elif op == _OP_CHUNK:
+            elif isinstance(rec, Chunk):
                 try:
-                    recs = list(_chunk_records(body, self.validate_crcs))
+                    recs = _chunk_records(rec, validate)
                 except Exception as exc:
                     mf.corrupt_chunks += 1
-                    log.warning("%s: skipping corrupt chunk at offset %d (%s)", mf.path, rec_off, _exc_text(exc))
+                    log.warning("%s: skipping corrupt chunk at offset %d (%s)", mf.path, pos, _exc_text(exc))
                     continue
                 ids = set()
                 start = end = None
                 counts: dict[int, int] = {}
-                for rop, rbody in recs:
-                    if rop == _OP_SCHEMA:
-                        sid, name, _enc, _data = _parse_schema(rbody)
-                        schemas[sid] = name
-                    elif rop == _OP_CHANNEL:
-                        add_channel(rbody)
-                    elif rop == _OP_MESSAGE:
-                        cid, _seq, lt, _pt = _MSG_HDR.unpack_from(rbody, 0)
+                for r in recs:
+                    if isinstance(r, Schema):
+                        add_schema(r)
+                    elif isinstance(r, Channel):
+                        add_channel(r)
+                    elif isinstance(r, Message):
+                        cid, lt = r.channel_id, r.log_time
                         ids.add(cid)
                         counts[cid] = counts.get(cid, 0) + 1
                         start = lt if start is None or lt < start else start
                         end = lt if end is None or lt > end else end
                 if ids:
-                    mf.chunks.append(_ChunkRef(rec_off, start, end, frozenset(ids)))
+                    mf.chunks.append(_ChunkRef(pos, start, end, frozenset(ids)))
                     for cid, c in counts.items():
                         if cid in mf.channels:
                             mf.channels[cid].count += c
+            elif isinstance(rec, (DataEnd, Footer)):
+                break
         for cid, sid in pending.items():
             if sid in schemas and not mf.channels[cid].type_name:
                 mf.channels[cid].type_name = schemas[sid]
@@ -575,6 +469,7 @@ class BagReader:
         recovered = mf.recovered
         validate = self.validate_crcs
         path = mf.path
+        size = mf.size
         try:
             f = open(path, "rb")
         except OSError as exc:
@@ -584,22 +479,13 @@ class BagReader:
             if ref.loose is not None:
                 cid, lt, pt, data = ref.loose
                 return [(lt, pt, cid, data)] if cid in chan else []
-            f.seek(ref.offset)
-            hdr = f.read(9)
-            if len(hdr) < 9:
-                raise ValueError(f"chunk at offset {ref.offset} cut off")
-            op, length = _REC_HDR.unpack(hdr)
-            if op != _OP_CHUNK:
-                raise ValueError(f"no chunk record at offset {ref.offset}")
-            body = f.read(length)
-            if len(body) != length:
-                raise ValueError(f"chunk at offset {ref.offset} cut off")
+            chunk = _read_chunk(f, ref.offset, size)
             out = []
-            for rop, rbody in _chunk_records(body, validate):
-                if rop == _OP_MESSAGE:
-                    cid, _seq, lt, pt = _MSG_HDR.unpack_from(rbody, 0)
+            for rec in _chunk_records(chunk, validate):
+                if type(rec) is Message:
+                    cid = rec.channel_id
                     if cid in chan:
-                        out.append((lt, pt, cid, bytes(rbody[22:])))
+                        out.append((rec.log_time, rec.publish_time, cid, rec.data))
                     elif cid not in mf.channels and not recovered:
                         raise ValueError(f"message on unknown channel {cid}")
             return out

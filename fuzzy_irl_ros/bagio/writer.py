@@ -6,17 +6,29 @@ is chunked with message indexes, has header profile ``ros2``, channels carry
 ``offered_qos_profiles`` and ``topic_type_hash``, and a ``rosbag2`` metadata
 record holds the serialized bag metadata, so the bare .mcap reads too.
 
-Chunks are closed and flushed to the OS when they reach ``chunk_size`` bytes
-or after ``flush_interval_s`` seconds, so a writer killed without ``close()``
-loses at most the open chunk; :class:`~fuzzy_irl_ros.bagio.reader.BagReader`
-recovers the rest.
+The MCAP encoding is done by the ``mcap`` library (``mcap.writer.Writer``:
+profile ``ros2``, chunked, zstd/lz4/none, message indexes, statistics, summary
+with repeated schemas/channels, summary offsets, CRCs). The library closes a
+chunk when its uncompressed size exceeds ``chunk_size``; this writer then
+flushes it to the OS at once. ``flush_interval_s`` closes the open chunk on
+the next write after that many seconds (the library's public ``flush()``).
+Crash-loss bound: a writer killed without ``close()`` loses the open chunk,
+i.e. at most ``chunk_size`` bytes of (uncompressed) messages, or the messages
+of the last ``flush_interval_s`` seconds, whichever is less.
+:class:`~fuzzy_irl_ros.bagio.reader.BagReader` recovers every complete chunk.
+
+The library writes Schema/Channel records inside the chunk that holds the
+channel's first messages (and again in the summary), so every complete chunk
+of a cut file is preceded by (or contains) the definitions of its channels.
+A topic that was added but whose first chunk never got written is absent
+from a recovered file (it had no surviving messages either).
 """
 
 from __future__ import annotations
 
 import atexit
+import operator
 import os
-import struct
 import threading
 import time
 import weakref
@@ -25,7 +37,9 @@ from typing import Any, Mapping
 
 import yaml
 
-from ._mcap import McapStreamWriter
+from mcap.exceptions import UnsupportedCompressionError
+from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, IndexType, Writer
+
 from .errors import BagError, BagTypeNotFoundError, BagWriteError
 from .schema import normalize_type_name, schema_text, type_hash
 
@@ -41,6 +55,9 @@ _POLICIES = {
     "liveliness": ("system_default", "automatic", "manual_by_topic", "unknown", "best_available"),
 }
 _DURATIONS = ("deadline", "lifespan", "liveliness_lease_duration")
+_U64_MAX = (1 << 64) - 1
+_COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "": CompressionType.NONE}
+LIBRARY = f"fuzzy_irl_ros.bagio; {LIBRARY_IDENTIFIER}"
 _QOS_KEYS = (
     "history", "depth", "reliability", "durability", "deadline", "lifespan",
     "liveliness", "liveliness_lease_duration", "avoid_ros_namespace_conventions",
@@ -186,12 +203,25 @@ class BagWriter:
 
         self._lock = threading.Lock()
         try:
-            self._writer = McapStreamWriter(
-                self._file, profile="ros2", library="fuzzy_irl_ros.bagio", compression=self.compression
+            self._writer = Writer(
+                self._file,
+                chunk_size=self.chunk_size,
+                compression=_COMPRESSION[self.compression],
+                index_types=IndexType.ALL,
+                repeat_channels=True,
+                repeat_schemas=True,
+                use_chunking=True,
+                use_statistics=True,
+                use_summary_offsets=True,
+                enable_crcs=True,
             )
-        except ImportError as exc:
+            self._writer.start(profile="ros2", library=LIBRARY)
+        except (ImportError, UnsupportedCompressionError) as exc:
             self._file.close()
             raise BagWriteError(self.path, f"compression {comp} unavailable: {exc}") from None
+        self._pos = self._file.tell()  # bytes handed to the file; grows when a chunk is written
+        self._start_time: "int | None" = None
+        self._end_time: "int | None" = None
         self._schemas: dict[str, int] = {}
         self._topics: dict[str, _Topic] = {}
         self._last_flush = time.monotonic()
@@ -238,9 +268,9 @@ class BagWriter:
                     canonical, f"topic {topic}: {exc.reason}", path=self.mcap_path
                 ) from None
             if schema_id is None:
-                schema_id = self._writer.add_schema(canonical, "ros2msg", text.encode("utf-8"))
+                schema_id = self._writer.register_schema(canonical, "ros2msg", text.encode("utf-8"))
                 self._schemas[canonical] = schema_id
-            channel_id = self._writer.add_channel(
+            channel_id = self._writer.register_channel(
                 topic,
                 "cdr",
                 schema_id,
@@ -266,24 +296,43 @@ class BagWriter:
                 if self._closed:
                     raise BagWriteError(self.mcap_path, "write to a closed bag")
                 raise BagWriteError(self.mcap_path, f"topic {topic} was not added (call add_topic first)")
-            if type(cdr_bytes) is not bytes:
+            if type(cdr_bytes) is not bytes and type(cdr_bytes) is not bytearray:
                 cdr_bytes = bytes(cdr_bytes)
-            try:
-                self._writer.add_message(
-                    t.channel_id, log_time_ns,
-                    log_time_ns if publish_time_ns is None else publish_time_ns, cdr_bytes,
-                )
-            except struct.error:
-                raise BagWriteError(
-                    self.mcap_path,
-                    f"topic {topic}: times must be integers in [0, 2**64) ns, got "
-                    f"log={log_time_ns!r} publish={publish_time_ns!r}",
-                ) from None
+            lt = log_time_ns
+            pt = log_time_ns if publish_time_ns is None else publish_time_ns
+            if not (type(lt) is int and type(pt) is int and 0 <= lt <= _U64_MAX and 0 <= pt <= _U64_MAX):
+                lt, pt = self._check_times(topic, log_time_ns, publish_time_ns)
+            w = self._writer
+            w.add_message(t.channel_id, lt, cdr_bytes, pt)
             t.count += 1
-            if self._writer.chunk_bytes >= self.chunk_size:
-                self._flush_locked()
+            if self._start_time is None:
+                self._start_time = self._end_time = lt
+            elif lt < self._start_time:
+                self._start_time = lt
+            elif lt > self._end_time:
+                self._end_time = lt
+            f = self._file
+            if f.tell() != self._pos:
+                # the library closed a full chunk: hand it to the OS now
+                f.flush()
+                self._pos = f.tell()
+                self._last_flush = time.monotonic()
             elif self._flush_interval is not None and time.monotonic() - self._last_flush >= self._flush_interval:
                 self._flush_locked()
+
+    def _check_times(self, topic, log_time_ns, publish_time_ns) -> tuple[int, int]:
+        try:
+            lt = operator.index(log_time_ns)
+            pt = lt if publish_time_ns is None else operator.index(publish_time_ns)
+            if 0 <= lt <= _U64_MAX and 0 <= pt <= _U64_MAX:
+                return lt, pt
+        except TypeError:
+            pass
+        raise BagWriteError(
+            self.mcap_path,
+            f"topic {topic}: times must be integers in [0, 2**64) ns, got "
+            f"log={log_time_ns!r} publish={publish_time_ns!r}",
+        )
 
     def write_message(self, topic: str, msg, log_time_ns: int, publish_time_ns: "int | None" = None) -> None:
         """Serialize ``msg`` with rclpy and write it. Adds the topic (default QoS)
@@ -307,8 +356,8 @@ class BagWriter:
                 self._flush_locked()
 
     def _flush_locked(self) -> None:
-        self._writer.close_chunk()
-        self._file.flush()
+        self._writer.flush()  # closes the open chunk (if any) and flushes the file
+        self._pos = self._file.tell()
         self._last_flush = time.monotonic()
 
     # ---------------------------------------------------------------- closing
@@ -326,9 +375,8 @@ class BagWriter:
 
     def bag_metadata(self) -> dict:
         """The ``rosbag2_bagfile_information`` content (fresh dicts, no shared objects)."""
-        w = self._writer
-        start = w.start_time or 0
-        duration = 0 if w.start_time is None else w.end_time - w.start_time
+        start = self._start_time or 0
+        duration = 0 if self._start_time is None else self._end_time - self._start_time
         count = self.message_count
         rel = self.mcap_path.name
         return {
@@ -376,7 +424,7 @@ class BagWriter:
             self._closed = True
             atexit.unregister(self._atexit)
             try:
-                self._writer.close_chunk()  # times in bag_metadata() cover every message
+                self._writer.flush()  # close the open chunk: the metadata record follows all chunks
                 info = self.bag_metadata()
                 self._writer.add_metadata("rosbag2", {"serialized_metadata": _dump_yaml(info)})
                 self._writer.finish()
