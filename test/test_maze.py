@@ -183,14 +183,19 @@ def test_transition_table_walls_keep_the_robot_in_place():
 
 
 def test_env_passes_gymnasium_env_checker():
+    import gymnasium
     from gymnasium.utils.env_checker import check_env
 
-    env = MazeEnv(render_mode="rgb_array")
+    env = gymnasium.make("fuzzy_irl_ros:Maze-v0", render_mode="rgb_array")  # registered on import
+    assert isinstance(env.unwrapped, MazeEnv)
     with warnings.catch_warnings():
-        warnings.simplefilter("error")  # any checker warning is a failure …
-        # … except this one: it is about the env not being registered with gymnasium.make
-        warnings.filterwarnings("ignore", message=".*not having a spec")
-        check_env(env, skip_render_check=False)
+        warnings.simplefilter("error")  # any checker warning is a failure
+        check_env(env.unwrapped, skip_render_check=False)
+    direct = MazeEnv(render_mode="rgb_array")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        warnings.filterwarnings("ignore", message=".*not having a spec")  # only because not made via make()
+        check_env(direct, skip_render_check=False)
 
 
 def test_env_step_bumps_and_reaches_goal(tmp_path):

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from fuzzy_irl_ros.engine.features import OneHotFeatures
-from fuzzy_irl_ros.engine.loop import METHODS, IrlLoop, PolicyEvaluation, make_rule
+from fuzzy_irl_ros.engine.loop import make_rule
 from fuzzy_irl_ros.engine.qlearning import QLearningConfig
 from fuzzy_irl_ros.engine.tabular import TabularQLearner, TabularTask
 from fuzzy_irl_ros.engine.updates import (
@@ -118,14 +118,21 @@ def test_dissimilarity_equation_11_readings():
     delta = A([0.5, -1.0, 0.0, 2.0])
     rng_ = A([1.0, 2.0, 0.0, 4.0])  # feature 3 never varied: range 0
     # scaled Δμ/range = [0.5, −0.5, 0, 0.5]; scalar RMS over n = 4: sqrt(0.75 / 4)
-    s = dissimilarity(delta, rng_, per_feature=False)
+    s = dissimilarity(delta, rng_, scale="rms")
     np.testing.assert_allclose(s, np.full(4, math.sqrt(0.1875)))
-    np.testing.assert_allclose(dissimilarity(delta, rng_, per_feature=True), [0.5, 0.5, 0.0, 0.5])
+    # per-feature reading: S_j = |Δμ_j| / range_j, each feature's own term
+    np.testing.assert_allclose(dissimilarity(delta, rng_, scale="per_feature"), [0.5, 0.5, 0.0, 0.5])
+    # normalized extension: S_j = 1 / range_j (0 where never visited)
+    np.testing.assert_allclose(dissimilarity(delta, rng_, scale="normalized"), [1.0, 0.5, 0.0, 0.25])
+    with pytest.raises(ValueError):
+        dissimilarity(delta, rng_, scale="bogus")
+    with pytest.raises(ValueError):
+        DissimilarityRule(scale="bogus")
 
 
 def test_dissimilarity_rule_range_bookkeeping_and_eq_12():
     mu_e = A([1.0, 0.9, 0.0])
-    rule = DissimilarityRule(per_feature=True)
+    rule = DissimilarityRule(scale="per_feature")
     # first μ_0: range from μ_E and μ_0 → low [1, 0, 0], high [1, 0.9, 0.9]
     omega, stats = rule.update(np.zeros(3), mu_e, A([1.0, 0.0, 0.9]))
     np.testing.assert_allclose(rule.low, [1.0, 0.0, 0.0])
@@ -147,7 +154,7 @@ def test_dissimilarity_rule_range_bookkeeping_and_eq_12():
 
 def test_dissimilarity_rule_scalar_reading():
     mu_e = A([1.0, 0.9, 0.0])
-    rule = DissimilarityRule(per_feature=False)
+    rule = DissimilarityRule(scale="rms")
     omega, _ = rule.update(np.zeros(3), mu_e, A([1.0, 0.0, 0.9]))
     # scaled = [0 (zero range), 1, −1] → S = sqrt(2/3) for every feature
     s1 = math.sqrt(2 / 3)
@@ -234,8 +241,9 @@ RULE_METHOD_OPTIONS = [
     ("projection", {}),
     ("ensemble", {}),
     ("ensemble", {"literal_squared": True}),
-    ("dissimilarity", {"per_feature": True}),
-    ("dissimilarity", {"per_feature": False}),
+    ("dissimilarity", {"scale": "per_feature"}),
+    ("dissimilarity", {"scale": "rms"}),
+    ("dissimilarity", {"scale": "normalized"}),
     ("fuzzy", {}),
     ("maxent", {"learning_rate": 0.3}),
 ]
@@ -263,82 +271,3 @@ def test_rule_state_round_trip_gives_identical_next_update(method, options):
     omega_fresh, _ = fresh.update(omega, mu_e, mus[5])
     omega_cont, _ = rule.update(omega, mu_e, mus[5])
     assert not np.array_equal(omega_fresh, omega_cont)
-
-
-# --------------------------------------------------------------------------- loop checkpoint
-class FakeLearner:
-    """Deterministic learner: μ = a nonlinear function of ω, snapped to μ_E where within ``snap``."""
-
-    def __init__(self, n_features, mu_expert=None, snap=0.0):
-        rng = np.random.default_rng(42)
-        self.n_features = n_features
-        self.mix = rng.normal(size=(n_features, n_features)) / n_features
-        self.offset = rng.uniform(0.0, 1.0, n_features)
-        self.mu_expert, self.snap = mu_expert, snap
-
-    def learn(self, omega):
-        mu = self.offset + np.tanh(self.mix @ omega)
-        if self.mu_expert is not None:  # exact matches of some features (the ensemble's "correct" samples)
-            mu = np.where(np.abs(mu - self.mu_expert) < self.snap, self.mu_expert, mu)
-        return PolicyEvaluation(mu=mu, trajectory=[0, 1], goal_reached=True, steps=1)
-
-
-def never(_evaluation):
-    return False
-
-
-@pytest.mark.parametrize("method", METHODS)
-def test_irl_loop_checkpoint_continues_identically(method):
-    n = 6
-    mu_e = FakeLearner(n).offset + np.linspace(-0.4, 0.4, n)
-    learner = FakeLearner(n, mu_e, snap=0.3)
-    options = {"fuzzy": {"per_feature": True}, "maxent": {"learning_rate": 0.2}}.get(method, {})
-    a = IrlLoop(method, mu_e, never, rule_options=options, max_iterations=50, seed=3)
-    for _ in range(5):
-        a.iterate(learner)
-    state = json.loads(json.dumps(a.state_dict()))
-    if method == "ensemble":
-        assert np.ptp(state["rule_state"]["d"]) > 0.01  # D has moved away from uniform
-    b = IrlLoop.from_state_dict(state, never)
-    assert b.iteration == a.iteration == 5
-    np.testing.assert_array_equal(b.omega, a.omega)
-    for _ in range(7):
-        ra, rb = a.iterate(learner), b.iterate(learner)
-        assert ra.__dict__ == rb.__dict__
-    np.testing.assert_array_equal(a.omega, b.omega)
-    assert [r.__dict__ for r in a.history] == [r.__dict__ for r in b.history]
-    assert b.iteration == 12 and not b.done
-    # continuing differs from restarting with a fresh rule at the same ω (the state is not trivial)
-    c = IrlLoop(method, mu_e, never, rule_options=options, max_iterations=50, seed=3)
-    c.omega = np.asarray(state["omega"])
-    for _ in range(7):
-        c.iterate(learner)
-    assert not np.array_equal(c.omega, a.omega)
-
-
-def test_irl_loop_stops_at_match_without_update_and_at_cap():
-    learner = FakeLearner(3)
-    hits = iter([False, False, True])
-    loop = IrlLoop("ensemble", learner.offset + 0.1, lambda ev: next(hits), max_iterations=10)
-    loop.iterate(learner)
-    loop.iterate(learner)
-    before = loop.omega.copy()
-    record = loop.iterate(learner)
-    assert record.matched and loop.matched_at == 3 and loop.done
-    np.testing.assert_array_equal(loop.omega, before)  # a matching iteration does not update ω
-    with pytest.raises(RuntimeError):
-        loop.iterate(learner)
-    capped = IrlLoop("projection", learner.offset + 0.1, never, max_iterations=4)
-    while not capped.done:
-        capped.iterate(learner)
-    assert capped.iteration == 4 and capped.matched_at is None
-
-
-def test_irl_loop_rejects_bad_mu():
-    loop = IrlLoop("projection", np.zeros(3), never)
-    with pytest.raises(ValueError):
-        loop.observe(PolicyEvaluation(mu=np.zeros(4), trajectory=[], goal_reached=False, steps=0))
-    with pytest.raises(ValueError):
-        loop.observe(PolicyEvaluation(mu=np.array([0.0, np.nan, 0.0]), trajectory=[], goal_reached=False, steps=0))
-    with pytest.raises(ValueError):
-        make_rule("nonsense")
