@@ -1,8 +1,12 @@
 """Reader for rosbag2 MCAP bags (a bag directory or a bare .mcap file).
 
-Complete files are read through their summary (chunk indexes, statistics).
-A file without a valid footer/summary (writer killed) is scanned record by
-record; every complete chunk is recovered and ``reader.recovered`` is set.
+Parsing is done by the ``mcap`` library. Complete files are read through
+their summary (``mcap.reader.make_reader``: header, summary, chunk indexes,
+statistics, metadata). A file without a valid footer/summary (writer killed)
+is scanned with ``mcap.stream_reader.StreamReader`` (``emit_chunks=True``);
+every complete, valid chunk is recovered and ``reader.recovered`` is set.
+Chunks are decoded with ``mcap.records.Chunk`` and ``breakup_chunk`` and
+yielded in log-time order.
 All failures raise :class:`~fuzzy_irl_ros.bagio.errors.BagError` subclasses.
 """
 

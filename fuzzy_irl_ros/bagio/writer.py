@@ -141,6 +141,29 @@ def _make_atexit(ref):
     return _close_at_exit
 
 
+class _CountingFile:
+    """The .mcap file as the mcap Writer sees it: ``tell()`` is a byte counter
+    (``BufferedWriter.tell()`` costs an lseek per call), so the writer can see
+    cheaply after each message whether the library has just written a chunk."""
+
+    __slots__ = ("_f", "pos")
+
+    def __init__(self, f):
+        self._f = f
+        self.pos = f.tell()
+
+    def write(self, data) -> int:
+        n = self._f.write(data)
+        self.pos += len(data)
+        return n
+
+    def tell(self) -> int:
+        return self.pos
+
+    def flush(self) -> None:
+        self._f.flush()
+
+
 class _Topic:
     __slots__ = ("name", "type_name", "channel_id", "qos", "type_hash", "count")
 
@@ -203,8 +226,9 @@ class BagWriter:
 
         self._lock = threading.Lock()
         try:
+            self._out = _CountingFile(self._file)
             self._writer = Writer(
-                self._file,
+                self._out,
                 chunk_size=self.chunk_size,
                 compression=_COMPRESSION[self.compression],
                 index_types=IndexType.ALL,
@@ -219,7 +243,7 @@ class BagWriter:
         except (ImportError, UnsupportedCompressionError) as exc:
             self._file.close()
             raise BagWriteError(self.path, f"compression {comp} unavailable: {exc}") from None
-        self._pos = self._file.tell()  # bytes handed to the file; grows when a chunk is written
+        self._pos = self._out.pos  # bytes handed to the file; grows when a chunk is written
         self._start_time: "int | None" = None
         self._end_time: "int | None" = None
         self._schemas: dict[str, int] = {}
@@ -311,11 +335,10 @@ class BagWriter:
                 self._start_time = lt
             elif lt > self._end_time:
                 self._end_time = lt
-            f = self._file
-            if f.tell() != self._pos:
+            if self._out.pos != self._pos:
                 # the library closed a full chunk: hand it to the OS now
-                f.flush()
-                self._pos = f.tell()
+                self._file.flush()
+                self._pos = self._out.pos
                 self._last_flush = time.monotonic()
             elif self._flush_interval is not None and time.monotonic() - self._last_flush >= self._flush_interval:
                 self._flush_locked()
@@ -357,7 +380,7 @@ class BagWriter:
 
     def _flush_locked(self) -> None:
         self._writer.flush()  # closes the open chunk (if any) and flushes the file
-        self._pos = self._file.tell()
+        self._pos = self._out.pos
         self._last_flush = time.monotonic()
 
     # ---------------------------------------------------------------- closing
