@@ -47,7 +47,7 @@ def test_q_learning_finds_the_straight_path_in_a_corridor():
     assert q[6, RIGHT] == pytest.approx(1.0, abs=1e-6)
     assert q[5, RIGHT] == pytest.approx(0.9, abs=1e-3)
     assert all(q[s, RIGHT] > q[s, LEFT] and q[s, RIGHT] > q[s, STAY] for s in range(7))
-    assert learner.total_steps > 200 * 7  # every round ran at least the 7 moves to the goal
+    assert learner.total_steps >= 200 * 7  # every round ran at least the 7 moves to the goal
     assert learner.total_steps <= 200 * 50
 
 
