@@ -1,0 +1,75 @@
+"""``fuzzy-irl render soccer``: learn (or load) a soccer policy and draw one episode as GIF + PNG."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from ..engine.loop import METHODS
+from ..engine.qlearning import QLearningConfig
+from ..engine.readings import READINGS, get_reading
+
+
+def add_parser(sub) -> None:
+    render = sub.add_parser("render", help="draw an episode of a learned policy")
+    envs = render.add_subparsers(dest="env", required=True)
+    p = envs.add_parser("soccer", help="soccer: field, robot, ball, agent path (cyan) vs expert path (red)")
+    from .soccer_cli import add_soccer_options
+
+    p.add_argument("--method", choices=METHODS, default="fuzzy", help="IRL method (default fuzzy)")
+    p.add_argument("--seed", type=int, default=0, help="IRL seed (default 0)")
+    p.add_argument("--reading", choices=tuple(READINGS), default="ours", help="decision set (default ours)")
+    p.add_argument("--start", type=int, default=0, help="which demonstration start to draw (default 0)")
+    p.add_argument("--rounds", type=int, default=100, help="Q-learning rounds per IRL iteration (default 100)")
+    p.add_argument("--max-iterations", type=int, default=150, help="IRL iteration cap (default 150)")
+    p.add_argument("--policy", type=Path, default=None,
+                   help="load Q from this JSON (written by an earlier render as policy.json) instead of learning")
+    p.add_argument("--fps", type=float, default=10.0, help="GIF frame rate (default 10)")
+    p.add_argument("--out", type=Path, default=Path("render_soccer"), help="output folder (default render_soccer)")
+    add_soccer_options(p)
+    p.set_defaults(run=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    from ..envs.soccer import SoccerWorld
+    from ..envs.soccer_render import render_state, save_gif, save_png
+    from .soccer import cached_task, greedy_rollout, run_soccer, soccer_grid
+    from .soccer_cli import settings_from
+
+    config, settings = settings_from(args)
+    task = cached_task(config, settings)
+    if not 0 <= args.start < len(task.starts):
+        print(f"error: --start must be in 0..{len(task.starts) - 1}", file=sys.stderr)
+        return 2
+    args.out.mkdir(parents=True, exist_ok=True)
+    if args.policy:
+        doc = json.loads(args.policy.read_text())
+        q, method = np.asarray(doc["q"]), doc["method"]
+        print(f"loaded policy {args.policy} ({method})")
+    else:
+        q_config = QLearningConfig(alpha=args.alpha, gamma=args.gamma, epsilon=args.exploration,
+                                   rounds=args.rounds, max_steps=args.max_steps)
+        r = run_soccer(config, settings, args.method, args.seed, get_reading(args.reading), q_config,
+                       args.max_iterations, keep_detail=True, outcome=False, cache_dir=args.cache_dir)
+        q, method = np.asarray(r.q), args.method
+        print(f"{method}, seed {args.seed}, reading {args.reading}: "
+              f"{'matched at iteration ' + str(r.iterations) if r.matched else 'no match within the cap'}")
+        (args.out / "policy.json").write_text(json.dumps({"method": method, "seed": args.seed, "q": r.q,
+                                                          "omega": r.omega, "iterations": r.iterations}))
+    roll = greedy_rollout(SoccerWorld(config), q, soccer_grid(config, settings.fuzzy_width), method == "fuzzy",
+                          task.starts[args.start], cap=config.max_steps, after_touch=config.max_steps)
+    demo = task.demos[args.start]
+    expert_xy = [tuple(p[:2]) for p in demo.robot_pose]
+    frames = []
+    for t, (pose, ball) in enumerate(zip(roll.poses, roll.balls)):
+        agent_xy = [tuple(p[:2]) for p in roll.poses[: t + 1]]
+        frames.append(render_state(config, pose, ball, agent_xy, expert_xy, px_per_m=160.0))
+    gif = save_gif(frames, str(args.out / f"soccer_{method}_seed{args.seed}.gif"), fps=args.fps)
+    png = save_png(frames[-1], str(args.out / f"soccer_{method}_seed{args.seed}.png"))
+    print(f"episode: {len(roll.actions)} steps, ball {'touched' if roll.touched else 'not touched'}, "
+          f"{'goal' if roll.goal else 'no goal'}; wrote {gif} and {png}")
+    return 0
