@@ -91,7 +91,9 @@ class Maze:
 
 def parse_maze(text: str, source: str = "<string>") -> Maze:
     """Parse map text; raises :class:`MazeMapError` naming ``source``, line and column."""
-    lines = text.splitlines()
+    # Only "\n" ends a row (str.splitlines would also split on form feeds and other
+    # separators, and the reported line numbers would not match an editor's).
+    lines = [line[:-1] if line.endswith("\r") else line for line in text.split("\n")]
     while lines and not lines[-1].strip():
         lines.pop()
     if not lines:

@@ -92,6 +92,8 @@ def main(args: argparse.Namespace) -> int:
         out.mkdir(parents=True, exist_ok=True)
     print(f"maze {args.map} ({maze.shape[0]}×{maze.shape[1]}, expert path {len(expert) - 1} moves), "
           f"{args.seeds} seeds × {', '.join(args.methods)}, cap {args.max_iterations} iterations")
+    # Load the compiled kernels once before the workers fork, so no run's wall time pays for it.
+    run_maze(maze, "projection", 0, get_reading("ours"), q_config, max_iterations=1)
     all_runs = []
     for name in args.readings:
         reading = get_reading(name)
