@@ -1,0 +1,119 @@
+"""Soccer IRL: transition model vs pymunk, fuzzy features, end-to-end runs, CLI smoke."""
+
+import math
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from fuzzy_irl_ros.cli import main as cli_main
+from fuzzy_irl_ros.engine.qlearning import QLearningConfig
+from fuzzy_irl_ros.engine.readings import get_reading
+from fuzzy_irl_ros.envs.soccer import SoccerConfig, state_cell
+from fuzzy_irl_ros.envs.soccer_model import load_or_build_model, measure
+from fuzzy_irl_ros.experiments.soccer import (
+    SoccerSettings, _active, cached_task, run_soccer, soccer_grid, touch_index,
+)
+
+
+@pytest.fixture(scope="module")
+def cache():
+    return None  # the default cache (~/.cache/fuzzy_irl_ros): the model is measured once per machine
+
+
+@pytest.fixture(scope="module")
+def config():
+    return SoccerConfig()
+
+
+@pytest.fixture(scope="module")
+def model(config, cache):
+    return load_or_build_model(config, 2, 2, cache)
+
+
+def test_model_agrees_with_pymunk(config, model):
+    rng = np.random.default_rng(1)
+    for _ in range(40):
+        a, d = rng.uniform(0, 2 * math.pi), rng.uniform(0.2, 1.4)
+        prev, act = int(rng.integers(5)), int(rng.integers(4))
+        a1, d1, t1 = measure(config, a, d, prev, act)
+        a2, d2, t2 = model.step(a, d, prev, act)
+        assert abs((a1 - a2 + math.pi) % (2 * math.pi) - math.pi) < math.radians(4)
+        assert abs(d1 - d2) < 0.012
+        assert t1 == t2 is False  # far from the ball: no touch
+
+
+def test_model_touch_and_cache(config, model, cache):
+    a, d, touched = model.step(0.01, 0.125, 4, 0)  # ball just ahead, drive forward
+    assert touched
+    again = load_or_build_model(config, 2, 2, cache)  # from the cache file
+    assert again.key == model.key and np.array_equal(again.delta, model.delta)
+
+
+def test_fuzzy_features_sum_to_one_and_wrap(config):
+    grid = soccer_grid(config, 1.0)
+    rng = np.random.default_rng(0)
+    cells = np.empty(8, dtype=np.int64)
+    weights = np.zeros(8)
+    for _ in range(200):
+        x = (rng.uniform(0, 2 * math.pi), rng.uniform(0, 2.0))
+        phi = grid.phi(x)
+        assert phi.sum() == pytest.approx(1.0)
+        n = _active(x[0], x[1], True, 18, 10, config.distance_upper, 1.0, cells, weights)
+        dense = np.zeros(180)
+        np.add.at(dense, cells[:n], weights[:n])
+        assert np.allclose(dense, phi)  # the compiled kernel's memberships equal FuzzyGrid's
+        assert grid.crisp_cell(x) == state_cell(x[0], x[1], config)
+    phi = grid.phi((0.01, 0.5))  # just past 0°: shares membership with the last angle bin
+    active = {c // 10 for c in np.flatnonzero(phi)}
+    assert active == {0, 17}
+
+
+def test_expert_demos_touch(config):
+    task = cached_task(config, SoccerSettings())
+    assert len(task.starts) == 3
+    for demo, t in zip(task.demos, task.expert_touch_steps):
+        assert touch_index(demo) == t and demo.success
+
+
+@pytest.mark.parametrize("method", ["projection", "fuzzy"])
+def test_end_to_end_matches(config, cache, method):
+    # one start, small budget; projection (crisp) needs an easy start, found for seeds below
+    settings = SoccerSettings(n_demos=1, demo_seed=1)
+    q = QLearningConfig(rounds=100, max_steps=100)
+    runs = [run_soccer(config, settings, method, s, get_reading("ours"), q, max_iterations=60, cache_dir=cache)
+            for s in range(2)]
+    assert any(r.matched for r in runs), [r.iterations for r in runs]
+    for r in runs:
+        if r.matched:
+            assert r.touched == 1
+
+
+def test_cli_experiment_soccer(tmp_path, cache, capsys):
+    out = tmp_path / "out"
+    rc = cli_main(["experiment", "soccer", "--seeds", "2", "--jobs", "1", "--readings", "ours", "--demos", "1",
+                   "--demo-seed", "1", "--max-iterations", "15", "--out", str(out), "--json", str(out / "r.json"),
+                   "--no-progress"])
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "| fuzzy |" in text and "| projection |" in text
+    import json
+
+    doc = json.loads((out / "r.json").read_text())
+    assert doc["env"] == "soccer" and len(doc["runs"]) == 4
+    for name in ("runs.csv", "ours/iterations.png", "ours/delta_mu.png", "ours/reward_map.png"):
+        assert (out / name).exists()
+
+
+def test_cli_render_soccer(tmp_path, cache):
+    rc = cli_main(["render", "soccer", "--method", "fuzzy", "--seed", "0", "--demos", "1", "--demo-seed", "1",
+                   "--max-iterations", "30", "--out", str(tmp_path)])
+    assert rc == 0
+    gif, png = tmp_path / "soccer_fuzzy_seed0.gif", tmp_path / "soccer_fuzzy_seed0.png"
+    with Image.open(gif) as im:
+        assert im.n_frames > 2
+    with Image.open(png) as im:
+        assert im.size[0] > 100
+    rc = cli_main(["render", "soccer", "--policy", str(tmp_path / "policy.json"), "--demos", "1", "--demo-seed", "1",
+                   "--out", str(tmp_path / "again")])
+    assert rc == 0 and (tmp_path / "again" / "soccer_fuzzy_seed0.gif").exists()
