@@ -1,0 +1,450 @@
+"""The mountain car experiment of §4.2 / Table 3: task, Q-learner, matcher and one seeded run.
+
+Every decision is documented in docs/method.md ("Mountain car"); in short:
+
+* dynamics: gymnasium's ``MountainCarEnv`` (eq. 13), goal = gymnasium's (position ≥ 0.5 and
+  velocity ≥ 0) unless ``goal_position`` is given; every episode is capped at ``max_steps``.
+* features: a position × velocity grid; one-hot crisp cells for projection / ensemble /
+  dissimilarity, triangular memberships (§3.3) for ``fuzzy``.
+* demonstrations: the energy-pumping expert from ``n_starts`` start states drawn from
+  gymnasium's reset distribution with ``start_seed`` (the same for every IRL seed).
+* Q-learning (Algorithm 1 step 2): ε-greedy, round r starts at start state r mod n_starts,
+  reward R(s') = ω·φ(s') on entering s', no successor value at the goal.
+* μ_i: the mean over the start states of Σ_t γ^t φ(s_t) along the greedy rollout.
+* matched: the greedy policy reaches the goal from every start state, and from each its
+  number of steps is within ``step_tolerance`` of the expert's (``match="steps"``), or its
+  crisp-cell sequence with repeats collapsed equals the expert's (``match="cells"``).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+from numba import njit
+
+from ..engine.loop import IrlLoop, PolicyEvaluation
+from ..engine.qlearning import (
+    QLearningConfig,
+    _greedy_action_random_ties,
+    epsilon_greedy,
+    fuzzy_action_values,
+    fuzzy_q_update,
+    seed_kernels,
+)
+from ..engine.readings import Reading
+from ..envs.mountain_car import (
+    MountainCarDynamics,
+    MountainCarGrid,
+    expert_rollout,
+    feature_scratch,
+    gym_step,
+    gymnasium_step,
+    start_states,
+    state_features,
+    verify_against_gymnasium,
+)
+from .maze import RunResult
+
+MATCH_MODES = ("steps", "cells")
+DYNAMICS = ("compiled", "gymnasium")
+
+
+@dataclass(frozen=True)
+class MountainCarSetup:
+    """Everything that defines the task (not the IRL method): see the module docstring."""
+
+    position_cells: int = 12
+    velocity_cells: int = 12
+    fuzzy_width: float = 1.0
+    n_starts: int = 2
+    start_seed: int = 0
+    goal_position: float | None = None  # None: gymnasium's 0.5
+    match: str = "steps"
+    step_tolerance: int = 5
+
+    def __post_init__(self):
+        if self.match not in MATCH_MODES:
+            raise ValueError(f"match must be one of {MATCH_MODES}, got {self.match!r}")
+        if self.position_cells < 1 or self.velocity_cells < 1 or self.n_starts < 1 or self.step_tolerance < 0:
+            raise ValueError("position_cells, velocity_cells, n_starts must be >= 1 and step_tolerance >= 0")
+        if self.fuzzy_width <= 0:
+            raise ValueError("fuzzy_width must be > 0")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def collapse_repeats(cells) -> tuple[int, ...]:
+    """A cell sequence with consecutive repeats removed (the route through the grid, not the dwell times)."""
+    out: list[int] = []
+    for c in cells:
+        c = int(c)
+        if not out or out[-1] != c:
+            out.append(c)
+    return tuple(out)
+
+
+class MountainCarTask:
+    """Dynamics, grid, start states and the expert's demonstrations for one feature kind."""
+
+    def __init__(self, setup: MountainCarSetup, fuzzy: bool, max_steps: int, gamma: float):
+        self.setup = setup
+        self.fuzzy = bool(fuzzy)
+        self.max_steps = int(max_steps)
+        self.gamma = float(gamma)
+        self.dynamics = MountainCarDynamics.from_gymnasium(goal_position=setup.goal_position)
+        self.grid = MountainCarGrid(setup.position_cells, setup.velocity_cells, width=setup.fuzzy_width)
+        self.starts = start_states(setup.n_starts, setup.start_seed)
+        self.expert_states = []
+        for p, v in self.starts:
+            states, done = expert_rollout(float(p), float(v), self.max_steps, *self.dynamics.as_tuple())
+            if not done:
+                raise ValueError(f"the expert does not reach the goal from ({p:.4f}, {v}) within {self.max_steps} "
+                                 "steps; raise max_steps")
+            self.expert_states.append(states)
+        self.expert_steps = [len(s) - 1 for s in self.expert_states]
+        self.expert_cells = [self.grid.crisp_cells(s) for s in self.expert_states]
+        self.mu_expert = np.mean([self.mu_of(s) for s in self.expert_states], axis=0)
+
+    @property
+    def n_features(self) -> int:
+        return self.grid.n_features
+
+    def mu_of(self, states: np.ndarray) -> np.ndarray:
+        """Σ_t γ^t φ(s_t) along one trajectory (eq. 3 for one rollout)."""
+        return _discounted_features(np.ascontiguousarray(states), self.gamma, self.n_features,
+                                    self.grid.kernel_args(self.fuzzy), self.grid.slots(self.fuzzy))
+
+    def reward_map(self, omega: np.ndarray, n: int = 120) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """R(s) = ω·φ(s) on an n × n lattice of (position, velocity): (positions, velocities, R[v, p])."""
+        ps = np.linspace(self.grid.low[0], self.grid.high[0], n)
+        vs = np.linspace(self.grid.low[1], self.grid.high[1], n)
+        r = _reward_lattice(np.asarray(omega, dtype=np.float64), ps, vs, self.grid.kernel_args(self.fuzzy),
+                            self.grid.slots(self.fuzzy))
+        return ps, vs, r
+
+    def matcher(self):
+        """The "matches the expert" test for PolicyEvaluations of this task (module docstring)."""
+        setup = self.setup
+        expert_steps = list(self.expert_steps)
+        expert_routes = [collapse_repeats(c) for c in self.expert_cells]
+
+        def matched(ev: PolicyEvaluation) -> bool:
+            if not ev.goal_reached:
+                return False
+            if setup.match == "steps":
+                return all(abs(a - e) <= setup.step_tolerance for a, e in zip(ev.info["steps"], expert_steps))
+            return all(collapse_repeats(c) == e for c, e in zip(ev.info["cells"], expert_routes))
+
+        return matched
+
+
+# --------------------------------------------------------------------------- kernels
+# The per-step helpers below compute exactly what engine.qlearning's fuzzy_action_values /
+# fuzzy_q_update / epsilon_greedy compute (same arithmetic order, same RNG draws; the tests check
+# it) but into preallocated arrays: numba's small-array allocations cost ~100 ns each, which was
+# most of the step cost.
+@njit(cache=True)
+def _action_values(q, cells, weights, out):
+    """fuzzy_action_values into ``out``: Q(x, ·) = Σ_c m_c(x) Q[c, ·]."""
+    for b in range(q.shape[1]):
+        out[b] = 0.0
+    for i in range(cells.shape[0]):
+        w = weights[i]
+        if w != 0.0:
+            for b in range(q.shape[1]):
+                out[b] += w * q[cells[i], b]
+
+
+@njit(cache=True)
+def _epsilon_greedy(values, epsilon):
+    """engine.qlearning.epsilon_greedy (same draws)."""
+    if np.random.random() < epsilon:
+        return np.random.randint(values.shape[0])
+    return _greedy_action_random_ties(values)
+
+
+@njit(cache=True)
+def _max(values):
+    best = values[0]
+    for b in range(1, values.shape[0]):
+        if values[b] > best:
+            best = values[b]
+    return best
+
+
+@njit(cache=True)
+def _features(p, v, grid, cells, weights, scratch_cells, scratch_weights):
+    p_low, p_high, p_n, v_low, v_high, v_n, fuzzy, width = grid
+    state_features(p, v, p_low, p_high, p_n, v_low, v_high, v_n, fuzzy, width, cells, weights,
+                   scratch_cells, scratch_weights)
+
+
+@njit(cache=True)
+def _discounted_features(states, gamma, n_features, grid, slots):
+    cells, weights = np.empty(slots, dtype=np.int64), np.empty(slots)
+    m = max(1, int(round(np.sqrt(slots))))
+    sc, sw = np.zeros((2, m), dtype=np.int64), np.zeros((2, m))
+    mu = np.zeros(n_features)
+    discount = 1.0
+    for t in range(states.shape[0]):
+        _features(states[t, 0], states[t, 1], grid, cells, weights, sc, sw)
+        for k in range(slots):
+            mu[cells[k]] += discount * weights[k]
+        discount *= gamma
+    return mu
+
+
+@njit(cache=True)
+def _reward_lattice(omega, ps, vs, grid, slots):
+    cells, weights = np.empty(slots, dtype=np.int64), np.empty(slots)
+    m = max(1, int(round(np.sqrt(slots))))
+    sc, sw = np.zeros((2, m), dtype=np.int64), np.zeros((2, m))
+    out = np.zeros((vs.shape[0], ps.shape[0]))
+    for i in range(vs.shape[0]):
+        for j in range(ps.shape[0]):
+            _features(ps[j], vs[i], grid, cells, weights, sc, sw)
+            r = 0.0
+            for k in range(slots):
+                r += weights[k] * omega[cells[k]]
+            out[i, j] = r
+    return out
+
+
+@njit(cache=True)
+def mc_q_learning(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon, dyn, grid, slots):
+    """ε-greedy Q-learning on gymnasium's mountain car dynamics over the grid (Algorithm 1, step 2).
+
+    Q(x, ·) = Σ_c m_c(x) Q[c, ·] (one slot of weight 1 for crisp cells, i.e. tabular Q-learning);
+    target R(x') + γ max_b Q(x', b), R(x') = Σ_c m_c(x') ω_c, no successor value at the goal;
+    the membership-weighted update Q[c, a] += α m_c(x) (target − Q(x, a)) of ``fuzzy_q_update``.
+    Round r starts at starts[r mod n]. ``q`` is updated in place; returns the number of steps.
+    """
+    force, gravity, min_p, max_p, max_v, goal_p, goal_v = dyn
+    cells, weights = np.empty(slots, dtype=np.int64), np.empty(slots)
+    cells2, weights2 = np.empty(slots, dtype=np.int64), np.empty(slots)
+    m = max(1, int(round(np.sqrt(slots))))
+    sc, sw = np.zeros((2, m), dtype=np.int64), np.zeros((2, m))
+    values = np.empty(q.shape[1])
+    steps = 0
+    for r in range(rounds):
+        p = starts[r % starts.shape[0], 0]
+        v = starts[r % starts.shape[0], 1]
+        _features(p, v, grid, cells, weights, sc, sw)
+        for _t in range(max_steps):
+            _action_values(q, cells, weights, values)
+            a = _epsilon_greedy(values, epsilon)
+            q_sa = values[a]
+            p, v, done = gym_step(p, v, a, force, gravity, min_p, max_p, max_v, goal_p, goal_v)
+            _features(p, v, grid, cells2, weights2, sc, sw)
+            target = 0.0
+            for k in range(slots):
+                target += weights2[k] * omega[cells2[k]]
+            if not done:
+                _action_values(q, cells2, weights2, values)
+                target += gamma * _max(values)
+            td = target - q_sa
+            for k in range(slots):
+                q[cells[k], a] += alpha * weights[k] * td
+            steps += 1
+            cells, cells2 = cells2, cells
+            weights, weights2 = weights2, weights
+            if done:
+                break
+    return steps
+
+
+@njit(cache=True)
+def mc_greedy_rollout(q, p, v, max_steps, dyn, grid, slots):
+    """States s_0 … s_T of the greedy policy (first maximum on ties); returns (states, goal reached)."""
+    force, gravity, min_p, max_p, max_v, goal_p, goal_v = dyn
+    cells, weights = np.empty(slots, dtype=np.int64), np.empty(slots)
+    m = max(1, int(round(np.sqrt(slots))))
+    sc, sw = np.zeros((2, m), dtype=np.int64), np.zeros((2, m))
+    values = np.empty(q.shape[1])
+    states = np.empty((max_steps + 1, 2))
+    states[0, 0], states[0, 1] = p, v
+    n = 1
+    done = False
+    for _ in range(max_steps):
+        _features(p, v, grid, cells, weights, sc, sw)
+        _action_values(q, cells, weights, values)
+        p, v, done = gym_step(p, v, np.argmax(values), force, gravity, min_p, max_p, max_v, goal_p, goal_v)
+        states[n, 0], states[n, 1] = p, v
+        n += 1
+        if done:
+            break
+    return states[:n], done
+
+
+def python_q_learning(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon, env, grid, slots):
+    """:func:`mc_q_learning` step for step, but every transition is gymnasium's ``env.unwrapped.step``,
+    and the per-step Q arithmetic is engine.qlearning's ``fuzzy_action_values`` / ``epsilon_greedy`` /
+    ``fuzzy_q_update``. Same numba RNG stream, so with the same seed it yields the same Q as the kernel.
+    """
+    cells, weights, sc, sw = feature_scratch(slots)
+    cells2, weights2, _, _ = feature_scratch(slots)
+    steps = 0
+    for r in range(rounds):
+        p, v = float(starts[r % len(starts), 0]), float(starts[r % len(starts), 1])
+        _features(p, v, grid, cells, weights, sc, sw)
+        for _t in range(max_steps):
+            a = int(epsilon_greedy(fuzzy_action_values(q, cells, weights), epsilon))
+            p, v, done = gymnasium_step(env, p, v, a)
+            _features(p, v, grid, cells2, weights2, sc, sw)
+            target = 0.0
+            for k in range(slots):
+                target += weights2[k] * omega[cells2[k]]
+            if not done:
+                target += gamma * float(np.max(fuzzy_action_values(q, cells2, weights2)))
+            fuzzy_q_update(q, cells, weights, a, target, alpha)
+            steps += 1
+            cells, cells2, weights, weights2 = cells2, cells, weights2, weights
+            if done:
+                break
+    return steps
+
+
+def python_greedy_rollout(q, p, v, max_steps, env, grid, slots):
+    cells, weights, sc, sw = feature_scratch(slots)
+    states = [(p, v)]
+    done = False
+    for _ in range(max_steps):
+        _features(p, v, grid, cells, weights, sc, sw)
+        p, v, done = gymnasium_step(env, p, v, int(np.argmax(fuzzy_action_values(q, cells, weights))))
+        states.append((p, v))
+        if done:
+            break
+    return np.array(states), done
+
+
+# --------------------------------------------------------------------------- learner
+class MountainCarQLearner:
+    """ε-greedy Q-learning over the mountain car grid; μ_i from greedy rollouts from every start state.
+
+    ``dynamics="compiled"`` runs :func:`mc_q_learning` (gymnasium's step transcribed, checked bit for
+    bit against ``MountainCarEnv.step`` here); ``"gymnasium"`` calls ``env.unwrapped.step`` per step.
+    """
+
+    def __init__(self, task: MountainCarTask, config: QLearningConfig, seed: int, dynamics: str = "compiled"):
+        if dynamics not in DYNAMICS:
+            raise ValueError(f"dynamics must be one of {DYNAMICS}, got {dynamics!r}")
+        self.task = task
+        self.config = config
+        self.dynamics = dynamics
+        self.rng = np.random.default_rng(seed)
+        self.n_features = task.n_features
+        self.q = np.zeros((task.n_features, 3))
+        self.total_steps = 0
+        self.q_seconds = 0.0
+        self._grid = task.grid.kernel_args(task.fuzzy)
+        self._slots = task.grid.slots(task.fuzzy)
+        self._dyn = task.dynamics.as_tuple()
+        if dynamics == "compiled":
+            verify_against_gymnasium(task.dynamics, n=16)
+            self._env = None
+        else:
+            self._env = task.dynamics.gymnasium_env()
+
+    def learn(self, omega: np.ndarray) -> PolicyEvaluation:
+        c, task = self.config, self.task
+        if not c.warm_start:
+            self.q[:] = 0.0
+        omega = np.ascontiguousarray(omega, dtype=np.float64)
+        seed_kernels(int(self.rng.integers(2**31 - 1)))
+        started = time.perf_counter()
+        if self._env is None:
+            self.total_steps += mc_q_learning(self.q, omega, task.starts, c.rounds, c.max_steps, c.alpha, c.gamma,
+                                              c.epsilon, self._dyn, self._grid, self._slots)
+        else:
+            self.total_steps += python_q_learning(self.q, omega, task.starts, c.rounds, c.max_steps, c.alpha,
+                                                  c.gamma, c.epsilon, self._env, self._grid, self._slots)
+        self.q_seconds += time.perf_counter() - started
+        return self.evaluate()
+
+    def rollouts(self) -> list[tuple[np.ndarray, bool]]:
+        out = []
+        for p, v in self.task.starts:
+            if self._env is None:
+                out.append(mc_greedy_rollout(self.q, float(p), float(v), self.task.max_steps, self._dyn, self._grid,
+                                             self._slots))
+            else:
+                out.append(python_greedy_rollout(self.q, float(p), float(v), self.task.max_steps, self._env,
+                                                 self._grid, self._slots))
+        return out
+
+    def evaluate(self) -> PolicyEvaluation:
+        task = self.task
+        rolls = self.rollouts()
+        states = [s for s, _ in rolls]
+        cells = [task.grid.crisp_cells(s) for s in states]
+        steps = [len(s) - 1 for s in states]
+        return PolicyEvaluation(
+            mu=np.mean([task.mu_of(s) for s in states], axis=0),
+            trajectory=[int(x) for x in np.concatenate(cells)],
+            goal_reached=all(done for _, done in rolls),
+            steps=int(sum(steps)),
+            info={"steps": steps, "cells": [c.tolist() for c in cells], "states": states},
+        )
+
+
+# --------------------------------------------------------------------------- one run
+@dataclass
+class MountainCarDetail:
+    """What the plots need from one run, besides its RunResult."""
+
+    omega: np.ndarray
+    agent_states: list[np.ndarray] = field(default_factory=list)
+
+
+def run_mountain_car(
+    method: str,
+    seed: int,
+    reading: Reading,
+    q_config: QLearningConfig,
+    setup: MountainCarSetup = MountainCarSetup(),
+    max_iterations: int = 300,
+    epsilon: float = 1e-3,
+    keep_detail: bool = False,
+    dynamics: str = "compiled",
+    task: MountainCarTask | None = None,
+) -> RunResult:
+    """One IRL run of ``method`` on the mountain car, deterministic for ``seed``.
+
+    With ``keep_detail`` the result also carries ``agent_states`` (the greedy trajectories of the
+    last iteration, one (T+1, 2) array per start state) as an extra attribute.
+    """
+    if method == "maxent":
+        raise ValueError("maxent needs a known tabular model; not available for the mountain car")
+    started = time.perf_counter()
+    q_config = QLearningConfig(**{**q_config.to_dict(), "warm_start": reading.warm_start})
+    fuzzy = method == "fuzzy"
+    if task is None or task.fuzzy != fuzzy:
+        task = MountainCarTask(setup, fuzzy, q_config.max_steps, q_config.gamma)
+    learner = MountainCarQLearner(task, q_config, seed=seed, dynamics=dynamics)
+    loop = IrlLoop(method, task.mu_expert, task.matcher(), rule_options=reading.rule_options(method),
+                   max_iterations=max_iterations, epsilon=epsilon, seed=seed)
+    last = evaluation = None
+    while not loop.done:
+        evaluation = learner.learn(loop.omega.copy())
+        last = loop.observe(evaluation)
+    result = RunResult(
+        method=method,
+        seed=seed,
+        iterations=loop.matched_at,
+        matched=loop.matched_at is not None,
+        epsilon_iteration=loop.epsilon_at,
+        goal_reached=last.goal_reached,
+        steps=last.steps,
+        wall_s=time.perf_counter() - started,
+        delta_mu_norms=[r.delta_mu_norm for r in loop.history] if keep_detail else [],
+        omega=loop.omega.tolist() if keep_detail else None,
+        agent_path=list(evaluation.trajectory) if keep_detail else None,
+    )
+    if keep_detail:
+        result.agent_states = evaluation.info["states"]
+    result.q_steps = learner.total_steps
+    result.q_seconds = learner.q_seconds
+    return result
