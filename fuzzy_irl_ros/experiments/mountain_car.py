@@ -448,3 +448,9 @@ def run_mountain_car(
     result.q_steps = learner.total_steps
     result.q_seconds = learner.q_seconds
     return result
+
+
+#: The mountain car's Q-learning defaults (docs/method.md, "Mountain car"): Table 1's ε, with
+#: α = 0.1 (crisp cells alias many continuous states, so 0.7 makes tabular Q too noisy to ever
+#: reach the goal), γ = 0.99 (episodes last ~120 steps), 100 rounds of ≤ 200 steps.
+MOUNTAIN_CAR_Q = QLearningConfig(alpha=0.1, gamma=0.99, epsilon=0.05, rounds=100, max_steps=200)
