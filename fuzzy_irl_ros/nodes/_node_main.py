@@ -54,7 +54,8 @@ class _RosLogHandler(logging.Handler):
 
 
 def make_executor(kind: str = "single", context=None):
-    """``single`` (rclpy SingleThreadedExecutor) or ``events`` (rclpy.experimental EventsExecutor)."""
+    """``single``: rclpy SingleThreadedExecutor (used by the nodes). ``events``: rclpy.experimental
+    EventsExecutor -- tried for lockstep speed; a ping-pong node on it stopped answering here."""
     if kind == "events":
         from rclpy.experimental import EventsExecutor
 
@@ -114,8 +115,7 @@ def run_node(node_factory, args=None, *, executor: str = "single") -> int:
         pkg_log.propagate = False
         if node.exit_code is not None:  # finished during construction
             return node.exit_code
-        kind = node.get_parameter("executor").value if node.has_parameter("executor") else executor
-        ex = make_executor(kind)
+        ex = make_executor(executor)
         ex.add_node(node)
         done = Future()
         node._done_future = done
