@@ -42,7 +42,8 @@ class RecorderNode(FinishMixin, Node):
     NODE_NAME = "recorder"
 
     def __init__(self):
-        super().__init__(self.NODE_NAME)
+        # no /rosout: the closing summary is logged after the context is shut down by a signal
+        super().__init__(self.NODE_NAME, enable_rosout=False)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         from rclpy.parameter import Parameter
 
@@ -182,10 +183,7 @@ class RecorderNode(FinishMixin, Node):
         if not self.bag.closed:
             self.bag.close()
             counts = ", ".join(f"{t} {c}" for t, (_ty, c) in self.bag.topics().items())
-            # (the context may be shut down already: log without /rosout)
-            import rclpy.logging
-
-            rclpy.logging.get_logger(self.get_name()).info(f"closed {self.output}: {self.bag.message_count} messages ({counts})")
+            self.get_logger().info(f"closed {self.output}: {self.bag.message_count} messages ({counts})")
 
 
 def main(args=None):

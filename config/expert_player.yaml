@@ -1,0 +1,18 @@
+# fuzzy-irl expert_player --ros-args --params-file config/expert_player.yaml
+expert_player:
+  ros__parameters:
+    bag: bags/soccer_expert_demo   # bag directory or .mcap file
+    topic_prefix: /demo            # replayed topics: /demo/soccer/robot_pose, ...
+    rate: 1.0                      # x recorded timing; 0 = as fast as possible (bursts)
+    loop: false
+    topics: [""]                   # bag topics to play ("" = all)
+    expect_types: [/soccer/robot_pose=geometry_msgs/msg/PoseStamped,
+                   /soccer/ball_pose=geometry_msgs/msg/PoseStamped,
+                   /soccer/episode=std_msgs/msg/UInt32]
+    wait_for_subscribers: 0        # > 0: wait until each publisher has this many subscribers
+    wait_timeout_s: 30.0
+    start_delay_s: 0.5
+    burst: 20                      # rate 0: messages back to back, then burst_pause_s
+    burst_pause_s: 0.005
+    queue_depth: 1000
+    ack_timeout_s: 5.0

@@ -1,0 +1,9 @@
+# fuzzy-irl simulator --ros-args --params-file config/simulator.yaml
+simulator:
+  ros__parameters:
+    mode: lockstep          # lockstep (one control period per /soccer/action) | realtime (wall timer)
+    rate_hz: 50.0           # realtime: ticks per second (1..1000); runtime-changeable
+    marker_rate_hz: 2.0     # /soccer/markers rate (0 = off); runtime-changeable
+    cmd_timeout_s: 0.5      # realtime: a command older than this means stop
+    config: ""              # SoccerConfig YAML; "" = packaged config/soccer.yaml
+    physics_preset: config  # config (YAML dt/substeps) | fast (dt 0.02 x 5) | accurate (dt 0.005 x 20)
