@@ -1,0 +1,302 @@
+"""simulator and expert nodes, run as real subprocesses (``.venv/bin/fuzzy-irl <node>``).
+
+Loopback only: conftest sets ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and a reserved
+ROS_DOMAIN_ID in os.environ; every child gets that environment.
+"""
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+
+from geometry_msgs.msg import PoseStamped  # noqa: E402
+from rcl_interfaces.msg import Parameter as ParameterMsg  # noqa: E402
+from rcl_interfaces.msg import ParameterType, ParameterValue  # noqa: E402
+from rcl_interfaces.srv import SetParameters  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
+from std_msgs.msg import Bool, UInt8, UInt32  # noqa: E402
+from visualization_msgs.msg import MarkerArray  # noqa: E402
+
+from fuzzy_irl_ros.nodes import interfaces as ifc  # noqa: E402
+from fuzzy_irl_ros_msgs.srv import ResetWorld  # noqa: E402
+
+FUZZY_IRL = os.path.join(os.path.dirname(sys.executable), "fuzzy-irl")
+
+
+def start(node: str, *ros_args: str, env=None) -> subprocess.Popen:
+    env = dict(os.environ if env is None else env)
+    assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+    return subprocess.Popen([FUZZY_IRL, node, "--ros-args", *ros_args], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def stop(proc: subprocess.Popen, sig=signal.SIGINT, timeout=10.0) -> str:
+    if proc.poll() is None:
+        proc.send_signal(sig)
+        try:
+            proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(timeout=5)
+    try:
+        return proc.stdout.read() if proc.stdout else ""
+    except ValueError:  # already read by communicate()
+        return ""
+
+
+class Client:
+    """In-test rclpy node on a fresh context: lockstep client of the simulator."""
+
+    def __init__(self, ctx, name="test_client"):
+        self.node = rclpy.create_node(name, context=ctx)
+        self.ex = SingleThreadedExecutor(context=ctx)
+        self.ex.add_node(self.node)
+        self.robot, self.ball, self.term, self.episode = [], [], [], []
+        n = self.node
+        n.create_subscription(PoseStamped, ifc.ROBOT_POSE, self.robot.append, ifc.RELIABLE_STREAM)
+        n.create_subscription(PoseStamped, ifc.BALL_POSE, self.ball.append, ifc.RELIABLE_STREAM)
+        n.create_subscription(Bool, ifc.TERMINAL, lambda m: self.term.append(m.data), ifc.RELIABLE_STREAM)
+        n.create_subscription(UInt32, ifc.EPISODE, lambda m: self.episode.append(m.data), ifc.LATCHED)
+        self.action = n.create_publisher(UInt8, ifc.ACTION, ifc.RELIABLE_STREAM)
+        self.reset_cli = n.create_client(ResetWorld, ifc.RESET_SERVICE)
+
+    def spin_until(self, pred, timeout=10.0):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline and not pred():
+            self.ex.spin_once(timeout_sec=0.02)
+        return pred()
+
+    def wait_ready(self, timeout=20.0):
+        assert self.spin_until(lambda: self.reset_cli.service_is_ready()
+                               and self.action.get_subscription_count() > 0
+                               and self.node.count_publishers(ifc.TERMINAL) > 0, timeout), "simulator not found"
+        self.spin_until(lambda: False, 0.5)  # let both sides finish matching
+
+    def reset(self, robot=None, ball=None, seed=None):
+        req = ResetWorld.Request()
+        if seed is not None:
+            req.randomize, req.seed = True, seed
+        else:
+            req.robot.x, req.robot.y, req.robot.theta = robot
+            req.ball.x, req.ball.y = ball
+        fut = self.reset_cli.call_async(req)
+        assert self.spin_until(fut.done, 10.0)
+        return fut.result()
+
+    def counts(self):
+        return len(self.robot), len(self.ball), len(self.term)
+
+    def destroy(self):
+        self.ex.shutdown()
+        self.node.destroy_node()
+
+
+@pytest.fixture(scope="module")
+def lockstep_sim():
+    proc = start("simulator", "-p", "mode:=lockstep", "-p", "marker_rate_hz:=5.0")
+    try:
+        yield proc
+    finally:
+        stop(proc)
+
+
+def test_lockstep_actions_give_exactly_one_pose_pair_each(lockstep_sim, rclpy_context):
+    c = Client(rclpy_context)
+    try:
+        c.wait_ready()
+        assert lockstep_sim.poll() is None
+        res = c.reset(robot=(-0.5, 0.0, 0.0), ball=(0.6, 0.6))
+        assert res.success, res.message
+        assert c.spin_until(lambda: c.counts() == (1, 1, 1))
+        x0 = c.robot[0].pose.position.x
+        # one at a time (the lockstep protocol): each action -> exactly one pair + terminal
+        for k in range(1, 11):
+            c.action.publish(UInt8(data=0))  # forward
+            assert c.spin_until(lambda: c.counts() == (k + 1,) * 3), c.counts()
+        # a burst of N actions -> exactly N more pairs, no more
+        n = 25
+        for _ in range(n):
+            c.action.publish(UInt8(data=0))
+        assert c.spin_until(lambda: c.counts() == (11 + n,) * 3, 15.0), c.counts()
+        c.spin_until(lambda: False, 0.5)
+        assert c.counts() == (11 + n,) * 3
+        for r, b in zip(c.robot, c.ball):
+            assert r.header.stamp == b.header.stamp and r.header.frame_id == "field"
+        stamps = [ifc.stamp_ns(r.header.stamp) for r in c.robot]
+        assert all(b - a == 100_000_000 for a, b in zip(stamps, stamps[1:]))  # one control period each
+        # forward along heading 0: x grows, y and yaw stay ~0
+        x, y, yaw = ifc.pose_xy_yaw(c.robot[10])
+        assert x - x0 > 0.3 and abs(y) < 0.01 and abs(math.sin(yaw)) < 0.02
+        assert not any(c.term)
+        # invalid action: ignored, nothing published
+        c.action.publish(UInt8(data=9))
+        c.spin_until(lambda: False, 0.5)
+        assert c.counts() == (11 + n,) * 3
+    finally:
+        c.destroy()
+
+
+def test_reset_service_randomized_and_goal_terminal(lockstep_sim, rclpy_context):
+    c = Client(rclpy_context, "test_client_reset")
+    try:
+        c.wait_ready()
+        a = c.reset(seed=7)
+        assert a.success and "episode" in a.message
+        assert c.spin_until(lambda: c.counts() == (1, 1, 1))
+        b = c.reset(seed=7)
+        assert c.spin_until(lambda: c.counts() == (2, 2, 2))
+        assert a.message.split(":")[1] == b.message.split(":")[1]  # same seed, same start
+        p0, p1 = c.robot
+        assert ifc.pose_xy_yaw(p0) == pytest.approx(ifc.pose_xy_yaw(p1))
+        assert ifc.stamp_ns(p1.header.stamp) > ifc.stamp_ns(p0.header.stamp)
+        assert c.spin_until(lambda: len(c.episode) >= 1) and c.episode[-1] >= 2
+        # robot right behind the ball in front of the goal: a few forward steps score
+        c.reset(robot=(0.75, 0.0, 0.0), ball=(0.92, 0.0))
+        k0 = c.counts()[2]
+        for i in range(30):
+            c.action.publish(UInt8(data=0))
+            assert c.spin_until(lambda: c.counts()[2] == k0 + i + 1)
+            if c.term[-1]:
+                break
+        assert c.term[-1], "no terminal after pushing the ball into the goal"
+    finally:
+        c.destroy()
+
+
+def test_markers_published(lockstep_sim, rclpy_context):
+    node = rclpy.create_node("test_markers", context=rclpy_context)
+    ex = SingleThreadedExecutor(context=rclpy_context)
+    ex.add_node(node)
+    got = []
+    node.create_subscription(MarkerArray, ifc.MARKERS, got.append, ifc.LATCHED)
+    try:
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and not got:
+            ex.spin_once(timeout_sec=0.05)
+        assert got
+        types = {m.ns for m in got[0].markers}
+        assert {"field", "goal", "robot", "ball"} <= types
+        assert all(m.header.frame_id == "field" for m in got[0].markers)
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+
+
+def test_runtime_invalid_parameter_rejected(lockstep_sim, rclpy_context):
+    node = rclpy.create_node("test_params", context=rclpy_context)
+    ex = SingleThreadedExecutor(context=rclpy_context)
+    ex.add_node(node)
+    cli = node.create_client(SetParameters, "/simulator/set_parameters")
+    try:
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and not cli.service_is_ready():
+            ex.spin_once(timeout_sec=0.05)
+
+        def set_(name, ptype, **value):
+            req = SetParameters.Request()
+            req.parameters = [ParameterMsg(name=name, value=ParameterValue(type=ptype, **value))]
+            fut = cli.call_async(req)
+            deadline = time.monotonic() + 10
+            while time.monotonic() < deadline and not fut.done():
+                ex.spin_once(timeout_sec=0.05)
+            return fut.result().results[0]
+
+        bad = set_("rate_hz", ParameterType.PARAMETER_DOUBLE, double_value=-5.0)
+        assert not bad.successful and "rate_hz" in bad.reason
+        ro = set_("mode", ParameterType.PARAMETER_STRING, string_value="realtime")
+        assert not ro.successful and ro.reason
+        ok = set_("marker_rate_hz", ParameterType.PARAMETER_DOUBLE, double_value=4.0)
+        assert ok.successful
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["-p", "rate_hz:=-5.0"], "rate_hz"),
+    (["-p", "mode:=warp"], "mode"),
+    (["-p", "physics_preset:=turbo"], "physics_preset"),
+])
+def test_invalid_parameter_at_startup(args, needle):
+    proc = start("simulator", *args)
+    try:
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        stop(proc)
+    assert proc.returncode != 0
+    errors = [ln for ln in out.splitlines() if "[ERROR]" in ln]
+    assert len(errors) == 1 and needle in errors[0], out
+    assert "Traceback" not in out
+
+
+def test_realtime_rate_clock_and_cmd_vel(rclpy_context):
+    from geometry_msgs.msg import Twist
+
+    proc = start("simulator", "-p", "mode:=realtime", "-p", "rate_hz:=50.0", "-p", "marker_rate_hz:=0.0")
+    node = rclpy.create_node("test_rt", context=rclpy_context)
+    ex = SingleThreadedExecutor(context=rclpy_context)
+    ex.add_node(node)
+    poses, clocks = [], []
+    node.create_subscription(PoseStamped, ifc.ROBOT_POSE, lambda m: poses.append((time.monotonic(), m)),
+                             ifc.RELIABLE_STREAM)
+    node.create_subscription(Clock, ifc.CLOCK, clocks.append, 10)
+    cmd = node.create_publisher(Twist, ifc.CMD_VEL, 10)
+    try:
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline and len(poses) < 5:
+            ex.spin_once(timeout_sec=0.05)
+        assert poses, "no poses in realtime mode"
+        poses.clear()
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 2.0:
+            tw = Twist()
+            tw.angular.z = 1.0
+            cmd.publish(tw)
+            ex.spin_once(timeout_sec=0.01)
+        rate = len(poses) / (poses[-1][0] - poses[0][0]) if len(poses) > 1 else 0
+        assert 35 <= rate <= 65, rate
+        stamps = [ifc.stamp_ns(m.header.stamp) for _, m in poses]
+        assert all(b - a == 20_000_000 for a, b in zip(stamps, stamps[1:]))  # 1/50 s of sim time per tick
+        assert clocks and ifc.stamp_ns(clocks[-1].clock) >= stamps[0]
+        yaws = [ifc.pose_xy_yaw(m)[2] for _, m in poses]
+        assert abs(math.remainder(yaws[-1] - yaws[0], 2 * math.pi)) > 0.3  # turned under cmd_vel
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        out = stop(proc, signal.SIGTERM)
+    assert proc.returncode == 0, out
+
+
+def test_expert_lockstep_scores_and_exits(lockstep_sim):
+    proc = start("expert", "-p", "episodes:=3", "-p", "seed:=100", "-p", "start_delay_s:=0.5")
+    try:
+        out, _ = proc.communicate(timeout=90)
+    finally:
+        stop(proc)
+    assert proc.returncode == 0, out
+    assert "3 episodes" in out
+    goals = int(out.split("3 episodes,")[1].split("goals")[0])
+    assert goals >= 2, out
+
+
+def test_expert_realtime_drives_episode():
+    sim = start("simulator", "-p", "mode:=realtime", "-p", "marker_rate_hz:=0.0")
+    try:
+        proc = start("expert", "-p", "mode:=realtime", "-p", "episodes:=1", "-p", "seed:=3",
+                     "-p", "start_delay_s:=0.5", "-p", "max_steps:=200")
+        try:
+            out, _ = proc.communicate(timeout=90)
+        finally:
+            stop(proc)
+    finally:
+        stop(sim)
+    assert proc.returncode == 0, out
+    assert "expert: 1 episodes" in out and "episode 1/1" in out, out
