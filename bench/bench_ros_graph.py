@@ -1,0 +1,211 @@
+"""Benchmark the ROS graph: lockstep steps/s, real-time period jitter, bag write/read rates.
+
+    .venv/bin/python bench/bench_ros_graph.py [--steps 1000] [--seconds 10]
+
+* lockstep: the simulator node (subprocess, ``fuzzy-irl simulator``) against an in-process
+  rclpy client following the lockstep protocol (action -> robot pose, ball pose, terminal),
+  for each physics preset; with the in-process physics rate for reference;
+* realtime: the simulator at ``rate_hz`` 50; period error of the robot-pose arrival times
+  at the client (p50/p99 of |dt - 20 ms|, so it includes DDS delivery jitter);
+* bag: BagWriter raw writes and BagReader reads (PoseStamped), and the same bag through
+  the recorder node is not measured here (see docs in recorder.py).
+
+Runs loopback-only in a domain of its own (fuzzy_irl_ros.rosenv).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+from fuzzy_irl_ros import rosenv  # noqa: E402
+
+os.environ.update(rosenv.loopback_env(rosenv.unique_domain_id()))
+
+import numpy as np  # noqa: E402
+import rclpy  # noqa: E402
+from geometry_msgs.msg import PoseStamped  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from std_msgs.msg import Bool, UInt8  # noqa: E402
+
+from fuzzy_irl_ros.nodes import interfaces as ifc  # noqa: E402
+from fuzzy_irl_ros_msgs.srv import ResetWorld  # noqa: E402
+
+FUZZY_IRL = os.path.join(os.path.dirname(sys.executable), "fuzzy-irl")
+
+
+def start_sim(*args):
+    return subprocess.Popen([FUZZY_IRL, "simulator", "--ros-args", "-p", "marker_rate_hz:=0.0", *args],
+                            env=dict(os.environ), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def stop(proc):
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+class LockstepClient:
+    def __init__(self, node):
+        self.node = node
+        self.n = [0, 0, 0]
+        self.pub = node.create_publisher(UInt8, ifc.ACTION, ifc.RELIABLE_STREAM)
+        for i, (cls, topic) in enumerate(((PoseStamped, ifc.ROBOT_POSE), (PoseStamped, ifc.BALL_POSE),
+                                          (Bool, ifc.TERMINAL))):
+            node.create_subscription(cls, topic, self._cb(i), ifc.RELIABLE_STREAM)
+        self.cli = node.create_client(ResetWorld, ifc.RESET_SERVICE)
+        self.sent = 0
+        self.target = 0
+        self.base = 0
+        self.rng = np.random.default_rng(0)
+
+    def _cb(self, i):
+        def cb(_msg):
+            self.n[i] += 1
+            self._maybe_send()
+        return cb
+
+    def _maybe_send(self):
+        # next action once the previous step's three messages are in
+        if self.sent < self.target and self.n[0] == self.n[1] == self.n[2] == self.sent + self.base:
+            self.sent += 1
+            self.pub.publish(UInt8(data=int(self.rng.integers(0, 4))))
+
+
+def bench_lockstep(preset: str, steps: int) -> tuple[float, float]:
+    sim = start_sim("-p", "mode:=lockstep", "-p", f"physics_preset:={preset}")
+    node = rclpy.create_node("bench_lockstep")
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    c = LockstepClient(node)
+    try:
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline and not (c.cli.service_is_ready() and c.pub.get_subscription_count()
+                                                   and node.count_publishers(ifc.TERMINAL)):
+            ex.spin_once(timeout_sec=0.05)
+        t_end = time.monotonic() + 1.0
+        while time.monotonic() < t_end:
+            ex.spin_once(timeout_sec=0.05)
+        fut = c.cli.call_async(ResetWorld.Request(randomize=True, seed=1))
+        while not (fut.done() and c.n[2] >= 1):
+            ex.spin_once(timeout_sec=0.05)
+        c.base = 1
+        c.target = steps
+        t0 = time.perf_counter()
+        c._maybe_send()
+        deadline = time.monotonic() + 120
+        while c.n[2] < steps + 1 and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.5)
+        dt = time.perf_counter() - t0
+        done = c.n[2] - 1
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        stop(sim)
+    from dataclasses import replace
+
+    from fuzzy_irl_ros.envs.soccer import SoccerConfig, SoccerWorld
+    from fuzzy_irl_ros.nodes.simulator import PHYSICS_PRESETS
+
+    world = SoccerWorld(replace(SoccerConfig.from_yaml(), **PHYSICS_PRESETS[preset]))
+    t = time.perf_counter()
+    for i in range(2000):
+        world.step_discrete(i % 4)
+        if i % 200 == 199:
+            world.reset()
+    physics = 2000 / (time.perf_counter() - t)
+    return done / dt, physics
+
+
+def bench_realtime(seconds: float, rate_hz: float = 50.0) -> dict:
+    sim = start_sim("-p", "mode:=realtime", "-p", f"rate_hz:={rate_hz}")
+    node = rclpy.create_node("bench_rt")
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    arrivals = []
+    node.create_subscription(PoseStamped, ifc.ROBOT_POSE, lambda m: arrivals.append(time.perf_counter()),
+                             ifc.RELIABLE_STREAM)
+    try:
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline and len(arrivals) < 10:
+            ex.spin_once(timeout_sec=0.05)
+        arrivals.clear()
+        t_end = time.monotonic() + seconds
+        while time.monotonic() < t_end:
+            ex.spin_once(timeout_sec=0.05)
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        stop(sim)
+    a = np.array(arrivals)
+    d = np.diff(a)
+    err = np.abs(d - 1.0 / rate_hz) * 1e3
+    return {"rate": (len(a) - 1) / (a[-1] - a[0]), "p50": float(np.percentile(err, 50)),
+            "p99": float(np.percentile(err, 99)), "max": float(err.max()), "n": len(a)}
+
+
+def bench_bag(n: int) -> tuple[float, float, float]:
+    from rclpy.serialization import serialize_message
+
+    from builtin_interfaces.msg import Time
+    from fuzzy_irl_ros.bagio import BagReader, BagWriter
+
+    msgs = [serialize_message(ifc.pose_stamped(PoseStamped, ifc.time_msg(Time, i * 20_000_000), i * 1e-3, 0.0, 0.1))
+            for i in range(n)]
+    tmp = tempfile.mkdtemp(prefix="bench_ros_graph_")
+    try:
+        t = time.perf_counter()
+        with BagWriter(os.path.join(tmp, "b")) as w:
+            w.add_topic("/p", "geometry_msgs/msg/PoseStamped")
+            for i, data in enumerate(msgs):
+                w.write("/p", data, 1_000_000_000 + i * 20_000_000)
+        wr = n / (time.perf_counter() - t)
+        t = time.perf_counter()
+        k = sum(1 for _ in BagReader(os.path.join(tmp, "b")).messages())
+        rd = k / (time.perf_counter() - t)
+        t = time.perf_counter()
+        k2 = sum(1 for _ in BagReader(os.path.join(tmp, "b")).read_messages())
+        rd2 = k2 / (time.perf_counter() - t)
+        assert k == k2 == n
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return wr, rd, rd2
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=1000)
+    ap.add_argument("--seconds", type=float, default=10.0)
+    ap.add_argument("--bag-messages", type=int, default=50_000)
+    args = ap.parse_args()
+    rclpy.init()
+    try:
+        load = os.getloadavg()[0]
+        print(f"== ROS graph bench (domain {os.environ['ROS_DOMAIN_ID']}, LOCALHOST, {os.cpu_count()} cpus, "
+              f"load {load:.1f})")
+        for preset in ("config", "fast"):
+            sps, phys = bench_lockstep(preset, args.steps)
+            print(f"lockstep  preset={preset:<7} {sps:8,.0f} steps/s over DDS   (physics alone {phys:7,.0f} steps/s)")
+        rt = bench_realtime(args.seconds)
+        print(f"realtime  50 Hz: {rt['rate']:.2f} Hz, period error p50 {rt['p50']:.2f} ms, "
+              f"p99 {rt['p99']:.2f} ms, max {rt['max']:.2f} ms ({rt['n']} poses)")
+        wr, rd, rd2 = bench_bag(args.bag_messages)
+        print(f"bag       PoseStamped x{args.bag_messages}: write {wr:,.0f} msg/s, read raw {rd:,.0f} msg/s, "
+              f"read+deserialize {rd2:,.0f} msg/s")
+    finally:
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
