@@ -1,0 +1,462 @@
+"""learner: Q-learning (engine.fuzzy_q.GridQAgent) against the lockstep simulator, one IRL
+iteration per reward-weight vector ω.
+
+Topics (names in :mod:`fuzzy_irl_ros.nodes.interfaces`)
+-------------------------------------------------------
+subscribed
+  ``/irl/reward_weights``       std_msgs/Float64MultiArray, 180 values (LATCHED). A vector of
+                                the wrong length or with NaN/inf is rejected with a warning and
+                                never applied.
+  ``/irl/reward_weights_full``  fuzzy_irl_ros_msgs/RewardWeights (LATCHED), only to tag μ with
+                                the coordinator's iteration number (matched by equal weights).
+  ``/irl/status``               fuzzy_irl_ros_msgs/IrlStatus: phase matched/failed → stop.
+  ``/soccer/robot_pose``, ``/soccer/ball_pose`` (PoseStamped), ``/soccer/terminal`` (Bool)
+                                the simulator's pose pairs (RELIABLE_STREAM)
+published
+  ``/soccer/action``            std_msgs/UInt8, one per lockstep step (RELIABLE_STREAM)
+  ``/irl/learner_feature_expectations``  fuzzy_irl_ros_msgs/FeatureExpectation, source
+                                ``learner``, LATCHED (a restarted coordinator still gets the
+                                last one; it discards it by ``iteration`` if already counted)
+client
+  ``/soccer/reset``             fuzzy_irl_ros_msgs/srv/ResetWorld
+
+One IRL iteration (for each new, valid ω)
+-----------------------------------------
+1. Unless ``warm_start``, Q is zeroed.
+2. ``rounds_per_iteration`` ε-greedy training rounds; round r starts (reset service) from
+   ``train_starts[r % n]`` and runs up to ``max_steps`` lockstep steps: publish action a,
+   wait for the resulting pose pair + terminal, reward R(x') = ω·φ(x') with
+   x' = relative_ball_from(robot pose, ball), GridQAgent.update. A round ends at
+   ``max_steps`` or when the simulator reports terminal. The end of a round is treated as
+   a cut-off (the update bootstraps from x'): with IRL's positive rewards, a terminal goal
+   with no future value would teach the robot to avoid scoring.
+3. Greedy rollouts (no exploration, no learning) from each of ``eval_starts`` for up to
+   ``eval_max_steps``; μ_i = mean over them of Σ_t γ_μ^t φ(x_t) (eq. 3, ``mu_gamma``),
+   ``matched`` = every rollout scored a goal; trajectory cells/xy of the first rollout.
+4. Publish μ_i (``iteration`` = the coordinator's iteration number of that ω, from
+   RewardWeights; if that never arrived, the learner's own count of ω vectors).
+
+The lockstep runs in a worker thread; the node's executor (single-threaded, spun by
+run_node in the main thread) delivers subscriptions and the reset service response, which
+the worker waits for with threading primitives — so nothing blocks the executor.
+A newer ω arriving mid-iteration aborts the current one (checked between rounds).
+Parameters: see ``config/learner.yaml``.
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+import threading
+import time
+
+import numpy as np
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    ParameterType,
+    SetParametersResult,
+)
+from rclpy.node import Node
+
+from ..engine.fuzzy_q import GridQAgent
+from ..engine.qlearning import QLearningConfig
+from ..envs.soccer import SoccerConfig, relative_ball_from
+from ..graph.soccer_defs import DEFAULT_START_POSES, N_FEATURES, parse_starts, phi_sum, soccer_grid, valid_vector
+from . import interfaces as ifc
+from ._node_main import FinishMixin, NodeStartupError, run_node
+
+INT_PARAMS = {  # name: (default, min, max, description)
+    "rounds_per_iteration": (30, 1, 100000, "ε-greedy training rounds per IRL iteration"),
+    "max_steps": (50, 1, 100000, "lockstep steps per training round (cap)"),
+    "eval_max_steps": (80, 1, 100000, "steps per greedy evaluation rollout (cap)"),
+    "seed": (0, 0, 2**31 - 1, "RNG seed of exploration and tie-breaking"),
+}
+FLOAT_PARAMS = {  # name: (default, low, high, low_open, description)
+    "alpha": (0.5, 0.0, 1.0, True, "Q-learning rate, in (0, 1]"),
+    "gamma": (0.9, 0.0, 1.0, False, "Q-learning discount, in [0, 1)"),
+    "epsilon": (0.1, 0.0, 1.0, False, "exploration rate, in [0, 1]"),
+    "mu_gamma": (0.95, 0.0, 1.0, False, "discount of the feature expectations μ (eq. 3), in [0, 1)"),
+    "step_timeout_s": (5.0, 0.01, 3600.0, True, "wait for the simulator's reply to one action/reset"),
+}
+BOOL_PARAMS = {
+    "fuzzy": (True, "fuzzy (membership-weighted) Q-learning and μ; false = crisp one-hot cells"),
+    "warm_start": (True, "keep Q across IRL iterations (false: re-learn from zero each iteration)"),
+}
+ARRAY_PARAMS = {
+    "train_starts": (list(DEFAULT_START_POSES), "training start poses, 5 numbers each: rx, ry, rtheta, bx, by"),
+    "eval_starts": (list(DEFAULT_START_POSES), "evaluation start poses, 5 numbers each: rx, ry, rtheta, bx, by"),
+}
+
+
+class SimulatorTimeout(RuntimeError):
+    pass
+
+
+class Aborted(RuntimeError):
+    pass
+
+
+class LearnerNode(FinishMixin, Node):
+    NODE_NAME = "learner"
+
+    def __init__(self):
+        super().__init__(self.NODE_NAME)
+        self.agent = None
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        for name, (default, lo, hi, desc) in INT_PARAMS.items():
+            self.declare_parameter(name, default, ParameterDescriptor(
+                description=desc, type=ParameterType.PARAMETER_INTEGER,
+                integer_range=[IntegerRange(from_value=lo, to_value=hi, step=1)]))
+        for name, (default, lo, hi, _open, desc) in FLOAT_PARAMS.items():
+            self.declare_parameter(name, default, ParameterDescriptor(
+                description=desc, type=ParameterType.PARAMETER_DOUBLE,
+                floating_point_range=[FloatingPointRange(from_value=lo, to_value=hi, step=0.0)]))
+        for name, (default, desc) in BOOL_PARAMS.items():
+            self.declare_parameter(name, default, ParameterDescriptor(description=desc, type=ParameterType.PARAMETER_BOOL))
+        for name, (default, desc) in ARRAY_PARAMS.items():
+            self.declare_parameter(name, default, ParameterDescriptor(
+                description=desc, type=ParameterType.PARAMETER_DOUBLE_ARRAY))
+        self.declare_parameter("config", "", ParameterDescriptor(
+            description="soccer world YAML (grid size, distance_max, goal geometry); empty = packaged config/soccer.yaml",
+            type=ParameterType.PARAMETER_STRING, read_only=True))
+        path = self.get_parameter("config").value or None
+        try:
+            self.soccer = SoccerConfig.from_yaml(path)
+        except (OSError, ValueError, TypeError) as exc:
+            raise NodeStartupError(f"learner: bad soccer config: {exc}") from None
+        self.grid = soccer_grid(self.soccer)
+        if self.grid.n_features != N_FEATURES:
+            raise NodeStartupError(f"learner: grid has {self.grid.n_features} cells, the IRL topics carry {N_FEATURES}")
+
+        from fuzzy_irl_ros_msgs.msg import FeatureExpectation, IrlStatus, RewardWeights
+        from fuzzy_irl_ros_msgs.srv import ResetWorld
+        from geometry_msgs.msg import PoseStamped
+        from std_msgs.msg import Bool, Float64MultiArray, UInt8
+
+        self._FeatureExpectation, self._UInt8, self._ResetWorld = FeatureExpectation, UInt8, ResetWorld
+        self.pub_action = self.create_publisher(UInt8, ifc.ACTION, ifc.RELIABLE_STREAM)
+        self.pub_mu = self.create_publisher(FeatureExpectation, ifc.LEARNER_MU, ifc.LATCHED)
+        self.reset_client = self.create_client(ResetWorld, ifc.RESET_SERVICE)
+        self.create_subscription(PoseStamped, ifc.ROBOT_POSE, self._on_robot, ifc.RELIABLE_STREAM)
+        self.create_subscription(PoseStamped, ifc.BALL_POSE, self._on_ball, ifc.RELIABLE_STREAM)
+        self.create_subscription(Bool, ifc.TERMINAL, self._on_terminal, ifc.RELIABLE_STREAM)
+        self.create_subscription(Float64MultiArray, ifc.REWARD_WEIGHTS, self._on_weights, ifc.LATCHED)
+        self.create_subscription(RewardWeights, ifc.REWARD_WEIGHTS_FULL, self._on_weights_full, ifc.LATCHED)
+        self.create_subscription(IrlStatus, ifc.STATUS, self._on_status, ifc.LATCHED)
+
+        # lockstep frames (filled by the executor thread, consumed by the worker)
+        self._cv = threading.Condition()
+        self._robots: collections.deque = collections.deque()
+        self._balls: collections.deque = collections.deque()
+        self._terms: collections.deque = collections.deque()
+        self._frames: collections.deque = collections.deque()
+        # jobs
+        self._job_cv = threading.Condition()
+        self._pending = None  # (omega, tag or None, seq)
+        self._seq = 0
+        self._count = 0  # accepted ω vectors
+        self._tags: collections.deque = collections.deque(maxlen=8)  # (iteration, weights array)
+        self._done_tags: set = set()
+        self._current = None  # ω being learned
+        self._stop_phase = None
+        self._closing = False
+        self.steps_total = 0
+        self.rejected_weights = 0
+        self._worker = threading.Thread(target=self._run_worker, name="learner-lockstep", daemon=True)
+        self._worker.start()
+        self.get_logger().info(
+            f"learner ready: {self._p('rounds_per_iteration')} rounds x {self._p('max_steps')} steps per iteration, "
+            f"fuzzy={self._p('fuzzy')} warm_start={self._p('warm_start')}; waiting for ω on {ifc.REWARD_WEIGHTS}")
+
+    # ------------------------------------------------------------------ parameters
+    def _p(self, name):
+        return self.get_parameter(name).value
+
+    def _on_set_parameters(self, params):
+        for p in params:
+            v = p.value
+            if p.name in INT_PARAMS:
+                _, lo, hi, _ = INT_PARAMS[p.name]
+                if not isinstance(v, int) or isinstance(v, bool) or not lo <= v <= hi:
+                    return SetParametersResult(successful=False, reason=f"{p.name} must be an integer in [{lo}, {hi}], got {v!r}")
+            elif p.name in FLOAT_PARAMS:
+                _, lo, hi, low_open, _ = FLOAT_PARAMS[p.name]
+                ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                if ok:
+                    high_open = p.name in ("gamma", "mu_gamma")
+                    ok = (v > lo if low_open else v >= lo) and (v < hi if high_open else v <= hi)
+                if not ok:
+                    lb, hb = "(" if low_open else "[", ")" if p.name in ("gamma", "mu_gamma") else "]"
+                    return SetParametersResult(successful=False, reason=f"{p.name} must be a number in {lb}{lo}, {hi}{hb}, got {v!r}")
+            elif p.name in BOOL_PARAMS:
+                if not isinstance(v, bool):
+                    return SetParametersResult(successful=False, reason=f"{p.name} must be a bool, got {v!r}")
+            elif p.name in ARRAY_PARAMS:
+                try:
+                    parse_starts(v)
+                except (TypeError, ValueError) as exc:
+                    return SetParametersResult(successful=False, reason=f"{p.name}: {exc}")
+        for p in params:
+            if p.name == "fuzzy" and self.agent is not None and bool(p.value) != self.agent.fuzzy:
+                self.get_logger().info(f"fuzzy={p.value}: takes effect at the next IRL iteration (Q restarts from zero)")
+        return SetParametersResult(successful=True)
+
+    # ------------------------------------------------------------------ IRL topics
+    def _on_weights(self, msg) -> None:
+        values = list(msg.data)
+        reason = valid_vector(values, N_FEATURES)
+        if reason is not None:
+            self.rejected_weights += 1
+            self.get_logger().warning(f"rejected reward weights on {ifc.REWARD_WEIGHTS}: {reason}; not applied")
+            return
+        omega = np.asarray(values, dtype=np.float64)
+        with self._job_cv:
+            busy = self._pending[0] if self._pending is not None else self._current
+            if busy is not None and np.array_equal(busy, omega):
+                return  # a re-publication of the ω in hand (e.g. a restarted coordinator)
+            self._seq += 1
+            self._count += 1
+            self._pending = (omega, self._seq)
+            self._job_cv.notify_all()
+        self.get_logger().info(f"new reward weights accepted (|ω|={np.linalg.norm(omega):.4g})")
+
+    def _on_weights_full(self, msg) -> None:
+        w = np.asarray(msg.weights, dtype=np.float64)
+        if w.size == N_FEATURES and np.all(np.isfinite(w)):
+            with self._job_cv:
+                self._tags.append((int(msg.iteration), w))
+                self._job_cv.notify_all()
+
+    def _on_status(self, msg) -> None:
+        if msg.phase in ("matched", "failed"):
+            with self._job_cv:
+                if self._stop_phase is None:
+                    self.get_logger().info(f"coordinator reports phase {msg.phase} at iteration {msg.iteration}; learner idles")
+                self._stop_phase = msg.phase
+                self._job_cv.notify_all()
+
+    def _tag_for(self, omega, wait_s: float = 0.5):
+        deadline = time.monotonic() + wait_s
+        with self._job_cv:
+            while True:
+                for it, w in reversed(self._tags):
+                    if np.array_equal(w, omega):
+                        return it
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    return None
+                self._job_cv.wait(left)
+
+    # ------------------------------------------------------------------ lockstep frames
+    def _on_robot(self, msg) -> None:
+        with self._cv:
+            self._robots.append(msg)
+            self._assemble()
+
+    def _on_ball(self, msg) -> None:
+        with self._cv:
+            self._balls.append(msg)
+            self._assemble()
+
+    def _on_terminal(self, msg) -> None:
+        with self._cv:
+            self._terms.append(bool(msg.data))
+            self._assemble()
+
+    def _assemble(self) -> None:
+        while self._robots and self._balls and self._terms:
+            r, b = self._robots[0], self._balls[0]
+            sr, sb = ifc.stamp_ns(r.header.stamp), ifc.stamp_ns(b.header.stamp)
+            if sr != sb:  # resynchronise: drop the older one
+                (self._robots if sr < sb else self._balls).popleft()
+                continue
+            self._robots.popleft()
+            self._balls.popleft()
+            term = self._terms.popleft()
+            x, y, th = ifc.pose_xy_yaw(r)
+            self._frames.append(((x, y, th), (b.pose.position.x, b.pose.position.y), term))
+            self._cv.notify_all()
+
+    def _clear_frames(self) -> None:
+        with self._cv:
+            self._robots.clear()
+            self._balls.clear()
+            self._terms.clear()
+            self._frames.clear()
+
+    def _next_frame(self):
+        timeout = float(self._p("step_timeout_s"))
+        deadline = time.monotonic() + timeout
+        with self._cv:
+            while not self._frames:
+                left = deadline - time.monotonic()
+                if left <= 0 or self._closing:
+                    raise SimulatorTimeout(f"no pose pair from the simulator within {timeout:.3g} s")
+                self._cv.wait(min(left, 0.5))
+            return self._frames.popleft()
+
+    def _reset(self, start):
+        (rx, ry, rth), (bx, by) = start
+        if not self.reset_client.service_is_ready():
+            deadline = time.monotonic() + 30.0
+            while not self.reset_client.wait_for_service(timeout_sec=1.0):
+                if self._closing or time.monotonic() > deadline:
+                    raise SimulatorTimeout(f"reset service {ifc.RESET_SERVICE} not available")
+        req = self._ResetWorld.Request()
+        req.robot.x, req.robot.y, req.robot.theta = float(rx), float(ry), float(rth)
+        req.ball.x, req.ball.y = float(bx), float(by)
+        req.randomize = False
+        self._clear_frames()
+        done = threading.Event()
+        future = self.reset_client.call_async(req)
+        future.add_done_callback(lambda _f: done.set())
+        if not done.wait(float(self._p("step_timeout_s"))):
+            self.reset_client.remove_pending_request(future)
+            raise SimulatorTimeout("reset service did not answer")
+        res = future.result()
+        if res is None or not res.success:
+            raise SimulatorTimeout(f"reset failed: {getattr(res, 'message', 'no response')}")
+        return self._next_frame()
+
+    def _step(self, action: int):
+        self.pub_action.publish(self._UInt8(data=int(action)))
+        self.steps_total += 1
+        return self._next_frame()
+
+    def _goal(self, ball) -> bool:
+        c = self.soccer
+        return ball[0] - c.ball_radius > c.field_length / 2 and abs(ball[1]) < c.goal_width / 2
+
+    # ------------------------------------------------------------------ worker
+    def _run_worker(self) -> None:
+        last_seq = 0
+        while True:
+            with self._job_cv:
+                while not self._closing and (self._pending is None or self._pending[1] == last_seq
+                                             or self._stop_phase is not None):
+                    self._job_cv.wait(0.5)
+                if self._closing:
+                    return
+                omega, seq = self._pending
+                self._pending = None
+                self._current = omega
+                last_seq = seq
+            try:
+                self._iteration(omega, seq)
+            except Aborted:
+                self.get_logger().info("IRL iteration aborted: newer reward weights arrived")
+            except SimulatorTimeout as exc:
+                if self._closing:
+                    return
+                self.get_logger().error(f"lockstep failed: {exc}; waiting for the next ω")
+            except Exception as exc:  # keep the node alive, one line
+                if self._closing:
+                    return
+                self.get_logger().error(f"learner iteration failed: {type(exc).__name__}: {exc}")
+            finally:
+                with self._job_cv:
+                    self._current = None
+
+    def _check_abort(self, seq) -> None:
+        with self._job_cv:
+            if self._closing or self._stop_phase is not None or (self._pending is not None and self._pending[1] != seq):
+                raise Aborted()
+
+    def _make_agent(self) -> None:
+        cfg = QLearningConfig(alpha=float(self._p("alpha")), gamma=float(self._p("gamma")),
+                              epsilon=float(self._p("epsilon")), warm_start=bool(self._p("warm_start")))
+        fuzzy = bool(self._p("fuzzy"))
+        if self.agent is None or self.agent.fuzzy != fuzzy or not cfg.warm_start:
+            self.agent = GridQAgent(self.grid, 4, cfg, fuzzy=fuzzy, seed=int(self._p("seed")))
+        else:
+            self.agent.config = cfg
+
+    def _iteration(self, omega: np.ndarray, seq: int) -> None:
+        tag = self._tag_for(omega)
+        t0 = time.monotonic()
+        steps0 = self.steps_total
+        self._make_agent()
+        agent = self.agent
+        train = parse_starts(self._p("train_starts"))
+        rounds, max_steps = int(self._p("rounds_per_iteration")), int(self._p("max_steps"))
+
+        def reward(x) -> float:
+            cells, weights = agent.active(x)
+            return float(weights @ omega[cells])
+
+        for r in range(rounds):
+            self._check_abort(seq)
+            pose, ball, term = self._reset(train[r % len(train)])
+            x = relative_ball_from(pose, ball)
+            for _ in range(max_steps):
+                a = agent.act(x)
+                pose, ball, term = self._step(a)
+                x2 = relative_ball_from(pose, ball)
+                agent.update(x, a, reward(x2), x2, False)  # round end = cut-off, see module doc
+                x = x2
+                if term:
+                    break
+        train_steps = self.steps_total - steps0
+        # greedy evaluation
+        mu_gamma = float(self._p("mu_gamma"))
+        mus, all_goal, first = [], True, None
+        for start in parse_starts(self._p("eval_starts")):
+            self._check_abort(seq)
+            pose, ball, term = self._reset(start)
+            states, xy, goal = [relative_ball_from(pose, ball)], [pose[:2]], self._goal(ball)
+            for _ in range(int(self._p("eval_max_steps"))):
+                if term:
+                    break
+                pose, ball, term = self._step(agent.greedy(states[-1]))
+                states.append(relative_ball_from(pose, ball))
+                xy.append(pose[:2])
+                goal = goal or self._goal(ball)
+            all_goal = all_goal and goal
+            mus.append(phi_sum(self.grid, states, mu_gamma, agent.fuzzy))
+            if first is None:
+                first = (states, xy)
+        self._check_abort(seq)
+        mu = np.mean(mus, axis=0)
+        iteration = tag if tag is not None else self._count
+        msg = self._FeatureExpectation()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.frame_id = ifc.FRAME_ID
+        msg.source = self._FeatureExpectation.SOURCE_LEARNER
+        msg.iteration = int(iteration)
+        msg.mu = [float(v) for v in mu]
+        msg.episodes = len(mus)
+        msg.matched = bool(all_goal)
+        states, xy = first
+        msg.trajectory_xy = [float(v) for p in xy for v in p]
+        msg.trajectory_cells = [int(self.grid.crisp_cell(s)) for s in states]
+        self.pub_mu.publish(msg)
+        dt = time.monotonic() - t0
+        steps = self.steps_total - steps0
+        self.get_logger().info(
+            f"iteration {iteration}: {rounds} rounds, {train_steps} training + {steps - train_steps} eval steps "
+            f"in {dt:.1f} s ({steps / max(dt, 1e-9):.0f} steps/s), goal from all eval starts: {all_goal}")
+
+    def close(self) -> None:
+        with self._job_cv:
+            self._closing = True
+            self._job_cv.notify_all()
+        with self._cv:
+            self._cv.notify_all()
+        self._worker.join(timeout=2.0)
+
+
+def main(args=None):
+    import sys
+
+    # The lockstep worker thread and the executor thread hand over the GIL every step;
+    # Python's default 5 ms switch interval would cap the lockstep at ~100 steps/s.
+    sys.setswitchinterval(0.0002)
+    return run_node(LearnerNode, args)
+
+
+if __name__ == "__main__":
+    import sys
+
+    sys.exit(main())
