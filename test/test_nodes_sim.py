@@ -237,12 +237,27 @@ def test_invalid_parameter_at_startup(args, needle):
     assert "Traceback" not in out
 
 
-def test_realtime_rate_clock_and_cmd_vel(rclpy_context):
+@pytest.fixture
+def own_domain(fresh_ros_env):
+    """A domain of its own (the module's lockstep simulator lives in the session domain):
+    (env for subprocesses, an rclpy Context in that domain)."""
+    from rclpy.context import Context
+
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=int(fresh_ros_env["ROS_DOMAIN_ID"]))
+    try:
+        yield fresh_ros_env, ctx
+    finally:
+        rclpy.shutdown(context=ctx)
+
+
+def test_realtime_rate_clock_and_cmd_vel(own_domain):
     from geometry_msgs.msg import Twist
 
-    proc = start("simulator", "-p", "mode:=realtime", "-p", "rate_hz:=50.0", "-p", "marker_rate_hz:=0.0")
-    node = rclpy.create_node("test_rt", context=rclpy_context)
-    ex = SingleThreadedExecutor(context=rclpy_context)
+    env, ctx = own_domain
+    proc = start("simulator", "-p", "mode:=realtime", "-p", "rate_hz:=50.0", "-p", "marker_rate_hz:=0.0", env=env)
+    node = rclpy.create_node("test_rt", context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     poses, clocks = [], []
     node.create_subscription(PoseStamped, ifc.ROBOT_POSE, lambda m: poses.append((time.monotonic(), m)),
@@ -287,11 +302,12 @@ def test_expert_lockstep_scores_and_exits(lockstep_sim):
     assert goals >= 2, out
 
 
-def test_expert_realtime_drives_episode():
-    sim = start("simulator", "-p", "mode:=realtime", "-p", "marker_rate_hz:=0.0")
+def test_expert_realtime_drives_episode(fresh_ros_env):
+    env = fresh_ros_env  # not the session domain, where the lockstep simulator runs
+    sim = start("simulator", "-p", "mode:=realtime", "-p", "marker_rate_hz:=0.0", env=env)
     try:
         proc = start("expert", "-p", "mode:=realtime", "-p", "episodes:=1", "-p", "seed:=3",
-                     "-p", "start_delay_s:=0.5", "-p", "max_steps:=200")
+                     "-p", "start_delay_s:=0.5", "-p", "max_steps:=200", env=env)
         try:
             out, _ = proc.communicate(timeout=90)
         finally:
