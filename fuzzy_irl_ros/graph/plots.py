@@ -1,0 +1,64 @@
+"""Plots of a demo-graph run (from its summary.json dict)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+
+def plot_run(summary: dict, out: Path) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out)
+    written = []
+    hist = summary.get("history") or []
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    if hist:
+        ax.plot([h["iteration"] for h in hist], [h["delta_mu_norm"] for h in hist], "o-")
+    ax.set_xlabel("IRL iteration")
+    ax.set_ylabel("‖Δμ‖ = ‖μ_E − μ_i‖")
+    ax.set_title(f"{summary.get('method')} ({'matched' if summary.get('matched') else 'not matched'})")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out / "delta_mu.png", dpi=100)
+    plt.close(fig)
+    written.append(out / "delta_mu.png")
+
+    if summary.get("omega"):
+        w = np.asarray(summary["omega"], dtype=float).reshape(18, 10)
+        fig, ax = plt.subplots(figsize=(5, 6))
+        lim = float(np.max(np.abs(w))) or 1.0
+        im = ax.imshow(w, cmap="RdBu_r", vmin=-lim, vmax=lim, aspect="auto", origin="lower",
+                       extent=(0, 10, 0, 360))
+        ax.set_xlabel("distance bin")
+        ax.set_ylabel("angle (deg)")
+        ax.set_title("reward weights ω (18 × 10)")
+        fig.colorbar(im, ax=ax)
+        fig.tight_layout()
+        fig.savefig(out / "omega.png", dpi=100)
+        plt.close(fig)
+        written.append(out / "omega.png")
+
+    fig, ax = plt.subplots(figsize=(6, 5))
+    ax.add_patch(plt.Rectangle((-1.1, -0.9), 2.2, 1.8, fill=False, color="k"))
+    ax.plot([1.1, 1.1], [-0.25, 0.25], color="gold", lw=4, label="goal")
+    for key, style, label in (("expert_xy", "g.-", "expert (first demo)"), ("learner_xy", "b.-", "learner (greedy)")):
+        xy = summary.get(key)
+        if xy:
+            a = np.asarray(xy, dtype=float).reshape(-1, 2)
+            ax.plot(a[:, 0], a[:, 1], style, ms=3, label=label)
+            ax.plot(a[0, 0], a[0, 1], "ko", ms=4)
+    ax.set_aspect("equal")
+    ax.set_xlim(-1.2, 1.35)
+    ax.set_ylim(-1.0, 1.0)
+    ax.legend(loc="lower left", fontsize=8)
+    ax.set_title("robot paths")
+    fig.tight_layout()
+    fig.savefig(out / "paths.png", dpi=100)
+    plt.close(fig)
+    written.append(out / "paths.png")
+    return written
