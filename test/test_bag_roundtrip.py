@@ -312,3 +312,37 @@ def test_demo_bag_is_valid():
             poses_before_first += 1
     assert poses_before_first == 0
     assert sum(os.path.getsize(p) for p in bag.iterdir()) < 2_000_000
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_signal_while_writing_leaves_readable_bag(tmp_path, rclpy_context, sig):
+    """A signal arriving while callbacks write (and chunks flush) still closes a valid bag."""
+    from rosbags.highlevel import AnyReader
+
+    talker = Talker(rclpy_context)
+    out_dir = tmp_path / "busy"
+    rec = start("recorder", "-p", f"output:={out_dir}", "-p", f"topics:=[{POSE_T},{TEXT_T}]",
+                "-p", "flush_interval_s:=0.01", "-p", "chunk_size:=2048")
+    try:
+        assert talker.wait_subscribed(), "recorder did not subscribe"
+        msg = messages()[0][1]
+        t_end = time.monotonic() + 1.5
+        sent = False
+        while time.monotonic() < t_end:
+            for _ in range(20):
+                talker.pubs[POSE_T].publish(msg)
+            time.sleep(0.002)
+            if not sent and time.monotonic() > t_end - 0.7:
+                rec.send_signal(sig)  # mid-stream
+                sent = True
+        out = finish(rec)
+    finally:
+        talker.destroy()
+        if rec.poll() is None:
+            rec.kill()
+            finish(rec)
+    assert rec.returncode == 0, out
+    assert (out_dir / "metadata.yaml").is_file()
+    with AnyReader([out_dir]) as reader:
+        n = sum(1 for _ in reader.messages())
+    assert n > 100 and n == BagReader(out_dir).message_count

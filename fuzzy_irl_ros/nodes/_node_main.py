@@ -7,7 +7,8 @@
   the loopback interface).
 * SIGINT and SIGTERM: rclpy's own handlers (installed by ``rclpy.init``) shut the context
   down, ``spin`` raises ``ExternalShutdownException`` and the ``finally`` block runs, so
-  ``node.close()`` (e.g. finishing a bag) happens on either signal. Exit code 0.
+  ``node.close()`` (e.g. finishing a bag) happens on either signal. Exit code 0. The Python
+  handlers they chain to do nothing, so no KeyboardInterrupt lands inside a callback.
 * A node that is done (expert after its episodes, player after the bag) calls
   ``node.finish(code)``; spinning stops and ``code`` is the process exit code.
 * Startup errors raised as :class:`NodeStartupError` (or an invalid parameter value given
@@ -20,6 +21,7 @@
 from __future__ import annotations
 
 import logging
+import signal
 import sys
 
 from ..rosenv import ensure_loopback
@@ -82,6 +84,10 @@ class FinishMixin:
         pass
 
 
+def _ignore_signal(signum, frame) -> None:
+    pass
+
+
 def _param_error_text(exc) -> str:
     return " ".join(str(exc).split())
 
@@ -95,6 +101,12 @@ def run_node(node_factory, args=None, *, executor: str = "single") -> int:
     from rclpy.executors import ExternalShutdownException
     from rclpy.task import Future
 
+    # Python-level handlers that do nothing, installed before rclpy.init: rclpy's own handlers
+    # (which shut the context down, so spin raises ExternalShutdownException) chain to these,
+    # so a signal never raises KeyboardInterrupt in the middle of a callback (e.g. half-way
+    # through writing a bag chunk).
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _ignore_signal)
     rclpy.init(args=sys.argv if args is None else args)
     node = None
     handler = None
@@ -125,6 +137,11 @@ def run_node(node_factory, args=None, *, executor: str = "single") -> int:
             ex.spin_until_future_complete(done)
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
+        except Exception:
+            # a signal's shutdown racing the executor's wait-set creation raises RCLError
+            # ("context is not valid"): that is a shutdown too
+            if node.context.ok():
+                raise
         finally:
             try:
                 ex.shutdown(timeout_sec=1.0)
