@@ -74,6 +74,23 @@ def make_rule(method: str, options: dict | None = None) -> UpdateRule:
 
 METHODS = ("projection", "ensemble", "dissimilarity", "fuzzy", "maxent")
 
+#: Which feature map Φ a run uses, independent of the update rule: ``auto`` is the paper's pairing
+#: (fuzzy memberships, and the membership-weighted Q-learner where an experiment has one, for the
+#: ``fuzzy`` method only; one-hot cells for every other method); ``onehot`` / ``fuzzy`` force one map
+#: for any method, so the feature map and the update rule can be measured separately.
+FEATURE_MAPS = ("auto", "onehot", "fuzzy")
+
+
+def uses_fuzzy_features(method: str, features: str = "auto") -> bool:
+    """Whether a run of ``method`` with feature-map choice ``features`` uses fuzzy features (see FEATURE_MAPS)."""
+    if features not in FEATURE_MAPS:
+        raise ValueError(f"unknown feature map {features!r}; choose from {', '.join(FEATURE_MAPS)}")
+    if method not in METHODS:
+        raise ValueError(f"unknown IRL method {method!r}; choose from {', '.join(METHODS)}")
+    if features == "auto":
+        return method == "fuzzy"
+    return features == "fuzzy"
+
 
 class IrlLoop:
     """Iterates an update rule against a learner until the learner matches the expert.

@@ -8,16 +8,17 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..engine.features import FuzzyGrid, OneHotFeatures
-from ..engine.loop import IrlLoop, exact_path_match
+from ..engine.loop import IrlLoop, exact_path_match, uses_fuzzy_features
 from ..engine.qlearning import QLearningConfig
 from ..engine.readings import Reading
 from ..engine.tabular import SoftValueIterationLearner, TabularQLearner, TabularTask
 from ..envs.maze import Maze, shortest_path
 
 
-def maze_features(maze: Maze, method: str, reading: Reading) -> np.ndarray:
-    """Φ for a method: one-hot cells, or for ``fuzzy`` triangular memberships of each cell centre."""
-    if method != "fuzzy":
+def maze_features(maze: Maze, method: str, reading: Reading, features: str = "auto") -> np.ndarray:
+    """Φ for a method: one-hot cells, or triangular memberships of each cell centre when
+    :func:`~fuzzy_irl_ros.engine.loop.uses_fuzzy_features` says so (by default: for ``fuzzy`` only)."""
+    if not uses_fuzzy_features(method, features):
         return OneHotFeatures(maze.n_cells).matrix()
     h, w = maze.shape
     grid = FuzzyGrid(lows=(0.0, 0.0), highs=(float(h), float(w)), counts=(h, w), width=reading.fuzzy_width)
@@ -55,11 +56,17 @@ def run_maze(
     max_iterations: int = 300,
     epsilon: float = 1e-3,
     keep_detail: bool = False,
+    features: str = "auto",
 ) -> RunResult:
-    """One IRL run of ``method`` on ``maze``, deterministic for ``seed``."""
+    """One IRL run of ``method`` on ``maze``, deterministic for ``seed``.
+
+    ``features`` picks Φ (engine.loop.FEATURE_MAPS): ``auto`` pairs fuzzy features with the
+    ``fuzzy`` method only; ``onehot`` / ``fuzzy`` force one map for any method. The tabular
+    learners use Φ only through the reward ω·Φ, so every method works with either map.
+    """
     started = time.perf_counter()
     q_config = QLearningConfig(**{**q_config.to_dict(), "warm_start": reading.warm_start})
-    task = maze_task(maze, maze_features(maze, method, reading))
+    task = maze_task(maze, maze_features(maze, method, reading, features))
     expert_path = shortest_path(maze)
     mu_expert = task.mu(expert_path, q_config.gamma)
     learner = (

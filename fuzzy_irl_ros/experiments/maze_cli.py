@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..engine.loop import METHODS
+from ..engine.loop import FEATURE_MAPS, METHODS
 from ..engine.qlearning import QLearningConfig
 from ..engine.readings import READINGS, get_reading
 from ..envs.maze import DEFAULT_MAP, load_maze, shortest_path
@@ -55,6 +55,17 @@ def add_common_options(p: argparse.ArgumentParser, default_methods: str) -> None
     p.add_argument("--out", type=Path, default=None, help="output folder for CSV and PNG files")
     p.add_argument("--json", type=Path, default=None, help="write all runs as JSON to this file")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--features", choices=FEATURE_MAPS, default="auto",
+                   help="feature map Φ for every method: 'auto' (default) is the paper's pairing, fuzzy memberships "
+                        "(and the membership-weighted Q-learner where there is one) for the fuzzy method and one-hot "
+                        "cells for the others; 'onehot' or 'fuzzy' forces that map for all methods, so the feature "
+                        "map and the update rule can be measured separately (e.g. projection with fuzzy features; "
+                        "fuzzy with onehot is the dissimilarity rule)")
+
+
+def features_note(features: str) -> str:
+    """The table header's mention of a forced feature map ("" for the paper's pairing, ``auto``)."""
+    return "" if features == "auto" else f", {features} features for every method"
 
 
 def add_parser(sub) -> None:
@@ -66,13 +77,15 @@ def add_parser(sub) -> None:
     p.add_argument("--exploration", type=float, default=0.05, help="ε-greedy exploration rate (Table 1: 5%%)")
     p.add_argument("--rounds", type=positive_int, default=200, help="Q-learning rounds per IRL iteration (Table 1: 200)")
     p.add_argument("--max-steps", type=positive_int, default=50, help="steps per round (Table 1: 50)")
-    p.add_argument("--fuzzy-width", type=float, default=None, help="triangle half-width in cells for the fuzzy method")
+    p.add_argument("--fuzzy-width", type=float, default=None,
+                   help="triangle half-width in cells of the fuzzy features (the fuzzy method, or --features fuzzy)")
     p.set_defaults(run=main)
 
 
-def _maze_job(method, seed, *, map_path, reading, q_config, max_iterations, epsilon):
+def _maze_job(method, seed, *, map_path, reading, q_config, max_iterations, epsilon, features="auto"):
     # Runs in a worker: reload the map there (cheap) instead of pickling arrays per task.
-    return run_maze(load_maze(map_path), method, seed, reading, q_config, max_iterations, epsilon)
+    return run_maze(load_maze(map_path), method, seed, reading, q_config, max_iterations, epsilon,
+                    features=features)
 
 
 def main(args: argparse.Namespace) -> int:
@@ -100,14 +113,14 @@ def main(args: argparse.Namespace) -> int:
         if args.fuzzy_width is not None:
             reading = reading.with_options(fuzzy_width=args.fuzzy_width)
         job = functools.partial(_maze_job, map_path=str(args.map), reading=reading, q_config=q_config,
-                                max_iterations=args.max_iterations, epsilon=args.epsilon)
+                                max_iterations=args.max_iterations, epsilon=args.epsilon, features=args.features)
         seeds = range(args.first_seed, args.first_seed + args.seeds)
         runs = run_many(job, args.methods, seeds, args.jobs, desc=f"maze/{name}", progress=not args.no_progress)
         for r in runs:
             r.reading = name
         all_runs += runs
         print(f"\n### reading `{name}` ({'Q warm-started' if reading.warm_start else 'Q re-learned from 0'} "
-              f"each iteration)\n")
+              f"each iteration{features_note(args.features)})\n")
         print(report.markdown_table(report.summarize(runs, args.methods), args.max_iterations))
         if out:
             _plots(maze, args, reading, q_config, runs, out / name)
@@ -118,7 +131,7 @@ def main(args: argparse.Namespace) -> int:
         print(f"wrote {out}/runs.csv and plots under {out}/")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        report.write_json(all_runs, args.json, "maze", {"map": str(args.map)})
+        report.write_json(all_runs, args.json, "maze", {"map": str(args.map), "features": args.features})
         print(f"wrote {args.json}")
     return 0
 
@@ -128,11 +141,12 @@ def _plots(maze, args, reading, q_config, runs, folder: Path) -> None:
     plots.iterations_boxplot(runs, args.methods, args.max_iterations, folder / "iterations.png",
                              f"maze, reading '{reading.name}', {args.seeds} seeds")
     seed = args.first_seed
-    detail = {m: run_maze(maze, m, seed, reading, q_config, args.max_iterations, args.epsilon, keep_detail=True)
+    detail = {m: run_maze(maze, m, seed, reading, q_config, args.max_iterations, args.epsilon, keep_detail=True,
+                          features=args.features)
               for m in args.methods}
     plots.delta_mu_curves({m: d.delta_mu_norms for m, d in detail.items()}, folder / "delta_mu.png",
                           f"maze, reading '{reading.name}', seed {seed}")
-    rewards = {m: maze_features(maze, m, reading) @ np.asarray(d.omega) for m, d in detail.items()}
+    rewards = {m: maze_features(maze, m, reading, args.features) @ np.asarray(d.omega) for m, d in detail.items()}
     paths = {m: [maze.cell(s) for s in d.agent_path] for m, d in detail.items()}
     plots.maze_reward_maps(maze.free, rewards, paths, [maze.cell(s) for s in shortest_path(maze)],
                            folder / "reward_map.png", f"learned R(s) = ω·φ(s), reading '{reading.name}', seed {seed}")

@@ -5,7 +5,9 @@ Every decision is documented in docs/method.md ("Mountain car"); in short:
 * dynamics: gymnasium's ``MountainCarEnv`` (eq. 13), goal = gymnasium's (position ≥ 0.5 and
   velocity ≥ 0) unless ``goal_position`` is given; every episode is capped at ``max_steps``.
 * features: a position × velocity grid; one-hot crisp cells for projection / ensemble /
-  dissimilarity, triangular memberships (§3.3) for ``fuzzy``.
+  dissimilarity, triangular memberships (§3.3) and the membership-weighted Q-learner for
+  ``fuzzy`` (``features="onehot"`` / ``"fuzzy"`` forces one map for every method, see
+  engine.loop.uses_fuzzy_features).
 * demonstrations: the energy-pumping expert from ``n_starts`` start states drawn from
   gymnasium's reset distribution with ``start_seed`` (the same for every IRL seed).
 * Q-learning (Algorithm 1 step 2): ε-greedy, round r starts at start state r mod n_starts,
@@ -24,7 +26,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 from numba import njit
 
-from ..engine.loop import IrlLoop, PolicyEvaluation
+from ..engine.loop import IrlLoop, PolicyEvaluation, uses_fuzzy_features
 from ..engine.qlearning import (
     QLearningConfig,
     _greedy_action_random_ties,
@@ -410,8 +412,12 @@ def run_mountain_car(
     keep_detail: bool = False,
     dynamics: str = "compiled",
     task: MountainCarTask | None = None,
+    features: str = "auto",
 ) -> RunResult:
     """One IRL run of ``method`` on the mountain car, deterministic for ``seed``.
+
+    ``features`` (engine.loop.FEATURE_MAPS) picks crisp cells or fuzzy memberships, and with them
+    the tabular or the membership-weighted Q-learner; ``auto`` = fuzzy for the ``fuzzy`` method only.
 
     With ``keep_detail`` the result also carries ``agent_states`` (the greedy trajectories of the
     last iteration, one (T+1, 2) array per start state) as an extra attribute.
@@ -420,7 +426,7 @@ def run_mountain_car(
         raise ValueError("maxent needs a known tabular model; not available for the mountain car")
     started = time.perf_counter()
     q_config = QLearningConfig(**{**q_config.to_dict(), "warm_start": reading.warm_start})
-    fuzzy = method == "fuzzy"
+    fuzzy = uses_fuzzy_features(method, features)
     if task is None or task.fuzzy != fuzzy:
         task = MountainCarTask(setup, fuzzy, q_config.max_steps, q_config.gamma)
     learner = MountainCarQLearner(task, q_config, seed=seed, dynamics=dynamics)

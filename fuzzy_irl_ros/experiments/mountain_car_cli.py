@@ -13,10 +13,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ..engine.loop import uses_fuzzy_features
 from ..engine.qlearning import QLearningConfig
 from ..engine.readings import get_reading
 from . import plots, report
-from .maze_cli import add_common_options, positive_int
+from .maze_cli import add_common_options, features_note, positive_int
 from .mountain_car import DYNAMICS, MATCH_MODES, MountainCarSetup, MountainCarTask, run_mountain_car
 from .runner import run_many
 
@@ -50,7 +51,7 @@ def add_parser(sub) -> None:
     p.add_argument("--position-cells", type=positive_int, default=12, help="grid cells over position (default 12)")
     p.add_argument("--velocity-cells", type=positive_int, default=12, help="grid cells over velocity (default 12)")
     p.add_argument("--fuzzy-width", type=float, default=1.0,
-                   help="triangle half-width in cells for the fuzzy method (default 1: 2×2 active cells, Fig. 4)")
+                   help="triangle half-width in cells of the fuzzy features (default 1: 2×2 active cells, Fig. 4)")
     p.add_argument("--starts", type=positive_int, default=2, help="demonstration start states (default 2)")
     p.add_argument("--start-seed", type=int, default=0, help="seed of gymnasium's reset for the start states (default 0)")
     p.add_argument("--goal-position", type=float, default=None,
@@ -65,8 +66,9 @@ def add_parser(sub) -> None:
     p.set_defaults(run=main)
 
 
-def _job(method, seed, *, reading, q_config, setup, max_iterations, epsilon, dynamics):
-    return run_mountain_car(method, seed, reading, q_config, setup, max_iterations, epsilon, dynamics=dynamics)
+def _job(method, seed, *, reading, q_config, setup, max_iterations, epsilon, dynamics, features="auto"):
+    return run_mountain_car(method, seed, reading, q_config, setup, max_iterations, epsilon, dynamics=dynamics,
+                            features=features)
 
 
 def _setup(args) -> MountainCarSetup:
@@ -109,7 +111,8 @@ def main(args: argparse.Namespace) -> int:
         per_rounds = {}
         for q_config in configs:
             job = functools.partial(_job, reading=reading, q_config=q_config, setup=setup,
-                                    max_iterations=args.max_iterations, epsilon=args.epsilon, dynamics=args.dynamics)
+                                    max_iterations=args.max_iterations, epsilon=args.epsilon, dynamics=args.dynamics,
+                                    features=args.features)
             runs = run_many(job, methods, seeds, args.jobs, desc=f"mountain-car/{name}/r{q_config.rounds}",
                             progress=not args.no_progress)
             for r in runs:
@@ -122,14 +125,14 @@ def main(args: argparse.Namespace) -> int:
             its = sum(len(r.delta_mu_norms) or (r.iterations or args.max_iterations) for r in runs)
             wall = sum(r.wall_s for r in runs)
             print(f"\n### reading `{name}` ({'Q warm-started' if reading.warm_start else 'Q re-learned from 0'} "
-                  f"each iteration), {q_config.rounds} rounds per iteration\n")
+                  f"each iteration), {q_config.rounds} rounds per iteration{features_note(args.features)}\n")
             print(report.markdown_table(report.summarize(runs, methods), args.max_iterations))
             print(f"\n{steps / max(q_s, 1e-12) / 1e6:.2f} M Q-steps/s, {wall / max(its, 1) * 1e3:.1f} ms per IRL "
                   f"iteration (mean over {its} iterations)")
             if out and not table5:
                 _plots(args, reading, q_config, setup, runs, methods, out / name)
         if table5:
-            print(f"\n### Table-5-style: iterations to match, reading `{name}`\n")
+            print(f"\n### Table-5-style: iterations to match, reading `{name}`{features_note(args.features)}\n")
             print(table5_markdown(per_rounds, args.max_iterations))
             if out:
                 _plots(args, reading, configs[-1], setup, per_rounds[configs[-1].rounds], methods, out / name)
@@ -144,7 +147,8 @@ def main(args: argparse.Namespace) -> int:
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         report.write_json(all_runs, args.json, "mountain-car",
-                          {"setup": setup.to_dict(), "q_learning": [c.to_dict() for c in configs],
+                          {"features": args.features, "setup": setup.to_dict(),
+                           "q_learning": [c.to_dict() for c in configs],
                            "dynamics": args.dynamics, "expert_steps": task.expert_steps,
                            "start_states": task.starts.tolist()})
         print(f"wrote {args.json}")
@@ -171,21 +175,22 @@ def _plots(args, reading, q_config, setup, runs, methods, folder: Path) -> None:
                              f"mountain car, reading '{reading.name}', {args.seeds} seeds")
     seed = args.first_seed
     detail = {m: run_mountain_car(m, seed, reading, q_config, setup, args.max_iterations, args.epsilon,
-                                  keep_detail=True, dynamics=args.dynamics) for m in methods}
+                                  keep_detail=True, dynamics=args.dynamics, features=args.features) for m in methods}
     plots.delta_mu_curves({m: d.delta_mu_norms for m, d in detail.items()}, folder / "delta_mu.png",
                           f"mountain car, reading '{reading.name}', seed {seed}")
     reward_maps(detail, setup, q_config, folder / "reward_map.png",
-                f"learned R(s) = ω·φ(s), reading '{reading.name}', seed {seed}")
+                f"learned R(s) = ω·φ(s), reading '{reading.name}', seed {seed}", features=args.features)
 
 
-def reward_maps(detail: dict, setup: MountainCarSetup, q_config: QLearningConfig, path: Path, title: str) -> None:
+def reward_maps(detail: dict, setup: MountainCarSetup, q_config: QLearningConfig, path: Path, title: str,
+                features: str = "auto") -> None:
     """Heat map of the learned reward over position × velocity per method, with agent and expert trajectories."""
     import matplotlib.pyplot as plt  # plots already selected the Agg backend
 
     n = len(detail)
     fig, axes = plt.subplots(1, n, figsize=(5.2 * n, 4.2), squeeze=False)
     for ax, (method, d) in zip(axes[0], detail.items()):
-        task = MountainCarTask(setup, method == "fuzzy", q_config.max_steps, q_config.gamma)
+        task = MountainCarTask(setup, uses_fuzzy_features(method, features), q_config.max_steps, q_config.gamma)
         ps, vs, r = task.reward_map(np.asarray(d.omega))
         im = ax.imshow(r, origin="lower", aspect="auto", cmap="viridis",
                        extent=(ps[0], ps[-1], vs[0], vs[-1]), interpolation="nearest")

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..engine.loop import METHODS
+from ..engine.loop import FEATURE_MAPS, METHODS, uses_fuzzy_features
 from ..engine.qlearning import QLearningConfig
 from ..engine.readings import READINGS, get_reading
 
@@ -21,6 +21,8 @@ def add_parser(sub) -> None:
     from .soccer_cli import add_soccer_options
 
     p.add_argument("--method", choices=METHODS, default="fuzzy", help="IRL method (default fuzzy)")
+    p.add_argument("--features", choices=FEATURE_MAPS, default="auto",
+                   help="feature map: 'auto' (default) = fuzzy for the fuzzy method only, else forced for any method")
     p.add_argument("--seed", type=int, default=0, help="IRL seed (default 0)")
     p.add_argument("--reading", choices=tuple(READINGS), default="ours", help="decision set (default ours)")
     p.add_argument("--start", type=int, default=0, help="which demonstration start to draw (default 0)")
@@ -49,18 +51,23 @@ def main(args: argparse.Namespace) -> int:
     if args.policy:
         doc = json.loads(args.policy.read_text())
         q, method = np.asarray(doc["q"]), doc["method"]
-        print(f"loaded policy {args.policy} ({method})")
+        features = doc.get("features", "auto")  # policies written before --features: the paper's pairing
+        print(f"loaded policy {args.policy} ({method}" + ("" if features == "auto" else f", {features} features")
+              + ")")
     else:
         q_config = QLearningConfig(alpha=args.alpha, gamma=args.gamma, epsilon=args.exploration,
                                    rounds=args.rounds, max_steps=args.max_steps)
         r = run_soccer(config, settings, args.method, args.seed, get_reading(args.reading), q_config,
-                       args.max_iterations, keep_detail=True, outcome=False, cache_dir=args.cache_dir)
-        q, method = np.asarray(r.q), args.method
+                       args.max_iterations, keep_detail=True, outcome=False, cache_dir=args.cache_dir,
+                       features=args.features)
+        q, method, features = np.asarray(r.q), args.method, args.features
         print(f"{method}, seed {args.seed}, reading {args.reading}: "
               f"{'matched at iteration ' + str(r.iterations) if r.matched else 'no match within the cap'}")
-        (args.out / "policy.json").write_text(json.dumps({"method": method, "seed": args.seed, "q": r.q,
+        (args.out / "policy.json").write_text(json.dumps({"method": method, "features": features,
+                                                          "seed": args.seed, "q": r.q,
                                                           "omega": r.omega, "iterations": r.iterations}))
-    roll = greedy_rollout(SoccerWorld(config), q, soccer_grid(config, settings.fuzzy_width), method == "fuzzy",
+    roll = greedy_rollout(SoccerWorld(config), q, soccer_grid(config, settings.fuzzy_width),
+                          uses_fuzzy_features(method, features),
                           task.starts[args.start], cap=config.max_steps, after_touch=config.max_steps)
     demo = task.demos[args.start]
     expert_xy = [tuple(p[:2]) for p in demo.robot_pose]

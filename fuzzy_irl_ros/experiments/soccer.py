@@ -19,7 +19,7 @@ import numpy as np
 from numba import njit
 
 from ..engine.features import FuzzyGrid
-from ..engine.loop import IrlLoop, PolicyEvaluation
+from ..engine.loop import IrlLoop, PolicyEvaluation, uses_fuzzy_features
 from ..engine.qlearning import QLearningConfig, seed_kernels
 from ..engine.readings import Reading
 from ..envs.soccer import TWO_PI, SoccerConfig, SoccerWorld, relative_ball_from, state_cell
@@ -321,15 +321,16 @@ class PymunkQWorld:
 class SoccerLearner:
     """Q-learning on the (angle, distance) state; μ_i from greedy pymunk rollouts (eq. 3).
 
-    Crisp (one-hot) Q for projection/ensemble/dissimilarity, membership-weighted Q for fuzzy.
+    Crisp (one-hot) Q for projection/ensemble/dissimilarity, membership-weighted Q for fuzzy;
+    ``features`` ("onehot" / "fuzzy", engine.loop.FEATURE_MAPS) forces one for any method.
     The rollouts are deterministic given the greedy policy, so they are cached on the
     greedy action table (the policy often does not change between IRL iterations).
     """
 
     def __init__(self, task: SoccerTask, method: str, q_config: QLearningConfig, seed: int,
-                 model: TransitionModel | None = None):
+                 model: TransitionModel | None = None, features: str = "auto"):
         self.task = task
-        self.fuzzy = method == "fuzzy"
+        self.fuzzy = uses_fuzzy_features(method, features)
         self.config = q_config
         self.rng = np.random.default_rng(seed)
         self.grid = task.grid
@@ -513,13 +514,17 @@ def run_soccer(
     keep_detail: bool = False,
     outcome: bool = True,
     cache_dir=None,
+    features: str = "auto",
 ) -> SoccerRunResult:
-    """One IRL run of ``method`` on the soccer task, deterministic for ``seed``."""
+    """One IRL run of ``method`` on the soccer task, deterministic for ``seed``.
+
+    ``features`` (engine.loop.FEATURE_MAPS): crisp or fuzzy features and Q; ``auto`` = fuzzy for ``fuzzy`` only.
+    """
     started = time.perf_counter()
     q_config = QLearningConfig(**{**q_config.to_dict(), "warm_start": reading.warm_start})
     task = cached_task(config, settings)
     model = cached_model(config, settings, cache_dir) if settings.learner == "model" else None
-    learner = SoccerLearner(task, method, q_config, seed, model)
+    learner = SoccerLearner(task, method, q_config, seed, model, features=features)
     mu_expert = learner.mu(task.expert_states)
     loop = IrlLoop(method, mu_expert, soccer_matcher(task), rule_options=reading.rule_options(method),
                    max_iterations=max_iterations, epsilon=epsilon, seed=seed)

@@ -19,7 +19,7 @@ from ..engine.qlearning import QLearningConfig
 from ..engine.readings import get_reading
 from ..envs.soccer import DEFAULT_CONFIG_PATH, SoccerConfig
 from . import plots, report
-from .maze_cli import add_common_options, positive_int
+from .maze_cli import add_common_options, features_note, positive_int
 from .runner import run_many
 from .soccer import SoccerSettings, cached_model, cached_task, run_soccer
 
@@ -75,8 +75,9 @@ def settings_from(args) -> tuple[SoccerConfig, SoccerSettings]:
     return config, settings
 
 
-def _job(method, seed, *, config, settings, reading, q_config, max_iterations, epsilon, cache_dir):
-    return run_soccer(config, settings, method, seed, reading, q_config, max_iterations, epsilon, cache_dir=cache_dir)
+def _job(method, seed, *, config, settings, reading, q_config, max_iterations, epsilon, cache_dir, features="auto"):
+    return run_soccer(config, settings, method, seed, reading, q_config, max_iterations, epsilon, cache_dir=cache_dir,
+                      features=features)
 
 
 FIELDS = ("reading", "rounds", "method", "seed", "iterations", "matched", "epsilon_iteration", "goal_reached",
@@ -152,7 +153,8 @@ def main(args: argparse.Namespace) -> int:
         for rounds in args.rounds:
             q_config = dataclasses.replace(base_q, rounds=rounds)
             job = functools.partial(_job, config=config, settings=settings, reading=reading, q_config=q_config,
-                                    max_iterations=args.max_iterations, epsilon=args.epsilon, cache_dir=args.cache_dir)
+                                    max_iterations=args.max_iterations, epsilon=args.epsilon, cache_dir=args.cache_dir,
+                                    features=args.features)
             seeds = range(args.first_seed, args.first_seed + args.seeds)
             part = run_many(job, methods, seeds, args.jobs, desc=f"soccer/{name}/{rounds}", progress=not args.no_progress)
             for r in part:
@@ -160,7 +162,7 @@ def main(args: argparse.Namespace) -> int:
             runs += part
         all_runs += runs
         print(f"\n### reading `{name}` ({'Q warm-started' if reading.warm_start else 'Q re-learned from 0'} "
-              f"each iteration)\n")
+              f"each iteration{features_note(args.features)})\n")
         if len(args.rounds) == 1:
             print(report.markdown_table(report.summarize(runs, methods), args.max_iterations))
         else:
@@ -175,7 +177,8 @@ def main(args: argparse.Namespace) -> int:
         write_csv(all_runs, out / "runs.csv")
         print(f"wrote {out}/runs.csv and plots under {out}/")
     if args.json:
-        write_json(all_runs, args.json, {"config": str(args.config), "settings": dataclasses.asdict(settings)})
+        write_json(all_runs, args.json, {"config": str(args.config), "features": args.features,
+                                         "settings": dataclasses.asdict(settings)})
         print(f"wrote {args.json}")
     return 0
 
@@ -210,7 +213,8 @@ def _plots(config, settings, task, args, reading, q_config, methods, runs, folde
                              f"soccer, reading '{reading.name}', {args.seeds} seeds")
     seed = args.first_seed
     detail = {m: run_soccer(config, settings, m, seed, reading, q_config, args.max_iterations, args.epsilon,
-                            keep_detail=True, outcome=False, cache_dir=args.cache_dir) for m in methods}
+                            keep_detail=True, outcome=False, cache_dir=args.cache_dir, features=args.features)
+              for m in methods}
     plots.delta_mu_curves({m: d.delta_mu_norms for m, d in detail.items()}, folder / "delta_mu.png",
                           f"soccer, reading '{reading.name}', seed {seed}")
     paths = {m: d.agent_path for m, d in detail.items()}
