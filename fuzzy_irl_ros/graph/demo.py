@@ -68,6 +68,10 @@ def run(args) -> int:
     ckpt = out / "coordinator_checkpoint.json"
     if ckpt.exists():
         ckpt.unlink()
+    if (out / "run_bag").exists():
+        import shutil
+
+        shutil.rmtree(out / "run_bag")
     domain = unique_domain_id()
     env = loopback_env(domain)
     os.environ.update(env)  # this process joins the same loopback domain
@@ -82,7 +86,8 @@ def run(args) -> int:
                         "-p", f"checkpoint:={ckpt}", "-p", f"seed:={args.seed}"],
         "recorder": ["-p", f"output:={out / 'run_bag'}", "-p", "topics:=[" + ",".join(RUN_TOPICS) + "]"],
         "expert_player": ["-p", f"bag:={bag}", "-p", "rate:=0.0", "-p", "wait_for_subscribers:=1",
-                          "-p", "wait_timeout_s:=60.0"],
+                          "-p", "wait_timeout_s:=60.0",
+                          "-p", "topics:=[/soccer/robot_pose,/soccer/ball_pose,/soccer/episode,/soccer/episode_start]"],
     }
     say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
     say(f"demo: ROS_DOMAIN_ID={domain} (loopback only), output {out}")
@@ -141,6 +146,9 @@ def run(args) -> int:
         s = state["status"]
         matched = s is not None and s.phase == "matched"
         code = 0 if matched else 1
+    except KeyboardInterrupt:
+        say("demo: interrupted")
+        code = 130
         say(f"demo: {'MATCHED' if matched else 'not matched'} after {s.iteration if s else 0} iterations, {elapsed:.1f} s")
     finally:
         for name in reversed(NODES_ORDER):  # recorder after the producers stop? stop producers first
