@@ -95,6 +95,14 @@ def _param_error_text(exc) -> str:
 def run_node(node_factory, args=None, *, executor: str = "single") -> int:
     """Create the node with ``node_factory()`` after ``rclpy.init(args=args)``, spin it until
     shutdown or ``node.finish()``, and return the exit code (0 on SIGINT/SIGTERM)."""
+    argv = list(sys.argv if args is None else args)
+    user_args = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
+    if "-h" in user_args or "--help" in user_args:
+        name = getattr(node_factory, "NODE_NAME", "node")
+        doc = sys.modules[node_factory.__module__].__doc__ or ""
+        print(f"usage: {argv[0] if argv else name} [--ros-args -p name:=value ... | --params-file FILE]\n")
+        print(doc.strip())
+        return 0
     ensure_loopback()
     import rclpy
     from rclpy.exceptions import InvalidParameterValueException, ParameterException
@@ -107,7 +115,7 @@ def run_node(node_factory, args=None, *, executor: str = "single") -> int:
     # through writing a bag chunk).
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _ignore_signal)
-    rclpy.init(args=sys.argv if args is None else args)
+    rclpy.init(args=argv)
     node = None
     handler = None
     pkg_log = logging.getLogger("fuzzy_irl_ros")
