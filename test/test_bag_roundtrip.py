@@ -274,6 +274,15 @@ def test_player_corrupt_bag(tmp_path):
     _assert_one_error_line(rc, out, str(bad))
 
 
+def test_player_truncated_to_no_poses(tmp_path, recorded):
+    """Only the head of the file survives: the required pose topic has no messages left."""
+    src = sorted(recorded[0].glob("*.mcap"))[0]
+    trunc = tmp_path / "cut.mcap"
+    trunc.write_bytes(src.read_bytes()[:len(src.read_bytes()) // 10])
+    rc, out = _player_error(trunc, "-p", f"expect_types:=[{POSE_T}=geometry_msgs/msg/PoseStamped]")
+    _assert_one_error_line(rc, out, str(trunc))
+
+
 def test_player_corrupt_chunk(tmp_path, recorded):
     src = sorted(recorded[0].glob("*.mcap"))[0]
     data = bytearray(src.read_bytes())
@@ -282,8 +291,8 @@ def test_player_corrupt_chunk(tmp_path, recorded):
     bad = tmp_path / "badchunk.mcap"
     bad.write_bytes(bytes(data))
     rc, out = _player_error(bad, "-p", "rate:=0.0")
-    assert rc not in (0, None) and "Traceback" not in out, out
-    assert str(bad) in "\n".join(ln for ln in out.splitlines() if "[ERROR]" in ln), out
+    _assert_one_error_line(rc, out, str(bad))
+    assert "playing" not in out  # detected before publishing anything
 
 
 def test_player_wrong_schema(recorded):

@@ -117,9 +117,11 @@ def run_node(node_factory, args=None, *, executor: str = "single") -> int:
         signal.signal(sig, _ignore_signal)
     rclpy.init(args=argv)
     node = None
-    handler = None
     pkg_log = logging.getLogger("fuzzy_irl_ros")
     code = 0
+    handler = _RosLogHandler(rclpy.logging.get_logger(getattr(node_factory, "NODE_NAME", "fuzzy_irl_ros")))
+    pkg_log.addHandler(handler)
+    pkg_log.propagate = False
     try:
         try:
             node = node_factory()
@@ -130,9 +132,6 @@ def run_node(node_factory, args=None, *, executor: str = "single") -> int:
             rclpy.logging.get_logger(getattr(node_factory, "NODE_NAME", "fuzzy_irl_ros")).error(
                 f"invalid parameter: {_param_error_text(exc)}")
             return 2
-        handler = _RosLogHandler(node.get_logger())
-        pkg_log.addHandler(handler)
-        pkg_log.propagate = False
         if node.exit_code is not None:  # finished during construction
             return node.exit_code
         ex = make_executor(executor)
@@ -165,11 +164,10 @@ def run_node(node_factory, args=None, *, executor: str = "single") -> int:
             except Exception as exc:  # one line, no traceback
                 node.get_logger().error(f"error while closing: {' '.join(str(exc).split())}")
                 code = code or 1
-            if handler is not None:
-                pkg_log.removeHandler(handler)
             try:
                 node.destroy_node()
             except Exception:
                 pass
+        pkg_log.removeHandler(handler)
         rclpy.try_shutdown()
     return code

@@ -109,6 +109,13 @@ class ExpertPlayerNode(FinishMixin, Node):
             self.topics = wanted or sorted(topics)
             if sum(topics[t][1] for t in self.topics) == 0:
                 raise NodeStartupError(f"{path}: no messages (empty or truncated beyond recovery)", 1)
+            empty = [t for t in expect if topics[t][1] == 0]
+            if empty:
+                raise NodeStartupError(
+                    f"{self.reader.files[0]}: no messages on {', '.join(empty)} (truncated beyond recovery?)", 1)
+            # read every chunk once before publishing anything: a corrupt bag fails here
+            for _ in self.reader.messages(self.topics):
+                pass
             self.pubs = {}
             for t in self.topics:
                 cls = message_class(topics[t][0])
