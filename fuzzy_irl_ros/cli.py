@@ -27,11 +27,12 @@ def build_parser() -> argparse.ArgumentParser:
         except ModuleNotFoundError as err:
             if err.name != f"{__package__}.experiments.{module}":
                 raise
-    try:
-        importlib.import_module(".experiments.render_cli", __package__).add_parser(sub)
-    except ModuleNotFoundError as err:
-        if err.name != f"{__package__}.experiments.render_cli":
-            raise
+    for module in ("render_cli", "demo_cli"):
+        try:
+            importlib.import_module(f".experiments.{module}", __package__).add_parser(sub)
+        except ModuleNotFoundError as err:
+            if err.name != f"{__package__}.experiments.{module}":
+                raise
     return parser
 
 
