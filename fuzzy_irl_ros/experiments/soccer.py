@@ -51,10 +51,60 @@ def soccer_grid(config: SoccerConfig, width: float = 1.0) -> FuzzyGrid:
                      counts=(config.n_angle_bins, config.n_distance_bins), wrap=(True, False), width=width)
 
 
+def touch_index_of(balls) -> int | None:
+    """Index of the first ball position (of a sequence, (T + 1, 2)) more than TOUCH_EPS from the first one
+    — the state in which the robot has first touched the ball; None if the ball never moved."""
+    balls = np.asarray(balls, dtype=np.float64).reshape(-1, 2)
+    moved = np.flatnonzero(np.hypot(*(balls - balls[0]).T) > TOUCH_EPS)
+    return int(moved[0]) if moved.size else None
+
+
 def touch_index(demo: Demonstration) -> int | None:
     """Index of the first recorded state after which the ball has moved (the first touch)."""
-    moved = np.flatnonzero(np.hypot(*(demo.ball - demo.ball[0]).T) > TOUCH_EPS)
-    return int(moved[0]) if moved.size else None
+    return touch_index_of(demo.ball)
+
+
+def match_caps(expert_touch_steps, tolerance: float) -> list[int]:
+    """Greedy rollout length per start, ceil((1 + tol) × T_E): a later touch cannot match."""
+    return [int(math.ceil((1.0 + tolerance) * t)) for t in expert_touch_steps]
+
+
+def soccer_phi(state, grid: FuzzyGrid, config: SoccerConfig, fuzzy: bool) -> np.ndarray:
+    """φ(x) of a learner state (angle, distance): fuzzy memberships over ``grid`` or the one-hot ``state_cell``."""
+    if fuzzy:
+        return grid.phi(state)
+    out = np.zeros(grid.n_features)
+    out[state_cell(state[0], state[1], config)] = 1.0
+    return out
+
+
+def absorbing_mu(phi, trajectories, touched, gamma: float, absorbing: bool = True) -> np.ndarray:
+    """Mean over trajectories of Σ_t γ^t φ(x_t) (eq. 3); with ``absorbing``, a trajectory that ends
+    in a touch at step T adds Σ_{t>T} γ^t φ(x_T) = γ^{T+1}/(1−γ) φ(x_T). ``phi``: state → feature vector."""
+    total = None
+    for states, hit in zip(trajectories, touched):
+        for t, x in enumerate(states):
+            f = gamma**t * phi(x)
+            total = f if total is None else total + f
+        if hit and absorbing:
+            total = total + gamma ** len(states) / (1.0 - gamma) * phi(states[-1])
+    return total / len(trajectories)
+
+
+def front_angle_bins(n_angle: int, front_bins: int) -> set:
+    """Angle bins within ± front_bins of straight ahead (bin 0 and its wrapped neighbours); all if negative."""
+    return {i % n_angle for i in range(-front_bins, front_bins + 1)} if front_bins >= 0 else set(range(n_angle))
+
+
+def frontal_touch_match(touched, touch_steps, touch_cells, caps, n_angle: int, n_distance: int,
+                        front_bins: int) -> bool:
+    """The soccer match test: from every start the greedy rollout touched the ball within its cap, with the
+    touch state's cell (``state_cell`` numbering) within ± front_bins angle bins of straight ahead."""
+    front = front_angle_bins(n_angle, front_bins)
+    for hit, steps, cell, cap in zip(touched, touch_steps, touch_cells, caps):
+        if not hit or steps > cap or (cell // n_distance) not in front:
+            return False
+    return True
 
 
 @dataclass
@@ -71,7 +121,7 @@ class SoccerTask:
     @property
     def caps(self) -> list[int]:
         """Greedy rollout length per start: a later touch cannot match, so it is not simulated."""
-        return [int(math.ceil((1.0 + self.settings.tolerance) * t)) for t in self.expert_touch_steps]
+        return match_caps(self.expert_touch_steps, self.settings.tolerance)
 
 
 def make_task(config: SoccerConfig, settings: SoccerSettings) -> SoccerTask:
@@ -354,24 +404,13 @@ class SoccerLearner:
             raise ValueError("the model learner needs a TransitionModel")
 
     def phi(self, state) -> np.ndarray:
-        if self.fuzzy:
-            return self.grid.phi(state)
-        out = np.zeros(self.n_features)
-        out[state_cell(state[0], state[1], self.task.config)] = 1.0
-        return out
+        return soccer_phi(state, self.grid, self.task.config, self.fuzzy)
 
     def mu(self, trajectories, touched=None) -> np.ndarray:
         """Mean over starts of Σ_t γ^t φ(x_t) (eq. 3); with ``absorbing``, a trajectory that ends
         in a touch at step T adds Σ_{t>T} γ^t φ(x_T) = γ^{T+1}/(1−γ) φ(x_T)."""
-        g = self.config.gamma
-        total = np.zeros(self.n_features)
         touched = [True] * len(trajectories) if touched is None else touched
-        for states, hit in zip(trajectories, touched):
-            for t, x in enumerate(states):
-                total += g**t * self.phi(x)
-            if hit and self.task.settings.absorbing:
-                total += g ** len(states) / (1.0 - g) * self.phi(states[-1])
-        return total / len(trajectories)
+        return absorbing_mu(self.phi, trajectories, touched, self.config.gamma, self.task.settings.absorbing)
 
     def _learn_q(self, omega: np.ndarray) -> None:
         c = self.config
@@ -455,17 +494,11 @@ def soccer_matcher(task: SoccerTask):
     """"Matches the expert": from every demonstration start the greedy policy touches the ball
     with its front (the ball within ± front_bins angle cells of straight ahead) within
     ceil((1 + tol) × the expert's steps to its first touch)."""
-    n_a = task.config.n_angle_bins
-    nd = task.config.n_distance_bins
-    front = task.settings.front_bins
-    front_bins = {i % n_a for i in range(-front, front + 1)} if front >= 0 else set(range(n_a))
+    n_a, nd, front = task.config.n_angle_bins, task.config.n_distance_bins, task.settings.front_bins
 
     def matched(ev: PolicyEvaluation) -> bool:
         info = ev.info
-        for touched, steps, cell, cap in zip(info["touched"], info["touch_steps"], info["touch_cells"], task.caps):
-            if not touched or steps > cap or (cell // nd) not in front_bins:
-                return False
-        return True
+        return frontal_touch_match(info["touched"], info["touch_steps"], info["touch_cells"], task.caps, n_a, nd, front)
 
     return matched
 
