@@ -1,19 +1,18 @@
 # fuzzy-irl learner --ros-args --params-file config/learner.yaml
-# Soccer IRL learner (fuzzy_irl_ros/nodes/learner.py): Q-learning against the lockstep simulator.
+# Soccer IRL learner (fuzzy_irl_ros/nodes/learner.py): Q-learning against the lockstep simulator on the
+# batch soccer experiment's task (experiments/soccer.py): episodes from the demonstration starts the
+# coordinator publishes on /irl/demo_starts until the first touch of the ball (absorbing touch state).
 learner:
   ros__parameters:
-    rounds_per_iteration: 30   # ε-greedy training rounds per IRL iteration (each ω)
-    max_steps: 50              # lockstep steps per training round
-    eval_max_steps: 80         # steps per greedy evaluation rollout
-    alpha: 0.5                 # Q-learning rate (0, 1]
-    gamma: 0.9                 # Q-learning discount [0, 1)
-    epsilon: 0.1               # exploration rate [0, 1]
-    mu_gamma: 0.95             # discount of μ (eq. 3); must equal the coordinator's
+    rounds_per_iteration: 40   # ε-greedy training rounds per IRL iteration (each ω); round r from demo start r mod k
+    max_steps: 100             # lockstep steps per training round (cap; a round ends at the first touch)
+    alpha: 0.7                 # Q-learning rate (0, 1] (batch soccer experiment: 0.7)
+    gamma: 0.9                 # discount of Q-learning and of μ (eq. 3) [0, 1); must equal the coordinator's gamma
+    epsilon: 0.05              # exploration rate [0, 1] (batch: 0.05)
+    tolerance: 0.25            # match: touch within ceil((1 + tolerance) x expert steps to touch); = greedy rollout cap
+    front_bins: 1              # match: the ball within ± this many angle bins of straight ahead at the touch
     fuzzy: true                # fuzzy memberships (true) or crisp cells; must equal coordinator fuzzy_features
     warm_start: true           # keep Q across IRL iterations
     seed: 0
     step_timeout_s: 5.0        # wait for the simulator's reply to an action / reset
-    # start poses, 5 numbers each: robot x, y, theta, ball x, y (graph/soccer_defs.py)
-    train_starts: [-0.45, 0.0, 1.5707963267948966, 0.0, 0.0, -0.45, 0.0, -1.5707963267948966, 0.0, 0.0]
-    eval_starts: [-0.45, 0.0, 1.5707963267948966, 0.0, 0.0, -0.45, 0.0, -1.5707963267948966, 0.0, 0.0]
     config: ""                 # soccer YAML; empty = packaged config/soccer.yaml

@@ -1,14 +1,19 @@
 """The main job: the whole IRL node graph as separate processes on a fresh loopback domain.
 
-    fuzzy-irl demo [--out DIR] [--bag BAG] [--method fuzzy] [--rounds 30] [--max-steps 50]
-                   [--max-iterations 60] [--timeout 600]
+    fuzzy-irl demo [--out DIR] [--bag BAG] [--method fuzzy] [--rounds 40] [--max-steps 100]
+                   [--demos 3] [--max-iterations 60] [--timeout 600]
     python -m fuzzy_irl_ros.graph.demo ...
 
 Starts (each `.venv/bin/fuzzy-irl <node>` with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and a
 ROS_DOMAIN_ID reserved for this run): simulator (lockstep, physics preset ``fast``),
 learner, coordinator (checkpoint in the output folder), recorder (poses, actions, ω, μ,
 status → ``OUT/run_bag``) and finally expert_player on the bundled demo bag
-(``bags/soccer_expert_demo``, rate 0 = as fast as possible). This process listens to
+(``bags/soccer_expert_demo``, rate 0 = as fast as possible). The task is the batch soccer
+experiment's (experiments/soccer.py): the coordinator builds μ_E from the first ``--demos``
+replayed episodes, each up to the expert's first touch of the ball, and publishes their
+starts on /irl/demo_starts; the learner trains and evaluates from those starts until the
+first touch; "matched" = from every demo start the greedy policy touches the ball with its
+front within ceil(1.25 × the expert's steps). This process listens to
 /irl/status etc. itself (an rclpy node on the same domain), prints one line per IRL
 iteration, stops when the coordinator reports ``matched`` / ``failed`` or at ``--timeout``,
 then SIGINTs every child (recorder last, so its bag is closed) and writes plots:
@@ -33,7 +38,7 @@ import numpy as np
 NODES_ORDER = ("simulator", "learner", "coordinator", "recorder", "expert_player")
 RUN_TOPICS = ("/soccer/robot_pose", "/soccer/ball_pose", "/soccer/action", "/soccer/episode",
               "/irl/reward_weights", "/irl/reward_weights_full", "/irl/status",
-              "/irl/learner_feature_expectations", "/irl/expert_feature_expectations")
+              "/irl/learner_feature_expectations", "/irl/expert_feature_expectations", "/irl/demo_starts")
 
 
 def _exe() -> str:
@@ -46,10 +51,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--bag", default=None, help="demonstration bag (default the bundled bags/soccer_expert_demo)")
     p.add_argument("--method", default="fuzzy", choices=("projection", "ensemble", "dissimilarity", "fuzzy"))
     p.add_argument("--crisp", action="store_true", help="crisp (one-hot) Q-learning and features")
-    p.add_argument("--rounds", type=int, default=30, help="training rounds per IRL iteration")
-    p.add_argument("--max-steps", type=int, default=50, help="steps per training round")
+    p.add_argument("--rounds", type=int, default=40, help="training rounds per IRL iteration")
+    p.add_argument("--max-steps", type=int, default=100, help="steps per training round (cap; ends at the first touch)")
     p.add_argument("--max-iterations", type=int, default=60)
-    p.add_argument("--min-demos", type=int, default=10, help="demonstration episodes before IRL starts")
+    p.add_argument("--demos", type=int, default=3,
+                   help="demonstration episodes (up to the first touch) for μ_E and the learner's starts")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--physics", default="fast", choices=("config", "fast", "accurate"))
     p.add_argument("--timeout", type=float, default=600.0, help="wall-clock cap (s)")
@@ -82,7 +88,7 @@ def run(args) -> int:
         "learner": ["-p", f"rounds_per_iteration:={args.rounds}", "-p", f"max_steps:={args.max_steps}",
                     "-p", f"fuzzy:={fuzzy}", "-p", f"seed:={args.seed}"],
         "coordinator": ["-p", f"method:={args.method}", "-p", f"fuzzy_features:={fuzzy}",
-                        "-p", f"min_demo_episodes:={args.min_demos}", "-p", f"max_iterations:={args.max_iterations}",
+                        "-p", f"demo_episodes:={args.demos}", "-p", f"max_iterations:={args.max_iterations}",
                         "-p", f"checkpoint:={ckpt}", "-p", f"seed:={args.seed}"],
         "recorder": ["-p", f"output:={out / 'run_bag'}", "-p", "topics:=[" + ",".join(RUN_TOPICS) + "]"],
         "expert_player": ["-p", f"bag:={bag}", "-p", "rate:=0.0", "-p", "wait_for_subscribers:=1",
@@ -124,6 +130,20 @@ def run(args) -> int:
                     f"S={m.dissimilarity:.4f}  matched={m.matched}  phase={m.phase}")
 
         node.create_subscription(IrlStatus, ifc.STATUS, on_status, ifc.LATCHED)
+
+        def on_demo_starts(m):
+            from .soccer_defs import parse_demo_starts
+
+            try:
+                starts, steps = parse_demo_starts(m.data)
+            except ValueError:
+                return
+            state["demo_starts"] = list(m.data)
+            say(f"[{time.monotonic() - t0:6.1f} s] {len(starts)} demo starts, expert steps to first touch {steps}")
+
+        from std_msgs.msg import Float64MultiArray
+
+        node.create_subscription(Float64MultiArray, ifc.DEMO_STARTS, on_demo_starts, ifc.LATCHED)
         node.create_subscription(RewardWeights, ifc.REWARD_WEIGHTS_FULL, lambda m: state.__setitem__("omega", m), ifc.LATCHED)
         node.create_subscription(FeatureExpectation, ifc.LEARNER_MU, lambda m: state.__setitem__("learner", m), ifc.LATCHED)
         node.create_subscription(FeatureExpectation, ifc.EXPERT_MU, lambda m: state.__setitem__("expert", m), ifc.LATCHED)
@@ -149,7 +169,6 @@ def run(args) -> int:
     except KeyboardInterrupt:
         say("demo: interrupted")
         code = 130
-        say(f"demo: {'MATCHED' if matched else 'not matched'} after {s.iteration if s else 0} iterations, {elapsed:.1f} s")
     finally:
         for name in reversed(NODES_ORDER):  # recorder after the producers stop? stop producers first
             p = procs.get(name)
@@ -183,12 +202,15 @@ def run(args) -> int:
         "wall_s": round(time.monotonic() - t0, 2),
         "method": args.method, "fuzzy": not args.crisp, "rounds": args.rounds, "max_steps": args.max_steps,
         "physics": args.physics, "bag": str(bag), "domain_id": domain,
+        "demo_starts": state.get("demo_starts"),
         "history": state["history"],
         "omega": list(state["omega"].weights) if state["omega"] is not None else None,
         "learner_xy": list(state["learner"].trajectory_xy) if state["learner"] is not None else None,
         "expert_xy": list(state["expert"].trajectory_xy) if state["expert"] is not None else None,
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    say(f"demo: {'MATCHED' if summary['matched'] else 'not matched'} (phase {summary['phase']}) after "
+        f"{summary['iterations']} iterations, {summary['wall_s']:.1f} s")
     if not args.no_plots:
         from .plots import plot_run
 

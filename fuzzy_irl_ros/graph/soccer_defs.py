@@ -1,25 +1,23 @@
-"""Soccer IRL definitions shared by the learner and coordinator nodes (and the demo graph).
+"""Soccer IRL glue shared by the learner and coordinator nodes (and the demo graph).
 
-* Feature grid (paper Fig 8): the robot-relative ball (angle ∈ [0, 2π), distance) over
-  18 angle ranges (wrapping) × 10 distance ranges over [0, distance_max] (SoccerConfig),
-  cell = angle_bin * 10 + distance_bin — the same numbering as ``envs.soccer.state_cell``.
-  The fuzzy view uses triangular memberships of half-width one cell (Fig 4); the crisp
-  view is the one-hot cell.
-* μ (eq. 3): Σ_t γ^t φ(s_t) along an episode, starting with the episode's first state,
-  averaged over episodes.
-* Documented start poses (``[robot_x, robot_y, robot_theta, ball_x, ball_y]`` per start):
-  the robot 0.45 m behind the ball on the ball-goal line, facing sideways (±90°), so it
-  has to turn to the ball and push it into the goal. With ω = 0 the greedy policy (ties →
-  action 0, forward) drives along the wall and never scores, so iteration 1 cannot match
-  by accident.
-* "The learner matches the expert" (reported by the learner in
-  FeatureExpectation.matched): the greedy policy's rollout from EVERY evaluation start
-  scores a goal within ``eval_max_steps``, i.e. it does what every demonstration does.
-  (The continuous soccer task has no exact path equality like the maze; docs in the
-  coordinator module.)
+The task definition itself is the batch experiment's, imported from
+:mod:`fuzzy_irl_ros.experiments.soccer` (one implementation of each rule, see its module
+docstring and ``SoccerSettings``):
 
-Defined here because ``fuzzy_irl_ros/experiments/soccer.py`` did not exist when the
-nodes were written.
+* feature grid (paper Fig 8, ``soccer_grid``): the robot-relative ball (angle ∈ [0, 2π),
+  distance) over 18 angle ranges (wrapping) × 10 distance ranges, cell = angle_bin * 10 +
+  distance_bin (``envs.soccer.state_cell``); fuzzy view = triangular memberships of
+  half-width one cell (Fig 4), crisp view = the one-hot cell (``soccer_phi``);
+* an episode runs from a DEMONSTRATION's start pose until the robot first touches the ball
+  (ball moved more than ``TOUCH_EPS``; ``touch_index_of``);
+* μ (eq. 3, ``absorbing_mu``): Σ_t γ^t φ(x_t) up to the first touch, the touch state
+  absorbing (tail γ^{T+1}/(1−γ)·φ(x_T)), averaged over the starts;
+* "matched" (``frontal_touch_match``): from every demonstration start the greedy policy
+  touches the ball within ceil((1 + tol)·T_E) steps (``match_caps``) with the ball within
+  ± ``front_bins`` angle bins of straight ahead.
+
+This module only adds what the ROS graph needs on top: the topic layout of ω, the
+``/irl/demo_starts`` encoding, and vector validation.
 """
 
 from __future__ import annotations
@@ -28,50 +26,50 @@ import math
 
 import numpy as np
 
-from ..engine.features import FuzzyGrid
 from ..envs.soccer import SoccerConfig
+from ..experiments.soccer import SoccerSettings
+from ..experiments.soccer import soccer_grid as _experiment_grid
 
 DIMS = (("angle", 18), ("distance", 10))
 N_FEATURES = 180
-
-# [rx, ry, rtheta, bx, by] per start
-DEFAULT_START_POSES = (
-    -0.45, 0.0, math.pi / 2, 0.0, 0.0,
-    -0.45, 0.0, -math.pi / 2, 0.0, 0.0,
-)
+DEMO_START_WIDTH = 6  # rx, ry, rθ, bx, by, T_E (interfaces.DEMO_START_FIELDS)
 
 
-def soccer_grid(config: SoccerConfig | None = None) -> FuzzyGrid:
-    c = config if config is not None else SoccerConfig()
-    return FuzzyGrid(
-        lows=(0.0, 0.0),
-        highs=(2.0 * math.pi, float(c.distance_upper)),
-        counts=(int(c.n_angle_bins), int(c.n_distance_bins)),
-        wrap=(True, False),
-        width=1.0,
-    )
+def soccer_grid(config: SoccerConfig | None = None):
+    """The batch experiment's learner grid (default fuzzy width, SoccerSettings.fuzzy_width)."""
+    return _experiment_grid(config if config is not None else SoccerConfig(), SoccerSettings().fuzzy_width)
 
 
-def parse_starts(values) -> list[tuple[tuple[float, float, float], tuple[float, float]]]:
-    """Flat [rx, ry, rθ, bx, by, ...] → list of ((rx, ry, rθ), (bx, by)); raises ValueError."""
+def demo_starts_array(msg_cls, dim_cls, starts, touch_steps):
+    """std_msgs/Float64MultiArray, layout ("start", k) × ("value", 6): rx, ry, rθ, bx, by, T_E per row."""
+    msg = msg_cls()
+    k = len(starts)
+    for label, size, stride in (("start", k, k * DEMO_START_WIDTH), ("value", DEMO_START_WIDTH, DEMO_START_WIDTH)):
+        d = dim_cls()
+        d.label, d.size, d.stride = label, int(size), int(stride)
+        msg.layout.dim.append(d)
+    msg.data = [float(v) for ((rx, ry, rt), (bx, by)), t in zip(starts, touch_steps)
+                for v in (rx, ry, rt, bx, by, t)]
+    return msg
+
+
+def parse_demo_starts(values) -> tuple[list, list[int]]:
+    """Flat [rx, ry, rθ, bx, by, T_E, ...] → (starts [((rx, ry, rθ), (bx, by)), ...], [T_E, ...]);
+    raises ValueError (empty, not a multiple of 6, NaN/inf, T_E not a positive integer)."""
     vals = [float(v) for v in values]
-    if not vals or len(vals) % 5:
-        raise ValueError(f"start poses need 5 numbers each (rx, ry, rtheta, bx, by), got {len(vals)} numbers")
+    w = DEMO_START_WIDTH
+    if not vals or len(vals) % w:
+        raise ValueError(f"demo starts need {w} numbers each (rx, ry, rtheta, bx, by, T_E), got {len(vals)} numbers")
     if not all(math.isfinite(v) for v in vals):
-        raise ValueError("start poses contain NaN or inf")
-    return [((vals[i], vals[i + 1], vals[i + 2]), (vals[i + 3], vals[i + 4])) for i in range(0, len(vals), 5)]
-
-
-def phi_sum(grid: FuzzyGrid, states, gamma: float, fuzzy: bool) -> np.ndarray:
-    """Σ_t γ^t φ(s_t) over (angle, distance) states (eq. 3 for one episode)."""
-    out = np.zeros(grid.n_features)
-    for t, x in enumerate(states):
-        if fuzzy:
-            cells, weights = grid.memberships(x)
-            np.add.at(out, cells, (gamma**t) * weights)
-        else:
-            out[grid.crisp_cell(x)] += gamma**t
-    return out
+        raise ValueError("demo starts contain NaN or inf")
+    starts, steps = [], []
+    for i in range(0, len(vals), w):
+        rx, ry, rt, bx, by, t = vals[i: i + w]
+        if t < 1 or t != int(t):
+            raise ValueError(f"expert steps to first touch must be a positive integer, got {t!r}")
+        starts.append(((rx, ry, rt), (bx, by)))
+        steps.append(int(t))
+    return starts, steps
 
 
 def valid_vector(values, n: int) -> str | None:

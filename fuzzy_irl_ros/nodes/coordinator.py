@@ -17,6 +17,10 @@ published
   ``/irl/status``               fuzzy_irl_ros_msgs/IrlStatus, every ``status_period_s`` and
                                 on every iteration; LATCHED
   ``/irl/expert_feature_expectations``  FeatureExpectation (source expert) once μ_E is built
+  ``/irl/demo_starts``          std_msgs/Float64MultiArray, LATCHED, layout ("start", k) ×
+                                ("value", 6): robot x, y, θ, ball x, y, T_E (the expert's steps to
+                                its first touch) of the k demonstrations μ_E is built from; the
+                                learner trains and evaluates from exactly these starts
 parameter ``reward_weights`` (double array): the current ω, set by the node each iteration
 (so it appears on /parameter_events); setting it from outside is rejected.
 
@@ -25,23 +29,29 @@ Flow
 1. Phase ``waiting_for_demonstrations``: demo episodes are collected; an episode is complete
    when the next one starts or no demo message came for ``demo_idle_s``. Episodes with fewer
    than ``min_episode_poses`` pose pairs are ignored (the simulator's start-up episode 0).
-2. With ≥ ``min_demo_episodes`` complete episodes and the demo stream idle for
-   ``demo_idle_s``: μ_E = mean over episodes of Σ_t γ^t φ(s_t) (eq. 3, ``mu_gamma``,
-   s_t = relative_ball_from(robot pose, ball), fuzzy memberships if ``fuzzy_features``
-   else one-hot cells). An IrlLoop(``method``) is created; ω₀ is published for iteration 1.
+2. The task is the batch soccer experiment's (:mod:`fuzzy_irl_ros.experiments.soccer`):
+   each episode is cut at the expert's first touch of the ball, T_E = ``touch_index_of``
+   (ball moved > TOUCH_EPS; episodes without a touch are skipped). With ≥ ``demo_episodes``
+   such episodes complete and the demo stream idle for ``demo_idle_s``, the first
+   ``demo_episodes`` of them are used: μ_E = ``absorbing_mu`` over x_0 … x_{T_E} (eq. 3 with
+   the absorbing-touch tail γ^{T+1}/(1−γ)·φ(x_T), discount ``gamma`` = the learner's γ,
+   x_t = relative_ball_from(robot pose, ball), φ = ``soccer_phi``: fuzzy memberships if
+   ``fuzzy_features`` else one-hot cells), and their start poses + T_E are published on
+   ``/irl/demo_starts``. An IrlLoop(``method``) is created; ω₀ is published for iteration 1.
    Later demo episodes are ignored.
 3. Each learner μ with ``iteration == loop.iteration + 1`` (or 0 = untagged) of the right
    length and finite: ``loop.observe(PolicyEvaluation(μ, cells, goal, steps), matched=msg.matched)``,
    checkpoint, then publish the new ω (and status). A μ of another iteration is stale and
    ignored (info); a malformed one is rejected with a warning.
-4. ``matched`` from the learner (its greedy rollouts scored from every evaluation start,
-   see graph/soccer_defs.py) ends the run: phase ``matched``; ``max_iterations`` without a
+4. ``matched`` from the learner (from every demo start its greedy policy touched the ball
+   with its front within ceil((1 + tol)·T_E) steps: ``experiments.soccer.frontal_touch_match``)
+   ends the run: phase ``matched``; ``max_iterations`` without a
    match: phase ``failed``.
 
 Checkpoint (``checkpoint`` path, empty = none): JSON {IrlLoop.state_dict(), μ_E, demo
-episode count, last Δμ/dissimilarity}, written after every iteration to a temp file in the
+starts, demo episode count, last Δμ/dissimilarity}, written after every iteration to a temp file in the
 same directory, fsynced, then renamed over the old one. On start an existing checkpoint is
-resumed (the method and loop come from it); its ω is republished, and the learner's latched
+resumed (the method and loop come from it); its demo starts and ω are republished, and the learner's latched
 μ for that iteration — if it was published while the coordinator was down — is then
 counted, so no iteration is lost.
 
@@ -69,13 +79,14 @@ from rclpy.parameter import Parameter
 
 from ..engine.loop import METHODS, IrlLoop, PolicyEvaluation
 from ..engine.readings import get_reading
-from ..envs.soccer import SoccerConfig, relative_ball_from
-from ..graph.soccer_defs import DIMS, N_FEATURES, phi_sum, soccer_grid, valid_vector
+from ..envs.soccer import SoccerConfig, relative_ball_from, state_cell
+from ..experiments.soccer import absorbing_mu, soccer_phi, touch_index_of
+from ..graph.soccer_defs import DIMS, N_FEATURES, demo_starts_array, parse_demo_starts, soccer_grid, valid_vector
 from . import interfaces as ifc
 from ._node_main import FinishMixin, NodeStartupError, run_node
 
 IRL_METHODS = ("projection", "ensemble", "dissimilarity", "fuzzy")
-CHECKPOINT_VERSION = 1
+CHECKPOINT_VERSION = 2  # 2: task = batch soccer experiment (demo starts, touch-truncated μ_E)
 
 
 def _desc(description, ptype, **kw):
@@ -98,14 +109,15 @@ class CoordinatorNode(FinishMixin, Node):
             P.PARAMETER_BOOL, read_only=True))
         self.declare_parameter("reading", "ours", _desc(
             "engine.readings reading for the rule options (ours, paper)", P.PARAMETER_STRING, read_only=True))
-        self.declare_parameter("min_demo_episodes", 3, _desc(
-            "complete demonstration episodes needed before IRL starts", P.PARAMETER_INTEGER,
+        self.declare_parameter("demo_episodes", 3, _desc(
+            "demonstration episodes (each with a touch of the ball) that μ_E and the learner's starts come from; "
+            "IRL starts once that many are complete", P.PARAMETER_INTEGER,
             integer_range=[IntegerRange(from_value=1, to_value=100000, step=1)]))
         self.declare_parameter("min_episode_poses", 2, _desc(
             "pose pairs an episode needs to count", P.PARAMETER_INTEGER,
             integer_range=[IntegerRange(from_value=1, to_value=100000, step=1)]))
-        self.declare_parameter("mu_gamma", 0.95, _desc(
-            "discount of the feature expectations (eq. 3), in [0, 1)", P.PARAMETER_DOUBLE,
+        self.declare_parameter("gamma", 0.9, _desc(
+            "discount of μ_E (eq. 3), in [0, 1); must equal the learner's gamma", P.PARAMETER_DOUBLE,
             floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1.0, step=0.0)]))
         self.declare_parameter("max_iterations", 100, _desc(
             "IRL iterations without a match before phase failed", P.PARAMETER_INTEGER,
@@ -148,6 +160,7 @@ class CoordinatorNode(FinishMixin, Node):
         self.pub_omega_full = self.create_publisher(RewardWeights, ifc.REWARD_WEIGHTS_FULL, ifc.LATCHED)
         self.pub_status = self.create_publisher(IrlStatus, ifc.STATUS, ifc.LATCHED)
         self.pub_expert_mu = self.create_publisher(FeatureExpectation, ifc.EXPERT_MU, ifc.LATCHED)
+        self.pub_demo_starts = self.create_publisher(Float64MultiArray, ifc.DEMO_STARTS, ifc.LATCHED)
         d = ifc.DEMO_PREFIX
         self.create_subscription(PoseStamped, d + ifc.ROBOT_POSE, self._on_demo_robot, ifc.RELIABLE_STREAM)
         self.create_subscription(PoseStamped, d + ifc.BALL_POSE, self._on_demo_ball, ifc.RELIABLE_STREAM)
@@ -165,6 +178,8 @@ class CoordinatorNode(FinishMixin, Node):
         # IRL
         self.loop: IrlLoop | None = None
         self.mu_expert = None
+        self.demo_starts: list = []  # ((rx, ry, rθ), (bx, by)) per demo used
+        self.demo_touch_steps: list[int] = []  # T_E per demo used
         self.last_delta = float("nan")
         self.last_dissimilarity = float("nan")
         self.last_matched = False
@@ -175,7 +190,7 @@ class CoordinatorNode(FinishMixin, Node):
         self.create_timer(float(self.get_parameter("status_period_s").value), self._on_timer)
         if self.loop is None:
             self.get_logger().info(
-                f"method={self.method}: waiting for {self.get_parameter('min_demo_episodes').value} demonstration "
+                f"method={self.method}: waiting for {self.get_parameter('demo_episodes').value} demonstration "
                 f"episodes on {d}{ifc.ROBOT_POSE}, {d}{ifc.BALL_POSE}, {d}{ifc.EPISODE}")
             self._publish_status()
 
@@ -195,15 +210,15 @@ class CoordinatorNode(FinishMixin, Node):
                     get_reading(v)
                 except ValueError as exc:
                     return SetParametersResult(successful=False, reason=str(exc))
-            if p.name == "mu_gamma" and not (isinstance(v, float) and 0.0 <= v < 1.0):
-                return SetParametersResult(successful=False, reason=f"mu_gamma must be in [0, 1), got {v!r}")
+            if p.name == "gamma" and not (isinstance(v, float) and 0.0 <= v < 1.0):
+                return SetParametersResult(successful=False, reason=f"gamma must be in [0, 1), got {v!r}")
             if p.name in ("demo_idle_s", "status_period_s") and not (isinstance(v, float) and math.isfinite(v) and v > 0):
                 return SetParametersResult(successful=False, reason=f"{p.name} must be a positive number, got {v!r}")
-            if p.name in ("min_demo_episodes", "min_episode_poses", "max_iterations") and not (
+            if p.name in ("demo_episodes", "min_episode_poses", "max_iterations") and not (
                     isinstance(v, int) and not isinstance(v, bool) and v >= 1):
                 return SetParametersResult(successful=False, reason=f"{p.name} must be an integer >= 1, got {v!r}")
-            if p.name == "mu_gamma" and getattr(self, "loop", None) is not None:
-                return SetParametersResult(successful=False, reason="mu_gamma cannot change once μ_E is built")
+            if p.name in ("gamma", "demo_episodes") and getattr(self, "loop", None) is not None:
+                return SetParametersResult(successful=False, reason=f"{p.name} cannot change once μ_E is built")
         return SetParametersResult(successful=True)
 
     def _p(self, name):
@@ -264,39 +279,55 @@ class CoordinatorNode(FinishMixin, Node):
     def _try_start(self) -> None:
         idle = self._last_demo is not None and time.monotonic() - self._last_demo >= float(self._p("demo_idle_s"))
         episodes = self._episodes(idle)
-        self._demo_count = len(episodes)
-        need = int(self._p("min_demo_episodes"))
-        if len(episodes) < need or not idle:
+        usable = []  # (episode, T_E): episodes in which the expert touched the ball
+        for ep in episodes:
+            t = touch_index_of([b for _p, b in ep])
+            if t is not None:
+                usable.append((ep, t))
+        self._demo_count = len(usable)
+        need = int(self._p("demo_episodes"))
+        if len(usable) < need or not idle:
             now = time.monotonic()
             if now - self._waiting_logged > 5.0:
                 self._waiting_logged = now
-                self.get_logger().info(f"waiting for demonstrations: {len(episodes)}/{need} complete episodes")
+                skipped = len(episodes) - len(usable)
+                self.get_logger().info(f"waiting for demonstrations: {len(usable)}/{need} complete episodes with a "
+                                       f"touch of the ball{f' ({skipped} without a touch skipped)' if skipped else ''}")
             return
-        gamma, fuzzy = float(self._p("mu_gamma")), bool(self._p("fuzzy_features"))
-        sums = [phi_sum(self.grid, [relative_ball_from(p, b) for p, b in ep], gamma, fuzzy) for ep in episodes]
-        self.mu_expert = np.mean(sums, axis=0)
+        used = usable[:need]
+        gamma, fuzzy = float(self._p("gamma")), bool(self._p("fuzzy_features"))
+        trajs = [[relative_ball_from(p, b) for p, b in ep[: t + 1]] for ep, t in used]
+        self.mu_expert = absorbing_mu(lambda x: soccer_phi(x, self.grid, self.soccer, fuzzy), trajs,
+                                      [True] * len(trajs), gamma, True)
+        self.demo_starts = [(tuple(ep[0][0]), tuple(ep[0][1])) for ep, _t in used]
+        self.demo_touch_steps = [int(t) for _ep, t in used]
         reading = get_reading(self._p("reading"))
         self.loop = IrlLoop(self.method, self.mu_expert, lambda ev: bool(ev.goal_reached),
                             rule_options=reading.rule_options(self.method),
                             max_iterations=int(self._p("max_iterations")), epsilon=float(self._p("epsilon")),
                             seed=int(self._p("seed")))
         self.get_logger().info(
-            f"μ_E from {len(episodes)} demonstration episodes ({sum(len(e) for e in episodes)} pose pairs, "
-            f"γ={gamma}, {'fuzzy' if fuzzy else 'crisp'} features); IRL starts, method {self.method}")
+            f"μ_E from the first {len(used)} of {len(usable)} demonstration episodes, each up to the expert's first "
+            f"touch (steps {self.demo_touch_steps}, absorbing touch, γ={gamma}, {'fuzzy' if fuzzy else 'crisp'} "
+            f"features); demo starts on {ifc.DEMO_STARTS}; IRL starts, method {self.method}")
         msg = self._FE()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.header.frame_id = ifc.FRAME_ID
         msg.source = self._FE.SOURCE_EXPERT
         msg.mu = [float(v) for v in self.mu_expert]
-        msg.episodes = len(episodes)
-        first = episodes[0]
-        msg.trajectory_xy = [float(v) for p, _b in first for v in p[:2]]
-        msg.trajectory_cells = [int(self.grid.crisp_cell(relative_ball_from(p, b))) for p, b in first]
+        msg.episodes = len(used)
+        first, t = used[0]
+        msg.trajectory_xy = [float(v) for p, _b in first[: t + 1] for v in p[:2]]
+        msg.trajectory_cells = [int(state_cell(a, d, self.soccer)) for a, d in trajs[0]]
         self._expert_msg = msg
         self.pub_expert_mu.publish(msg)
+        self._publish_demo_starts()
         self._save()
         self._publish_omega()
         self._publish_status()
+
+    def _publish_demo_starts(self) -> None:
+        self.pub_demo_starts.publish(demo_starts_array(self._F64, self._Dim, self.demo_starts, self.demo_touch_steps))
 
     # ------------------------------------------------------------------ learner
     def _on_learner_mu(self, msg) -> None:
@@ -396,8 +427,10 @@ class CoordinatorNode(FinishMixin, Node):
             "loop": self.loop.state_dict(),
             "mu_expert": [float(v) for v in self.mu_expert],
             "demo_episodes": self._demo_count,
+            "demo_starts": [float(v) for v in demo_starts_array(self._F64, self._Dim, self.demo_starts,
+                                                                 self.demo_touch_steps).data],
             "fuzzy_features": bool(self._p("fuzzy_features")),
-            "mu_gamma": float(self._p("mu_gamma")),
+            "gamma": float(self._p("gamma")),
             "last_delta": self.last_delta,
             "last_dissimilarity": self.last_dissimilarity,
             "last_matched": self.last_matched,
@@ -422,8 +455,12 @@ class CoordinatorNode(FinishMixin, Node):
         try:
             with open(self.checkpoint_path) as f:
                 state = json.load(f)
+            if state.get("version") != CHECKPOINT_VERSION:
+                raise ValueError(f"version {state.get('version')!r}, this coordinator writes {CHECKPOINT_VERSION} "
+                                 "(older checkpoints use another task definition: delete it to start over)")
             loop = IrlLoop.from_state_dict(state["loop"], lambda ev: bool(ev.goal_reached))
             mu_e = np.asarray(state["mu_expert"], dtype=np.float64)
+            self.demo_starts, self.demo_touch_steps = parse_demo_starts(state["demo_starts"])
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise NodeStartupError(f"coordinator: cannot resume checkpoint {self.checkpoint_path}: {exc}") from None
         if loop.method != self.method:
@@ -440,8 +477,9 @@ class CoordinatorNode(FinishMixin, Node):
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.source = self._FE.SOURCE_EXPERT
         msg.mu = [float(v) for v in mu_e]
-        msg.episodes = self._demo_count
+        msg.episodes = len(self.demo_starts)
         self.pub_expert_mu.publish(msg)
+        self._publish_demo_starts()
         self._set_omega_param()
         if not loop.done:
             self._publish_omega()

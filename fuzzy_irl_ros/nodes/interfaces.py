@@ -37,6 +37,10 @@ REWARD_WEIGHTS_FULL = "/irl/reward_weights_full"  # fuzzy_irl_ros_msgs/RewardWei
 STATUS = "/irl/status"  # fuzzy_irl_ros_msgs/IrlStatus
 LEARNER_MU = "/irl/learner_feature_expectations"  # fuzzy_irl_ros_msgs/FeatureExpectation
 EXPERT_MU = "/irl/expert_feature_expectations"  # fuzzy_irl_ros_msgs/FeatureExpectation (coordinator's μ_E)
+# std_msgs/Float64MultiArray (LATCHED), layout ("start", k) x ("value", 6): per demonstration start
+# robot x, y, theta, ball x, y, and the expert's steps to its first touch of the ball (coordinator → learner)
+DEMO_STARTS = "/irl/demo_starts"
+DEMO_START_FIELDS = ("robot_x", "robot_y", "robot_theta", "ball_x", "ball_y", "expert_touch_steps")
 
 # A late joiner still gets the latest ω.
 LATCHED = QoSProfile(

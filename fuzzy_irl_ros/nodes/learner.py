@@ -1,9 +1,16 @@
 """learner: Q-learning (engine.fuzzy_q.GridQAgent) against the lockstep simulator, one IRL
-iteration per reward-weight vector ω.
+iteration per reward-weight vector ω, on the batch soccer experiment's task
+(:mod:`fuzzy_irl_ros.experiments.soccer`: episodes from the demonstrations' starts until the
+first touch of the ball, absorbing touch, frontal-touch match test).
 
 Topics (names in :mod:`fuzzy_irl_ros.nodes.interfaces`)
 -------------------------------------------------------
 subscribed
+  ``/irl/demo_starts``          std_msgs/Float64MultiArray (LATCHED, from the coordinator), layout
+                                ("start", k) × ("value", 6): robot x, y, θ, ball x, y, and T_E = the
+                                expert's steps to its first touch. Nothing is learned before it
+                                arrives (the node logs that it waits); a malformed one is rejected
+                                with a warning; a new valid one applies from the next iteration.
   ``/irl/reward_weights``       std_msgs/Float64MultiArray, 180 values (LATCHED). A vector of
                                 the wrong length or with NaN/inf is rejected with a warning and
                                 never applied.
@@ -20,19 +27,26 @@ published
 client
   ``/soccer/reset``             fuzzy_irl_ros_msgs/srv/ResetWorld
 
-One IRL iteration (for each new, valid ω)
------------------------------------------
+One IRL iteration (for each new, valid ω, once the demo starts are known)
+------------------------------------------------------------------------
+x = relative_ball_from(robot pose, ball) = the ball's (angle, distance) seen from the robot;
+"touch" = the ball moved more than ``TOUCH_EPS`` from where it was at the reset
+(``experiments.soccer.touch_index_of``).
+
 1. Unless ``warm_start``, Q is zeroed.
-2. ``rounds_per_iteration`` ε-greedy training rounds; round r starts (reset service) from
-   ``train_starts[r % n]`` and runs up to ``max_steps`` lockstep steps: publish action a,
-   wait for the resulting pose pair + terminal, reward R(x') = ω·φ(x') with
-   x' = relative_ball_from(robot pose, ball), GridQAgent.update. A round ends at
-   ``max_steps`` or when the simulator reports terminal. The end of a round is treated as
-   a cut-off (the update bootstraps from x'): with IRL's positive rewards, a terminal goal
-   with no future value would teach the robot to avoid scoring.
-3. Greedy rollouts (no exploration, no learning) from each of ``eval_starts`` for up to
-   ``eval_max_steps``; μ_i = mean over them of Σ_t γ_μ^t φ(x_t) (eq. 3, ``mu_gamma``),
-   ``matched`` = every rollout scored a goal; trajectory cells/xy of the first rollout.
+2. ``rounds_per_iteration`` ε-greedy training rounds; round r starts (reset service, robot at
+   rest) from demo start ``r mod k`` and runs until the first touch or ``max_steps`` lockstep
+   steps (or a simulator terminal): publish action a, wait for the resulting pose pair +
+   terminal, reward R(x') = ω·φ(x'), GridQAgent.update. The touch state is absorbing: the
+   touching step's target is R(x')/(1−γ) (= R(x') + γR(x') + …, as the batch model learner);
+   a round cut off at ``max_steps`` (or by a non-touch terminal) bootstraps from x'.
+3. Greedy rollouts (no exploration, no learning) from every demo start, each until the first
+   touch or ceil((1 + ``tolerance``)·T_E) steps (``match_caps``; a later touch cannot match).
+   μ_i = ``absorbing_mu`` over them (eq. 3 with the absorbing-touch tail, discount ``gamma``,
+   φ = ``soccer_phi``: fuzzy memberships if ``fuzzy`` else one-hot cells) and ``matched`` =
+   ``frontal_touch_match`` (every rollout touched the ball within its cap, the ball within
+   ± ``front_bins`` angle bins of straight ahead) — exactly the batch experiment's μ and
+   matcher. Trajectory cells/xy of the first rollout.
 4. Publish μ_i (``iteration`` = the coordinator's iteration number of that ω, from
    RewardWeights; if that never arrived, the learner's own count of ω vectors).
 
@@ -62,31 +76,39 @@ from rclpy.node import Node
 
 from ..engine.fuzzy_q import GridQAgent
 from ..engine.qlearning import QLearningConfig
-from ..envs.soccer import SoccerConfig, relative_ball_from
-from ..graph.soccer_defs import DEFAULT_START_POSES, N_FEATURES, parse_starts, phi_sum, soccer_grid, valid_vector
+from ..envs.soccer import SoccerConfig, relative_ball_from, state_cell
+from ..experiments.soccer import (
+    SoccerSettings,
+    absorbing_mu,
+    frontal_touch_match,
+    match_caps,
+    soccer_phi,
+    touch_index_of,
+)
+from ..graph.soccer_defs import N_FEATURES, parse_demo_starts, soccer_grid, valid_vector
 from . import interfaces as ifc
 from ._node_main import FinishMixin, NodeStartupError, run_node
 
+_TASK = SoccerSettings()  # the batch experiment's defaults (tolerance, front_bins)
 INT_PARAMS = {  # name: (default, min, max, description)
-    "rounds_per_iteration": (30, 1, 100000, "ε-greedy training rounds per IRL iteration"),
-    "max_steps": (50, 1, 100000, "lockstep steps per training round (cap)"),
-    "eval_max_steps": (80, 1, 100000, "steps per greedy evaluation rollout (cap)"),
+    "rounds_per_iteration": (40, 1, 100000, "ε-greedy training rounds per IRL iteration (round r from demo start r mod k)"),
+    "max_steps": (100, 1, 100000, "lockstep steps per training round (cap; a round ends earlier at the first touch)"),
+    "front_bins": (_TASK.front_bins, 0, 1000,
+                   "match: the touch happens with the ball within ± this many angle bins of straight ahead"),
     "seed": (0, 0, 2**31 - 1, "RNG seed of exploration and tie-breaking"),
 }
 FLOAT_PARAMS = {  # name: (default, low, high, low_open, description)
-    "alpha": (0.5, 0.0, 1.0, True, "Q-learning rate, in (0, 1]"),
-    "gamma": (0.9, 0.0, 1.0, False, "Q-learning discount, in [0, 1)"),
-    "epsilon": (0.1, 0.0, 1.0, False, "exploration rate, in [0, 1]"),
-    "mu_gamma": (0.95, 0.0, 1.0, False, "discount of the feature expectations μ (eq. 3), in [0, 1)"),
+    "alpha": (0.7, 0.0, 1.0, True, "Q-learning rate, in (0, 1]"),
+    "gamma": (0.9, 0.0, 1.0, False, "discount of Q-learning and of μ (eq. 3), in [0, 1); = the coordinator's gamma"),
+    "epsilon": (0.05, 0.0, 1.0, False, "exploration rate, in [0, 1]"),
+    "tolerance": (_TASK.tolerance, 0.0, 1000.0, False,
+                  "match: touch within ceil((1 + tolerance) × the expert's steps to touch); also the rollout cap"),
     "step_timeout_s": (5.0, 0.01, 3600.0, True, "wait for the simulator's reply to one action/reset"),
 }
+HIGH_OPEN = ("gamma",)  # parameters whose upper bound is excluded
 BOOL_PARAMS = {
     "fuzzy": (True, "fuzzy (membership-weighted) Q-learning and μ; false = crisp one-hot cells"),
     "warm_start": (True, "keep Q across IRL iterations (false: re-learn from zero each iteration)"),
-}
-ARRAY_PARAMS = {
-    "train_starts": (list(DEFAULT_START_POSES), "training start poses, 5 numbers each: rx, ry, rtheta, bx, by"),
-    "eval_starts": (list(DEFAULT_START_POSES), "evaluation start poses, 5 numbers each: rx, ry, rtheta, bx, by"),
 }
 
 
@@ -115,9 +137,6 @@ class LearnerNode(FinishMixin, Node):
                 floating_point_range=[FloatingPointRange(from_value=lo, to_value=hi, step=0.0)]))
         for name, (default, desc) in BOOL_PARAMS.items():
             self.declare_parameter(name, default, ParameterDescriptor(description=desc, type=ParameterType.PARAMETER_BOOL))
-        for name, (default, desc) in ARRAY_PARAMS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(
-                description=desc, type=ParameterType.PARAMETER_DOUBLE_ARRAY))
         self.declare_parameter("config", "", ParameterDescriptor(
             description="soccer world YAML (grid size, distance_max, goal geometry); empty = packaged config/soccer.yaml",
             type=ParameterType.PARAMETER_STRING, read_only=True))
@@ -145,6 +164,7 @@ class LearnerNode(FinishMixin, Node):
         self.create_subscription(Float64MultiArray, ifc.REWARD_WEIGHTS, self._on_weights, ifc.LATCHED)
         self.create_subscription(RewardWeights, ifc.REWARD_WEIGHTS_FULL, self._on_weights_full, ifc.LATCHED)
         self.create_subscription(IrlStatus, ifc.STATUS, self._on_status, ifc.LATCHED)
+        self.create_subscription(Float64MultiArray, ifc.DEMO_STARTS, self._on_demo_starts, ifc.LATCHED)
 
         # lockstep frames (filled by the executor thread, consumed by the worker)
         self._cv = threading.Condition()
@@ -162,13 +182,17 @@ class LearnerNode(FinishMixin, Node):
         self._current = None  # ω being learned
         self._stop_phase = None
         self._closing = False
+        self._demo = None  # (starts, expert touch steps) from /irl/demo_starts
+        self._waiting_logged = False
+        self.rejected_starts = 0
         self.steps_total = 0
         self.rejected_weights = 0
         self._worker = threading.Thread(target=self._run_worker, name="learner-lockstep", daemon=True)
         self._worker.start()
         self.get_logger().info(
             f"learner ready: {self._p('rounds_per_iteration')} rounds x {self._p('max_steps')} steps per iteration, "
-            f"fuzzy={self._p('fuzzy')} warm_start={self._p('warm_start')}; waiting for ω on {ifc.REWARD_WEIGHTS}")
+            f"fuzzy={self._p('fuzzy')} warm_start={self._p('warm_start')}; waiting for the demonstration starts "
+            f"on {ifc.DEMO_STARTS} and ω on {ifc.REWARD_WEIGHTS}")
 
     # ------------------------------------------------------------------ parameters
     def _p(self, name):
@@ -185,19 +209,14 @@ class LearnerNode(FinishMixin, Node):
                 _, lo, hi, low_open, _ = FLOAT_PARAMS[p.name]
                 ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
                 if ok:
-                    high_open = p.name in ("gamma", "mu_gamma")
+                    high_open = p.name in HIGH_OPEN
                     ok = (v > lo if low_open else v >= lo) and (v < hi if high_open else v <= hi)
                 if not ok:
-                    lb, hb = "(" if low_open else "[", ")" if p.name in ("gamma", "mu_gamma") else "]"
+                    lb, hb = "(" if low_open else "[", ")" if p.name in HIGH_OPEN else "]"
                     return SetParametersResult(successful=False, reason=f"{p.name} must be a number in {lb}{lo}, {hi}{hb}, got {v!r}")
             elif p.name in BOOL_PARAMS:
                 if not isinstance(v, bool):
                     return SetParametersResult(successful=False, reason=f"{p.name} must be a bool, got {v!r}")
-            elif p.name in ARRAY_PARAMS:
-                try:
-                    parse_starts(v)
-                except (TypeError, ValueError) as exc:
-                    return SetParametersResult(successful=False, reason=f"{p.name}: {exc}")
         for p in params:
             if p.name == "fuzzy" and self.agent is not None and bool(p.value) != self.agent.fuzzy:
                 self.get_logger().info(f"fuzzy={p.value}: takes effect at the next IRL iteration (Q restarts from zero)")
@@ -221,6 +240,24 @@ class LearnerNode(FinishMixin, Node):
             self._pending = (omega, self._seq)
             self._job_cv.notify_all()
         self.get_logger().info(f"new reward weights accepted (|ω|={np.linalg.norm(omega):.4g})")
+
+    def _on_demo_starts(self, msg) -> None:
+        try:
+            starts, steps = parse_demo_starts(msg.data)
+            dims = [(d.label, d.size) for d in msg.layout.dim]
+            if dims and (len(dims) != 2 or dims[1][1] != 6 or dims[0][1] != len(starts)):
+                raise ValueError(f"layout {dims}, expected ('start', {len(starts)}) x ('value', 6)")
+        except (TypeError, ValueError) as exc:
+            self.rejected_starts += 1
+            self.get_logger().warning(f"rejected demonstration starts on {ifc.DEMO_STARTS}: {exc}; not applied")
+            return
+        with self._job_cv:
+            changed = self._demo is not None and self._demo != (starts, steps)
+            self._demo = (starts, steps)
+            self._job_cv.notify_all()
+        self.get_logger().info(
+            f"{len(starts)} demonstration starts{' (changed: used from the next iteration)' if changed else ''}; "
+            f"expert steps to first touch {steps}")
 
     def _on_weights_full(self, msg) -> None:
         w = np.asarray(msg.weights, dtype=np.float64)
@@ -325,9 +362,10 @@ class LearnerNode(FinishMixin, Node):
         self.steps_total += 1
         return self._next_frame()
 
-    def _goal(self, ball) -> bool:
-        c = self.soccer
-        return ball[0] - c.ball_radius > c.field_length / 2 and abs(ball[1]) < c.goal_width / 2
+    @staticmethod
+    def _touched(ball0, ball) -> bool:
+        """The robot has touched the ball (it moved more than TOUCH_EPS since the reset)."""
+        return touch_index_of((ball0, ball)) is not None
 
     # ------------------------------------------------------------------ worker
     def _run_worker(self) -> None:
@@ -335,7 +373,10 @@ class LearnerNode(FinishMixin, Node):
         while True:
             with self._job_cv:
                 while not self._closing and (self._pending is None or self._pending[1] == last_seq
-                                             or self._stop_phase is not None):
+                                             or self._stop_phase is not None or self._demo is None):
+                    if self._demo is None and self._pending is not None and not self._waiting_logged:
+                        self._waiting_logged = True
+                        self.get_logger().info(f"ω received; waiting for the demonstration starts on {ifc.DEMO_STARTS}")
                     self._job_cv.wait(0.5)
                 if self._closing:
                     return
@@ -379,46 +420,59 @@ class LearnerNode(FinishMixin, Node):
         steps0 = self.steps_total
         self._make_agent()
         agent = self.agent
-        train = parse_starts(self._p("train_starts"))
+        gamma = agent.config.gamma
+        with self._job_cv:
+            starts, expert_steps = self._demo
+        caps = match_caps(expert_steps, float(self._p("tolerance")))
         rounds, max_steps = int(self._p("rounds_per_iteration")), int(self._p("max_steps"))
 
         def reward(x) -> float:
             cells, weights = agent.active(x)
             return float(weights @ omega[cells])
 
+        touches = 0
         for r in range(rounds):
             self._check_abort(seq)
-            pose, ball, term = self._reset(train[r % len(train)])
-            x = relative_ball_from(pose, ball)
+            pose, ball0, term = self._reset(starts[r % len(starts)])
+            x = relative_ball_from(pose, ball0)
             for _ in range(max_steps):
+                if term:
+                    break
                 a = agent.act(x)
                 pose, ball, term = self._step(a)
                 x2 = relative_ball_from(pose, ball)
-                agent.update(x, a, reward(x2), x2, False)  # round end = cut-off, see module doc
-                x = x2
-                if term:
+                if self._touched(ball0, ball):  # absorbing touch state: R(x') + γ R(x') + …
+                    agent.update(x, a, reward(x2) / (1.0 - gamma), x2, True)
+                    touches += 1
                     break
+                agent.update(x, a, reward(x2), x2, False)  # cut-off (max_steps / other terminal) bootstraps
+                x = x2
         train_steps = self.steps_total - steps0
-        # greedy evaluation
-        mu_gamma = float(self._p("mu_gamma"))
-        mus, all_goal, first = [], True, None
-        for start in parse_starts(self._p("eval_starts")):
+        # greedy evaluation from every demo start, as experiments.soccer.greedy_rollout
+        trajs, touched, xys = [], [], []
+        for start, cap in zip(starts, caps):
             self._check_abort(seq)
-            pose, ball, term = self._reset(start)
-            states, xy, goal = [relative_ball_from(pose, ball)], [pose[:2]], self._goal(ball)
-            for _ in range(int(self._p("eval_max_steps"))):
+            pose, ball0, term = self._reset(start)
+            states, xy, hit = [relative_ball_from(pose, ball0)], [pose[:2]], False
+            for _ in range(cap):
                 if term:
                     break
                 pose, ball, term = self._step(agent.greedy(states[-1]))
                 states.append(relative_ball_from(pose, ball))
                 xy.append(pose[:2])
-                goal = goal or self._goal(ball)
-            all_goal = all_goal and goal
-            mus.append(phi_sum(self.grid, states, mu_gamma, agent.fuzzy))
-            if first is None:
-                first = (states, xy)
+                if self._touched(ball0, ball):
+                    hit = True
+                    break
+            trajs.append(states)
+            touched.append(hit)
+            xys.append(xy)
         self._check_abort(seq)
-        mu = np.mean(mus, axis=0)
+        cfg, fuzzy = self.soccer, agent.fuzzy
+        mu = absorbing_mu(lambda x: soccer_phi(x, self.grid, cfg, fuzzy), trajs, touched, gamma, True)
+        touch_steps = [len(t) - 1 for t in trajs]
+        touch_cells = [int(state_cell(t[-1][0], t[-1][1], cfg)) for t in trajs]
+        matched = frontal_touch_match(touched, touch_steps, touch_cells, caps, cfg.n_angle_bins,
+                                      cfg.n_distance_bins, int(self._p("front_bins")))
         iteration = tag if tag is not None else self._count
         msg = self._FeatureExpectation()
         msg.header.stamp = self.get_clock().now().to_msg()
@@ -426,17 +480,18 @@ class LearnerNode(FinishMixin, Node):
         msg.source = self._FeatureExpectation.SOURCE_LEARNER
         msg.iteration = int(iteration)
         msg.mu = [float(v) for v in mu]
-        msg.episodes = len(mus)
-        msg.matched = bool(all_goal)
-        states, xy = first
-        msg.trajectory_xy = [float(v) for p in xy for v in p]
-        msg.trajectory_cells = [int(self.grid.crisp_cell(s)) for s in states]
+        msg.episodes = len(trajs)
+        msg.matched = bool(matched)
+        msg.trajectory_xy = [float(v) for p in xys[0] for v in p]
+        msg.trajectory_cells = [int(state_cell(a, d, cfg)) for a, d in trajs[0]]
         self.pub_mu.publish(msg)
         dt = time.monotonic() - t0
         steps = self.steps_total - steps0
+        outcome = ", ".join(f"{s}/{c}{'' if h else ' no touch'}" for s, c, h in zip(touch_steps, caps, touched))
         self.get_logger().info(
-            f"iteration {iteration}: {rounds} rounds, {train_steps} training + {steps - train_steps} eval steps "
-            f"in {dt:.1f} s ({steps / max(dt, 1e-9):.0f} steps/s), goal from all eval starts: {all_goal}")
+            f"iteration {iteration}: {rounds} rounds ({touches} touched), {train_steps} training + "
+            f"{steps - train_steps} eval steps in {dt:.1f} s ({steps / max(dt, 1e-9):.0f} steps/s); "
+            f"greedy steps/cap per start: {outcome}; matched={matched}")
 
     def close(self) -> None:
         with self._job_cv:
