@@ -8,14 +8,14 @@ ROS_ENV   := ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \
              ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-$$(( $$$$ % 101 + 1 ))} \
              AMENT_PREFIX_PATH=$(VENV)$${AMENT_PREFIX_PATH:+:$$AMENT_PREFIX_PATH}
 PYTEST_ARGS ?=
-DEMO_ARGS   ?= --seeds 20 --jobs 2 --out out/maze
+DEMO_ARGS   ?= --out out/demo
 
 .PHONY: help venv test demo bench clean-venv
 
 help:
 	@echo "make venv   - create/update .venv (ROS 2 Jazzy wheels, msgs, this package)"
 	@echo "make test   - run the test suite (loopback-only ROS)"
-	@echo "make demo   - maze experiment: fuzzy-irl experiment maze $(DEMO_ARGS)"
+	@echo "make demo   - the ROS 2 node graph until the learner matches: fuzzy-irl demo $(DEMO_ARGS)"
 	@echo "make bench  - run the benchmarks in bench/"
 
 venv:
@@ -25,7 +25,7 @@ test: venv
 	@$(ROS_ENV) $(PY) -m pytest -q test $(PYTEST_ARGS)
 
 demo: venv
-	@$(ROS_ENV) $(VENV)/bin/fuzzy-irl experiment maze $(DEMO_ARGS)
+	@$(ROS_ENV) $(VENV)/bin/fuzzy-irl demo $(DEMO_ARGS)
 
 bench: venv
 	@set -e; found=0; \
