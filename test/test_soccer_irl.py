@@ -12,7 +12,7 @@ from fuzzy_irl_ros.engine.readings import get_reading
 from fuzzy_irl_ros.envs.soccer import SoccerConfig, state_cell
 from fuzzy_irl_ros.envs.soccer_model import load_or_build_model, measure
 from fuzzy_irl_ros.experiments.soccer import (
-    SoccerSettings, _active, cached_task, run_soccer, soccer_grid, touch_index,
+    SoccerSettings, cached_task, learner_features, run_soccer, soccer_grid, touch_index,
 )
 
 
@@ -53,17 +53,18 @@ def test_model_touch_and_cache(config, model, cache):
 def test_fuzzy_features_sum_to_one_and_wrap(config):
     grid = soccer_grid(config, 1.0)
     rng = np.random.default_rng(0)
-    cells = np.empty(8, dtype=np.int64)
-    weights = np.zeros(8)
+    cells, weights, scratch_cells, scratch_weights = grid.buffers()
     for _ in range(200):
         x = (rng.uniform(0, 2 * math.pi), rng.uniform(0, 2.0))
         phi = grid.phi(x)
         assert phi.sum() == pytest.approx(1.0)
-        n = _active(x[0], x[1], True, 18, 10, config.distance_upper, 1.0, cells, weights)
+        n = learner_features(x[0], x[1], True, *grid.kernel_args(), cells, weights, scratch_cells, scratch_weights)
         dense = np.zeros(180)
         np.add.at(dense, cells[:n], weights[:n])
         assert np.allclose(dense, phi)  # the compiled kernel's memberships equal FuzzyGrid's
         assert grid.crisp_cell(x) == state_cell(x[0], x[1], config)
+        assert learner_features(x[0], x[1], False, *grid.kernel_args(), cells, weights, scratch_cells,
+                                scratch_weights) == 1 and cells[0] == state_cell(x[0], x[1], config)
     phi = grid.phi((0.01, 0.5))  # just past 0°: shares membership with the last angle bin
     active = {c // 10 for c in np.flatnonzero(phi)}
     assert active == {0, 17}

@@ -25,6 +25,19 @@ def linear_reward(omega: np.ndarray, phi: np.ndarray) -> np.ndarray:
     return np.asarray(phi, dtype=np.float64) @ np.asarray(omega, dtype=np.float64)
 
 
+@njit(cache=True, inline='always')
+def linear_reward_active(omega, cells, weights, n_active):
+    """Eq. (1) over a state's active cells: R(x) = ω·φ(x) = Σ_c m_c(x) ω_c (compiled, allocation-free).
+
+    ``cells[:n_active]`` / ``weights[:n_active]`` are the output of :func:`memberships_into`
+    (or one crisp cell with weight 1).
+    """
+    r = 0.0
+    for i in range(n_active):
+        r += weights[i] * omega[cells[i]]
+    return r
+
+
 class OneHotFeatures:
     """φ_k(s) = 1 if s is state k else 0 — the paper's 0/1 features (eq. 1)."""
 
@@ -38,53 +51,120 @@ class OneHotFeatures:
         return np.eye(self.n_features)
 
 
-@njit(cache=True)
-def _memberships_1d(x, low, high, count, wrap, width):
+# --------------------------------------------------------------------------- triangular memberships (§3.3)
+# The single implementation of Figs 4–5: every feature map, Q-learner and experiment kernel calls
+# :func:`memberships_into` (allocation-free, callable from other compiled kernels); the allocating
+# :func:`grid_memberships` / :meth:`FuzzyGrid.memberships` are thin wrappers around it.
+@njit(cache=True, inline='always')
+def _triangles_1d_into(x, low, high, count, wrap, width, cells, weights, row):
+    """1-D triangular memberships of ``x`` into ``cells[row]``/``weights[row]`` (≥ 2·ceil(width) slots); returns n.
+
+    Clipped or wrapped indices that coincide are merged into one slot; the memberships are
+    normalised to sum to 1; if no triangle is active the nearest cell gets membership 1.
+    (Rows of 2-D buffers are indexed, not sliced: a view costs two reference-count updates.)
+    """
     step = (high - low) / count
     u = (x - low) / step - 0.5  # position in cell units; centre i sits at u == i
     reach = int(np.ceil(width))
     base = int(np.floor(u))
-    cells = np.empty(2 * reach, dtype=np.int64)
-    weights = np.zeros(2 * reach)
     n = 0
     for i in range(base - reach + 1, base + reach + 1):
         w = 1.0 - abs(u - i) / width
         if w <= 0.0:
             continue
         c = i % count if wrap else min(max(i, 0), count - 1)
+        merged = False
         for j in range(n):  # clipped or wrapped indices may coincide: merge them
-            if cells[j] == c:
-                weights[j] += w
+            if cells[row, j] == c:
+                weights[row, j] += w
+                merged = True
                 break
-        else:
-            cells[n] = c
-            weights[n] = w
+        if not merged:
+            cells[row, n] = c
+            weights[row, n] = w
             n += 1
     if n == 0:
-        cells[0] = int(round(u)) % count if wrap else min(max(int(round(u)), 0), count - 1)
-        weights[0] = 1.0
+        r = int(round(u))
+        cells[row, 0] = r % count if wrap else min(max(r, 0), count - 1)
+        weights[row, 0] = 1.0
         n = 1
-    total = weights[:n].sum()
-    return cells[:n], weights[:n] / total
+    total = 0.0
+    for j in range(n):
+        total += weights[row, j]
+    for j in range(n):
+        weights[row, j] /= total
+    return n
+
+
+@njit(cache=True, inline='always')
+def memberships_into(x, lows, highs, counts, wrap, width, out_cells, out_weights, scratch_cells, scratch_weights):
+    """Product triangular memberships of ``x`` over a D-dim C-ordered grid, into buffers; returns n_active.
+
+    The §3.3 memberships (see :class:`FuzzyGrid`): per dimension the 1-D triangles (wrapping
+    or clipped, coinciding cells merged, normalised), then their products in C order (last
+    dimension fastest). ``x``, ``lows``, ``highs``, ``counts``, ``wrap`` are length-D arrays or
+    homogeneous tuples. Writes ``out_cells[:n_active]`` / ``out_weights[:n_active]`` (summing to 1,
+    n_active ≤ (2·ceil(width))^D); ``scratch_*`` are (D, 2·ceil(width)) work arrays. Nothing is
+    allocated; :func:`membership_buffers` / :meth:`FuzzyGrid.buffers` give correctly sized buffers.
+    """
+    k = 1
+    out_cells[0] = 0
+    out_weights[0] = 1.0
+    for d in range(len(counts)):
+        m = _triangles_1d_into(x[d], lows[d], highs[d], counts[d], wrap[d], width, scratch_cells, scratch_weights, d)
+        count = counts[d]
+        for i in range(k - 1, -1, -1):  # expand in place from the back: slot i → slots i·m … i·m + m − 1
+            cell = out_cells[i]
+            weight = out_weights[i]
+            for j in range(m - 1, -1, -1):
+                out_cells[i * m + j] = cell * count + scratch_cells[d, j]
+                out_weights[i * m + j] = weight * scratch_weights[d, j]
+        k *= m
+    return k
+
+
+@njit(cache=True)
+def membership_buffers(n_dims, width):
+    """(out_cells, out_weights, scratch_cells, scratch_weights) sized for :func:`memberships_into`.
+
+    Output slots: (2·ceil(width))^D (also enough for one crisp cell); scratch: (D, 2·ceil(width)).
+    """
+    m = 2 * int(np.ceil(width))
+    slots = m**n_dims
+    return (np.zeros(slots, dtype=np.int64), np.zeros(slots),
+            np.zeros((n_dims, m), dtype=np.int64), np.zeros((n_dims, m)))
+
+
+@njit(cache=True, inline='always')
+def crisp_cell_of(x, lows, highs, counts, wrap):
+    """Index of the C-ordered grid cell containing ``x`` (the one-hot counterpart of the memberships).
+
+    Per dimension ``floor((x − low) / (high − low) · count)``, wrapped or clipped to [0, count).
+    """
+    index = 0
+    for d in range(len(counts)):
+        n = counts[d]
+        i = int(np.floor((x[d] - lows[d]) / (highs[d] - lows[d]) * n))
+        i = i % n if wrap[d] else min(max(i, 0), n - 1)
+        index = index * n + i
+    return index
 
 
 @njit(cache=True)
 def grid_memberships(x, lows, highs, counts, wrap, width):
-    """Product memberships over a C-ordered grid (compiled; see :class:`FuzzyGrid`)."""
-    cells = np.zeros(1, dtype=np.int64)
-    weights = np.ones(1)
-    for d in range(counts.shape[0]):
-        c, w = _memberships_1d(x[d], lows[d], highs[d], counts[d], wrap[d], width)
-        new_cells = np.empty(cells.shape[0] * c.shape[0], dtype=np.int64)
-        new_weights = np.empty(cells.shape[0] * c.shape[0])
-        k = 0
-        for i in range(cells.shape[0]):
-            for j in range(c.shape[0]):
-                new_cells[k] = cells[i] * counts[d] + c[j]
-                new_weights[k] = weights[i] * w[j]
-                k += 1
-        cells, weights = new_cells, new_weights
-    return cells, weights
+    """Product memberships over a C-ordered grid (compiled; allocating wrapper of :func:`memberships_into`)."""
+    cells, weights, sc, sw = membership_buffers(counts.shape[0], width)
+    n = memberships_into(x, lows, highs, counts, wrap, width, cells, weights, sc, sw)
+    return cells[:n], weights[:n]
+
+
+@njit(cache=True)
+def _memberships_1d(x, low, high, count, wrap, width):
+    m = 2 * int(np.ceil(width))
+    cells = np.zeros((1, m), dtype=np.int64)
+    weights = np.zeros((1, m))
+    n = _triangles_1d_into(x, low, high, count, wrap, width, cells, weights, 0)
+    return cells[0, :n], weights[0, :n]
 
 
 def triangular_memberships_1d(
@@ -141,13 +221,16 @@ class FuzzyGrid:
         self._wrap = np.asarray(self.wrap, dtype=np.bool_)
 
     def crisp_cell(self, x) -> int:
-        """Index of the grid cell containing ``x`` (the one-hot counterpart)."""
-        index = 0
-        for xi, lo, hi, n, wraps in zip(x, self.lows, self.highs, self.counts, self.wrap):
-            i = int(np.floor((xi - lo) / (hi - lo) * n))
-            i = i % n if wraps else min(max(i, 0), n - 1)
-            index = index * n + i
-        return index
+        """Index of the grid cell containing ``x`` (the one-hot counterpart; :func:`crisp_cell_of`)."""
+        return int(crisp_cell_of(np.asarray(x, dtype=np.float64), self._lows, self._highs, self._counts, self._wrap))
+
+    def kernel_args(self) -> tuple:
+        """(lows, highs, counts, wrap, width): the grid arguments of :func:`memberships_into` / :func:`crisp_cell_of`."""
+        return self._lows, self._highs, self._counts, self._wrap, float(self.width)
+
+    def buffers(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Correctly sized (out_cells, out_weights, scratch_cells, scratch_weights) for :func:`memberships_into`."""
+        return membership_buffers(len(self.counts), float(self.width))
 
     def memberships(self, x) -> tuple[np.ndarray, np.ndarray]:
         """Active cells of ``x`` and their memberships (product of 1-D triangles), summing to 1."""

@@ -43,13 +43,25 @@ class QLearningConfig:
         return asdict(self)
 
 
-@njit(cache=True)
-def _greedy_action_random_ties(q_row):
-    best = q_row[0]
+# --------------------------------------------------------------------------- per-step helpers
+# Compiled and allocation-free, so every Q-learning kernel (these below, the mountain car's and the
+# soccer model's) calls them instead of carrying its own copy. The membership-weighted ones take the
+# active slots of a state as (cells, weights, n_active), i.e. the output of
+# engine.features.memberships_into (a crisp state is one cell with weight 1).
+# inline='always' (numba IR inlining): a plain call to an @njit function from another module is not
+# inlined by LLVM and costs tens of ns per step in these loops. numba's cache does not see edits to an
+# inlined or called helper from another file: after changing one, clear the callers' __pycache__/*.nb[ic].
+@njit(cache=True, inline='always')
+def greedy_action_random_ties(values):
+    """argmax_a values[a] with uniform random tie-breaking (reservoir sampling over the maxima).
+
+    Draws one ``np.random.randint`` per tie met after the first maximum, none without ties.
+    """
+    best = values[0]
     chosen = 0
     ties = 1
-    for a in range(1, q_row.shape[0]):
-        v = q_row[a]
+    for a in range(1, values.shape[0]):
+        v = values[a]
         if v > best:
             best = v
             chosen = a
@@ -59,6 +71,81 @@ def _greedy_action_random_ties(q_row):
             if np.random.randint(ties) == 0:  # reservoir sampling: uniform among ties
                 chosen = a
     return chosen
+
+
+@njit(cache=True, inline='always')
+def epsilon_greedy(values, epsilon):
+    """ε-greedy choice over action values with uniform random tie-breaking.
+
+    RNG draws: one ``np.random.random()``, then either one ``randint(n_actions)`` (explore) or
+    those of :func:`greedy_action_random_ties`.
+    """
+    if np.random.random() < epsilon:
+        return np.random.randint(values.shape[0])
+    return greedy_action_random_ties(values)
+
+
+@njit(cache=True, inline='always')
+def max_value(values):
+    """max_b values[b] (the greedy successor value of the Q target)."""
+    best = values[0]
+    for b in range(1, values.shape[0]):
+        if values[b] > best:
+            best = values[b]
+    return best
+
+
+@njit(cache=True, inline='always')
+def fuzzy_action_values_into(q, cells, weights, n_active, out):
+    """Q(x, ·) = Σ_c m_c(x) Q[c, ·] over the first ``n_active`` slots, into ``out``.
+
+    (Returns nothing: returning an array from a compiled helper costs reference-count updates per call.)
+    """
+    for b in range(q.shape[1]):
+        out[b] = 0.0
+    for i in range(n_active):
+        w = weights[i]
+        if w != 0.0:
+            c = cells[i]
+            for b in range(q.shape[1]):
+                out[b] += w * q[c, b]
+
+
+@njit(cache=True, inline='always')
+def fuzzy_action_value(q, cells, weights, n_active, action):
+    """Q(x, a) = Σ_c m_c(x) Q[c, a] (the ``action`` entry of :func:`fuzzy_action_values_into`)."""
+    v = 0.0
+    for i in range(n_active):
+        w = weights[i]
+        if w != 0.0:
+            v += w * q[cells[i], action]
+    return v
+
+
+@njit(cache=True, inline='always')
+def fuzzy_q_update_active(q, cells, weights, n_active, action, target, alpha):
+    """Membership-weighted Q update Q[c, a] += α m_c(x) (target − Q(x, a)) over the active slots; returns the TD error.
+
+    With one crisp cell of weight 1 this is the tabular update Q[s, a] += α (target − Q[s, a]).
+    """
+    td = target - fuzzy_action_value(q, cells, weights, n_active, action)
+    for i in range(n_active):
+        q[cells[i], action] += alpha * weights[i] * td
+    return td
+
+
+@njit(cache=True)
+def fuzzy_action_values(q, cells, weights):
+    """Q(x, ·) = Σ_c m_c(x) Q[c, ·] over the active cells of a fuzzy state (§3.3); allocates the result."""
+    out = np.empty(q.shape[1])
+    fuzzy_action_values_into(q, cells, weights, cells.shape[0], out)
+    return out
+
+
+@njit(cache=True)
+def fuzzy_q_update(q, cells, weights, action, target, alpha):
+    """Membership-weighted Q update: Q[c, a] += α m_c(x) (target − Q(x, a)) (all slots of ``cells``)."""
+    fuzzy_q_update_active(q, cells, weights, cells.shape[0], action, target, alpha)
 
 
 @njit(cache=True)
@@ -74,23 +161,15 @@ def q_learning_tabular(q, next_state, terminal, reward, start, rounds, max_steps
     ``q`` (S, A) is updated in place; ``next_state`` (S, A) is the deterministic
     transition table; ``reward`` (S,) is R(s) = ω·φ(s). Returns the number of steps taken.
     """
-    n_actions = q.shape[1]
     steps = 0
     for _ in range(rounds):
         s = start
         for _t in range(max_steps):
-            if np.random.random() < epsilon:
-                a = np.random.randint(n_actions)
-            else:
-                a = _greedy_action_random_ties(q[s])
+            a = epsilon_greedy(q[s], epsilon)
             s2 = next_state[s, a]
             target = reward[s2]
             if not terminal[s2]:
-                best = q[s2, 0]
-                for b in range(1, n_actions):
-                    if q[s2, b] > best:
-                        best = q[s2, b]
-                target += gamma * best
+                target += gamma * max_value(q[s2])
             q[s, a] += alpha * (target - q[s, a])
             steps += 1
             s = s2
@@ -116,30 +195,3 @@ def greedy_rollout_tabular(q, next_state, terminal, start, max_steps):
         if terminal[s]:
             break
     return path[:n]
-
-
-@njit(cache=True)
-def fuzzy_action_values(q, cells, weights):
-    """Q(x, ·) = Σ_c m_c(x) Q[c, ·] over the active cells of a fuzzy state (§3.3)."""
-    out = np.zeros(q.shape[1])
-    for i in range(cells.shape[0]):
-        w = weights[i]
-        if w != 0.0:
-            out += w * q[cells[i]]
-    return out
-
-
-@njit(cache=True)
-def fuzzy_q_update(q, cells, weights, action, target, alpha):
-    """Membership-weighted Q update: Q[c, a] += α m_c(x) (target − Q(x, a))."""
-    td = target - fuzzy_action_values(q, cells, weights)[action]
-    for i in range(cells.shape[0]):
-        q[cells[i], action] += alpha * weights[i] * td
-
-
-@njit(cache=True)
-def epsilon_greedy(values, epsilon):
-    """ε-greedy choice over action values with uniform random tie-breaking."""
-    if np.random.random() < epsilon:
-        return np.random.randint(values.shape[0])
-    return _greedy_action_random_ties(values)

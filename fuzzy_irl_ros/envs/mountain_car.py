@@ -13,7 +13,8 @@ action — every time a learner is built. ``dynamics="gymnasium"`` in the learne
 step through ``env.unwrapped.step`` itself instead (the reference path, same results).
 
 Also here: the grid over position × velocity (crisp cells for one-hot features, triangular
-memberships for fuzzy features, both as numba kernels that agree with
+memberships for fuzzy features, both computed by the engine's compiled
+:func:`~fuzzy_irl_ros.engine.features.crisp_cell_of` / ``memberships_into``, as for
 :class:`~fuzzy_irl_ros.engine.features.FuzzyGrid`), the scripted energy-pumping expert and
 the demonstration start states (gymnasium's reset distribution, seeded).
 """
@@ -27,7 +28,7 @@ import numpy as np
 from gymnasium.envs.classic_control.mountain_car import MountainCarEnv
 from numba import njit
 
-from ..engine.features import FuzzyGrid
+from ..engine.features import FuzzyGrid, crisp_cell_of, memberships_into
 
 N_ACTIONS = 3  # 0 push left, 1 no push, 2 push right (gymnasium's encoding; eq. 13's a_t = action − 1)
 
@@ -190,44 +191,8 @@ class MountainCarGrid:
 
     def crisp_cells(self, states: np.ndarray) -> np.ndarray:
         """Crisp cell index of every state (N, 2) — the one-hot counterpart."""
-        args = self.kernel_args(False)
-        return np.array([_crisp_cell(float(p), float(v), *args[:6]) for p, v in np.atleast_2d(states)], dtype=np.int64)
-
-
-@njit(cache=True)
-def _crisp_1d(x, low, high, count):
-    i = int(math.floor((x - low) / (high - low) * count))
-    return min(max(i, 0), count - 1)
-
-
-@njit(cache=True)
-def _crisp_cell(p, v, p_low, p_high, p_n, v_low, v_high, v_n):
-    return _crisp_1d(p, p_low, p_high, p_n) * v_n + _crisp_1d(v, v_low, v_high, v_n)
-
-
-@njit(cache=True)
-def _triangles_1d(x, low, high, count, width, cells, weights):
-    """Like features.triangular_memberships_1d (no wrap), unmerged: fills 2·ceil(width) slots."""
-    step = (high - low) / count
-    u = (x - low) / step - 0.5
-    reach = int(math.ceil(width))
-    base = int(math.floor(u))
-    total = 0.0
-    k = 0
-    for c in range(base - reach + 1, base + reach + 1):
-        w = max(0.0, 1.0 - abs(u - c) / width)
-        cells[k] = min(max(c, 0), count - 1)
-        weights[k] = w
-        total += w
-        k += 1
-    if total > 0.0:
-        for j in range(k):
-            weights[j] /= total
-    else:  # unreachable for finite x; mirror FuzzyGrid's nearest-cell fallback
-        for j in range(k):
-            weights[j] = 0.0
-        cells[0] = min(max(int(round(u)), 0), count - 1)
-        weights[0] = 1.0
+        grid = self.fuzzy_grid()
+        return np.array([grid.crisp_cell((float(p), float(v))) for p, v in np.atleast_2d(states)], dtype=np.int64)
 
 
 def feature_scratch(slots: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -236,25 +201,30 @@ def feature_scratch(slots: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.
     return np.zeros(slots, dtype=np.int64), np.zeros(slots), np.zeros((2, m), dtype=np.int64), np.zeros((2, m))
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def state_features(p, v, p_low, p_high, p_n, v_low, v_high, v_n, fuzzy, width, out_cells, out_weights,
                    scratch_cells, scratch_weights):
     """φ(s) of a state as (cells, weights) slots: one crisp cell with weight 1, or fuzzy memberships.
 
-    Duplicate cells (clipped at the grid edge) are left unmerged; every consumer sums over slots.
-    ``scratch_*`` are (2, 2·ceil(width)) work arrays (see :func:`feature_scratch`), so nothing is
-    allocated per call.
+    Both come from the engine (:func:`~fuzzy_irl_ros.engine.features.crisp_cell_of`,
+    :func:`~fuzzy_irl_ros.engine.features.memberships_into`), so they equal :class:`FuzzyGrid`'s
+    (cells clipped at the grid edge are merged). Returns the number of active slots n; the slots
+    from n on are padding (cell 0, weight 0). ``scratch_*`` are (2, 2·ceil(width)) work arrays (see
+    :func:`feature_scratch`), so nothing is allocated per call.
     """
+    x = (p, v)
+    lows = (p_low, v_low)
+    highs = (p_high, v_high)
+    counts = (p_n, v_n)
+    wrap = (False, False)
     if not fuzzy:
-        out_cells[0] = _crisp_cell(p, v, p_low, p_high, p_n, v_low, v_high, v_n)
+        out_cells[0] = crisp_cell_of(x, lows, highs, counts, wrap)
         out_weights[0] = 1.0
-        return
-    m = 2 * int(math.ceil(width))
-    _triangles_1d(p, p_low, p_high, p_n, width, scratch_cells[0], scratch_weights[0])
-    _triangles_1d(v, v_low, v_high, v_n, width, scratch_cells[1], scratch_weights[1])
-    k = 0
-    for i in range(m):
-        for j in range(m):
-            out_cells[k] = scratch_cells[0, i] * v_n + scratch_cells[1, j]
-            out_weights[k] = scratch_weights[0, i] * scratch_weights[1, j]
-            k += 1
+        n = 1
+    else:
+        n = memberships_into(x, lows, highs, counts, wrap, width, out_cells, out_weights, scratch_cells,
+                             scratch_weights)
+    for k in range(n, out_cells.shape[0]):
+        out_cells[k] = 0
+        out_weights[k] = 0.0
+    return n

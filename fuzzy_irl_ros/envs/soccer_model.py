@@ -60,7 +60,7 @@ class TransitionModel:
     build_s: float = 0.0
 
     def fine_cell(self, angle: float, distance: float) -> int:
-        return int(_fine_cell(angle, distance, self.n_angle, self.n_distance, self.distance_max))
+        return int(polar_cell(angle, distance, self.n_angle, self.n_distance, self.distance_max))
 
     def step(self, angle: float, distance: float, prev: int, action: int) -> tuple[float, float, bool]:
         """One model step from a continuous state: (angle', distance', touched)."""
@@ -69,8 +69,11 @@ class TransitionModel:
         return float(a), float(d), bool(t)
 
 
-@njit(cache=True)
-def _fine_cell(angle, distance, n_angle, n_distance, distance_max):
+@njit(cache=True, inline='always')
+def polar_cell(angle, distance, n_angle, n_distance, distance_max):
+    """Crisp cell of (angle, distance) on an ``n_angle`` × ``n_distance`` grid over [0, 2π) × [0, distance_max),
+    angle-major; out-of-range bins are clipped. With the learner's bins this is ``envs.soccer.state_cell``
+    (for a wrapped angle and a non-negative distance); with the fine bins, the model's cell."""
     ia = int(angle * n_angle / TWO_PI)
     if ia >= n_angle:
         ia = n_angle - 1
@@ -86,7 +89,7 @@ def _fine_cell(angle, distance, n_angle, n_distance, distance_max):
 
 @njit(cache=True)
 def _model_step(angle, distance, prev, action, delta, touch, n_angle, n_distance, distance_max):
-    f = _fine_cell(angle, distance, n_angle, n_distance, distance_max)
+    f = polar_cell(angle, distance, n_angle, n_distance, distance_max)
     a = angle + delta[f, prev, action, 0]
     a = a % TWO_PI
     if a >= TWO_PI:

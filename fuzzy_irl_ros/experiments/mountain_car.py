@@ -27,12 +27,15 @@ import numpy as np
 from numba import njit
 
 from ..engine.loop import IrlLoop, PolicyEvaluation, uses_fuzzy_features
+from ..engine.features import linear_reward_active
 from ..engine.qlearning import (
     QLearningConfig,
-    _greedy_action_random_ties,
     epsilon_greedy,
     fuzzy_action_values,
+    fuzzy_action_values_into,
     fuzzy_q_update,
+    fuzzy_q_update_active,
+    max_value,
     seed_kernels,
 )
 from ..engine.readings import Reading
@@ -144,44 +147,14 @@ class MountainCarTask:
 
 
 # --------------------------------------------------------------------------- kernels
-# The per-step helpers below compute exactly what engine.qlearning's fuzzy_action_values /
-# fuzzy_q_update / epsilon_greedy compute (same arithmetic order, same RNG draws; the tests check
-# it) but into preallocated arrays: numba's small-array allocations cost ~100 ns each, which was
-# most of the step cost.
-@njit(cache=True)
-def _action_values(q, cells, weights, out):
-    """fuzzy_action_values into ``out``: Q(x, ·) = Σ_c m_c(x) Q[c, ·]."""
-    for b in range(q.shape[1]):
-        out[b] = 0.0
-    for i in range(cells.shape[0]):
-        w = weights[i]
-        if w != 0.0:
-            for b in range(q.shape[1]):
-                out[b] += w * q[cells[i], b]
-
-
-@njit(cache=True)
-def _epsilon_greedy(values, epsilon):
-    """engine.qlearning.epsilon_greedy (same draws)."""
-    if np.random.random() < epsilon:
-        return np.random.randint(values.shape[0])
-    return _greedy_action_random_ties(values)
-
-
-@njit(cache=True)
-def _max(values):
-    best = values[0]
-    for b in range(1, values.shape[0]):
-        if values[b] > best:
-            best = values[b]
-    return best
-
-
+# The per-step arithmetic (memberships, action values, ε-greedy, the membership-weighted update,
+# R = ω·φ) is the engine's: compiled, allocation-free functions called from these kernels with
+# preallocated buffers (numba's small-array allocations cost ~100 ns each).
 @njit(cache=True)
 def _features(p, v, grid, cells, weights, scratch_cells, scratch_weights):
     p_low, p_high, p_n, v_low, v_high, v_n, fuzzy, width = grid
-    state_features(p, v, p_low, p_high, p_n, v_low, v_high, v_n, fuzzy, width, cells, weights,
-                   scratch_cells, scratch_weights)
+    return state_features(p, v, p_low, p_high, p_n, v_low, v_high, v_n, fuzzy, width, cells, weights,
+                          scratch_cells, scratch_weights)
 
 
 @njit(cache=True)
@@ -192,8 +165,8 @@ def _discounted_features(states, gamma, n_features, grid, slots):
     mu = np.zeros(n_features)
     discount = 1.0
     for t in range(states.shape[0]):
-        _features(states[t, 0], states[t, 1], grid, cells, weights, sc, sw)
-        for k in range(slots):
+        n = _features(states[t, 0], states[t, 1], grid, cells, weights, sc, sw)
+        for k in range(n):
             mu[cells[k]] += discount * weights[k]
         discount *= gamma
     return mu
@@ -207,11 +180,8 @@ def _reward_lattice(omega, ps, vs, grid, slots):
     out = np.zeros((vs.shape[0], ps.shape[0]))
     for i in range(vs.shape[0]):
         for j in range(ps.shape[0]):
-            _features(ps[j], vs[i], grid, cells, weights, sc, sw)
-            r = 0.0
-            for k in range(slots):
-                r += weights[k] * omega[cells[k]]
-            out[i, j] = r
+            n = _features(ps[j], vs[i], grid, cells, weights, sc, sw)
+            out[i, j] = linear_reward_active(omega, cells, weights, n)
     return out
 
 
@@ -221,7 +191,7 @@ def mc_q_learning(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon, dy
 
     Q(x, ·) = Σ_c m_c(x) Q[c, ·] (one slot of weight 1 for crisp cells, i.e. tabular Q-learning);
     target R(x') + γ max_b Q(x', b), R(x') = Σ_c m_c(x') ω_c, no successor value at the goal;
-    the membership-weighted update Q[c, a] += α m_c(x) (target − Q(x, a)) of ``fuzzy_q_update``.
+    the membership-weighted update Q[c, a] += α m_c(x) (target − Q(x, a)) (engine ``fuzzy_q_update_active``).
     Round r starts at starts[r mod n]. ``q`` is updated in place; returns the number of steps.
     """
     force, gravity, min_p, max_p, max_v, goal_p, goal_v = dyn
@@ -234,25 +204,21 @@ def mc_q_learning(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon, dy
     for r in range(rounds):
         p = starts[r % starts.shape[0], 0]
         v = starts[r % starts.shape[0], 1]
-        _features(p, v, grid, cells, weights, sc, sw)
+        n = _features(p, v, grid, cells, weights, sc, sw)
         for _t in range(max_steps):
-            _action_values(q, cells, weights, values)
-            a = _epsilon_greedy(values, epsilon)
-            q_sa = values[a]
+            fuzzy_action_values_into(q, cells, weights, n, values)
+            a = epsilon_greedy(values, epsilon)
             p, v, done = gym_step(p, v, a, force, gravity, min_p, max_p, max_v, goal_p, goal_v)
-            _features(p, v, grid, cells2, weights2, sc, sw)
-            target = 0.0
-            for k in range(slots):
-                target += weights2[k] * omega[cells2[k]]
+            n2 = _features(p, v, grid, cells2, weights2, sc, sw)
+            target = linear_reward_active(omega, cells2, weights2, n2)
             if not done:
-                _action_values(q, cells2, weights2, values)
-                target += gamma * _max(values)
-            td = target - q_sa
-            for k in range(slots):
-                q[cells[k], a] += alpha * weights[k] * td
+                fuzzy_action_values_into(q, cells2, weights2, n2, values)
+                target += gamma * max_value(values)
+            fuzzy_q_update_active(q, cells, weights, n, a, target, alpha)
             steps += 1
             cells, cells2 = cells2, cells
             weights, weights2 = weights2, weights
+            n = n2
             if done:
                 break
     return steps
@@ -271,8 +237,8 @@ def mc_greedy_rollout(q, p, v, max_steps, dyn, grid, slots):
     n = 1
     done = False
     for _ in range(max_steps):
-        _features(p, v, grid, cells, weights, sc, sw)
-        _action_values(q, cells, weights, values)
+        k = _features(p, v, grid, cells, weights, sc, sw)
+        fuzzy_action_values_into(q, cells, weights, k, values)
         p, v, done = gym_step(p, v, np.argmax(values), force, gravity, min_p, max_p, max_v, goal_p, goal_v)
         states[n, 0], states[n, 1] = p, v
         n += 1
@@ -291,19 +257,17 @@ def python_q_learning(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon
     steps = 0
     for r in range(rounds):
         p, v = float(starts[r % len(starts), 0]), float(starts[r % len(starts), 1])
-        _features(p, v, grid, cells, weights, sc, sw)
+        n = _features(p, v, grid, cells, weights, sc, sw)
         for _t in range(max_steps):
-            a = int(epsilon_greedy(fuzzy_action_values(q, cells, weights), epsilon))
+            a = int(epsilon_greedy(fuzzy_action_values(q, cells[:n], weights[:n]), epsilon))
             p, v, done = gymnasium_step(env, p, v, a)
-            _features(p, v, grid, cells2, weights2, sc, sw)
-            target = 0.0
-            for k in range(slots):
-                target += weights2[k] * omega[cells2[k]]
+            n2 = _features(p, v, grid, cells2, weights2, sc, sw)
+            target = linear_reward_active(omega, cells2, weights2, n2)
             if not done:
-                target += gamma * float(np.max(fuzzy_action_values(q, cells2, weights2)))
-            fuzzy_q_update(q, cells, weights, a, target, alpha)
+                target += gamma * float(np.max(fuzzy_action_values(q, cells2[:n2], weights2[:n2])))
+            fuzzy_q_update(q, cells[:n], weights[:n], a, target, alpha)
             steps += 1
-            cells, cells2, weights, weights2 = cells2, cells, weights2, weights
+            cells, cells2, weights, weights2, n = cells2, cells, weights2, weights, n2
             if done:
                 break
     return steps
@@ -314,8 +278,8 @@ def python_greedy_rollout(q, p, v, max_steps, env, grid, slots):
     states = [(p, v)]
     done = False
     for _ in range(max_steps):
-        _features(p, v, grid, cells, weights, sc, sw)
-        p, v, done = gymnasium_step(env, p, v, int(np.argmax(fuzzy_action_values(q, cells, weights))))
+        n = _features(p, v, grid, cells, weights, sc, sw)
+        p, v, done = gymnasium_step(env, p, v, int(np.argmax(fuzzy_action_values(q, cells[:n], weights[:n]))))
         states.append((p, v))
         if done:
             break

@@ -18,13 +18,20 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from ..engine.features import FuzzyGrid
+from ..engine.features import FuzzyGrid, linear_reward_active, membership_buffers, memberships_into
 from ..engine.loop import IrlLoop, PolicyEvaluation, uses_fuzzy_features
-from ..engine.qlearning import QLearningConfig, seed_kernels
+from ..engine.qlearning import (
+    QLearningConfig,
+    epsilon_greedy,
+    fuzzy_action_values_into,
+    fuzzy_q_update_active,
+    max_value,
+    seed_kernels,
+)
 from ..engine.readings import Reading
 from ..envs.soccer import TWO_PI, SoccerConfig, SoccerWorld, relative_ball_from, state_cell
 from ..envs.soccer_expert import Demonstration, generate_demonstrations
-from ..envs.soccer_model import REST, TOUCH_EPS, TransitionModel, _model_step, load_or_build_model
+from ..envs.soccer_model import REST, TOUCH_EPS, TransitionModel, _model_step, load_or_build_model, polar_cell
 from .maze import RunResult
 
 N_ACTIONS = 4
@@ -139,147 +146,60 @@ def make_task(config: SoccerConfig, settings: SoccerSettings) -> SoccerTask:
     return SoccerTask(config, settings, demos, starts, states, cells, steps, soccer_grid(config, settings.fuzzy_width))
 
 
-# ------------------------------------------------------------------ features (numba)
+# ------------------------------------------------------------------ Q-learning on the model (numba)
 @njit(cache=True)
-def _active(a, d, fuzzy, n_a, n_d, dmax, width, cells, weights):
-    """Active cells of (a, d) into the buffers; returns their number (allocation-free).
+def learner_features(a, d, fuzzy, lows, highs, counts, wrap, width, cells, weights, scratch_cells, scratch_weights):
+    """Active cells of the learner state (a, d) into the buffers; returns their number (allocation-free).
 
-    Crisp: the one cell of ``state_cell``. Fuzzy: product of 1-D triangular memberships
-    (angle wrapping, distance clipped), normalised, as :class:`FuzzyGrid` computes them.
+    Crisp: the one cell of ``state_cell`` (:func:`~fuzzy_irl_ros.envs.soccer_model.polar_cell`).
+    Fuzzy: the engine's triangular memberships over the grid given by ``lows`` … ``width``
+    (``soccer_grid(...).kernel_args()``), i.e. exactly :meth:`FuzzyGrid.memberships`.
+    Buffers: ``soccer_grid(...).buffers()``.
     """
     if not fuzzy:
-        ia = int(a * n_a / TWO_PI)
-        ia = min(max(ia, 0), n_a - 1)
-        idd = min(max(int(d * n_d / dmax), 0), n_d - 1)
-        cells[0] = ia * n_d + idd
+        cells[0] = polar_cell(a, d, counts[0], counts[1], highs[1])
         weights[0] = 1.0
         return 1
-    reach = int(np.ceil(width))
-    m = 2 * reach
-    ca = np.empty(m, dtype=np.int64)
-    wa = np.zeros(m)
-    cd = np.empty(m, dtype=np.int64)
-    wd = np.zeros(m)
-    na_ = _tri(a / (TWO_PI / n_a) - 0.5, n_a, True, width, reach, ca, wa)
-    nd_ = _tri(d / (dmax / n_d) - 0.5, n_d, False, width, reach, cd, wd)
-    k = 0
-    for i in range(na_):
-        for j in range(nd_):
-            cells[k] = ca[i] * n_d + cd[j]
-            weights[k] = wa[i] * wd[j]
-            k += 1
-    return k
+    return memberships_into((a, d), lows, highs, counts, wrap, width, cells, weights, scratch_cells, scratch_weights)
 
 
 @njit(cache=True)
-def _tri(u, count, wrap, width, reach, cells, weights):
-    base = int(np.floor(u))
-    n = 0
-    for i in range(base - reach + 1, base + reach + 1):
-        w = 1.0 - abs(u - i) / width
-        if w <= 0.0:
-            continue
-        c = i % count if wrap else min(max(i, 0), count - 1)
-        merged = False
-        for j in range(n):
-            if cells[j] == c:
-                weights[j] += w
-                merged = True
-                break
-        if not merged:
-            cells[n] = c
-            weights[n] = w
-            n += 1
-    if n == 0:
-        r = int(np.round(u))
-        cells[0] = r % count if wrap else min(max(r, 0), count - 1)
-        weights[0] = 1.0
-        n = 1
-    total = 0.0
-    for j in range(n):
-        total += weights[j]
-    for j in range(n):
-        weights[j] /= total
-    return n
-
-
-@njit(cache=True)
-def _values(q, cells, weights, n, out):
-    for b in range(q.shape[1]):
-        out[b] = 0.0
-    for i in range(n):
-        for b in range(q.shape[1]):
-            out[b] += weights[i] * q[cells[i], b]
-
-
-@njit(cache=True)
-def _argmax_random(v):
-    best = v[0]
-    chosen = 0
-    ties = 1
-    for b in range(1, v.shape[0]):
-        if v[b] > best:
-            best = v[b]
-            chosen = b
-            ties = 1
-        elif v[b] == best:
-            ties += 1
-            if np.random.randint(ties) == 0:
-                chosen = b
-    return chosen
-
-
-@njit(cache=True)
-def q_learning_model(q, omega, starts, delta, touch, fine_a, fine_d, n_a, n_d, dmax, fuzzy, width,
+def q_learning_model(q, omega, starts, delta, touch, fine_a, fine_d, lows, highs, counts, wrap, width, fuzzy,
                      rounds, max_steps, alpha, gamma, epsilon, absorbing):
     """ε-greedy (membership-weighted if fuzzy) Q-learning on the measured model.
 
-    Round r starts at ``starts[r % len(starts)]`` with the robot at rest; the reward on
-    entering x' is ω·φ(x'); touching the ball ends the round (no successor value).
-    Returns the number of steps taken.
+    ``lows`` … ``width`` are the learner grid (``soccer_grid(...).kernel_args()``). Round r starts at
+    ``starts[r % len(starts)]`` with the robot at rest; the reward on entering x' is ω·φ(x');
+    touching the ball ends the round (no successor value). Returns the number of steps taken.
     """
-    m = 4 * int(np.ceil(width)) ** 2 + 1
-    c0 = np.empty(m, dtype=np.int64)
-    w0 = np.zeros(m)
-    c1 = np.empty(m, dtype=np.int64)
-    w1 = np.zeros(m)
+    dmax = highs[1]
+    c0, w0, sc, sw = membership_buffers(counts.shape[0], width)
+    c1, w1, _, _ = membership_buffers(counts.shape[0], width)
     v = np.zeros(q.shape[1])
     steps = 0
     for r in range(rounds):
         a = starts[r % starts.shape[0], 0]
         d = starts[r % starts.shape[0], 1]
-        prev = 4
-        n0 = _active(a, d, fuzzy, n_a, n_d, dmax, width, c0, w0)
+        prev = REST
+        n0 = learner_features(a, d, fuzzy, lows, highs, counts, wrap, width, c0, w0, sc, sw)
         for _t in range(max_steps):
-            _values(q, c0, w0, n0, v)
-            if np.random.random() < epsilon:
-                act = np.random.randint(q.shape[1])
-            else:
-                act = _argmax_random(v)
+            fuzzy_action_values_into(q, c0, w0, n0, v)
+            act = epsilon_greedy(v, epsilon)
             a2, d2, done = _model_step(a, d, prev, act, delta, touch, fine_a, fine_d, dmax)
-            n1 = _active(a2, d2, fuzzy, n_a, n_d, dmax, width, c1, w1)
-            reward = 0.0
-            for i in range(n1):
-                reward += w1[i] * omega[c1[i]]
+            n1 = learner_features(a2, d2, fuzzy, lows, highs, counts, wrap, width, c1, w1, sc, sw)
+            reward = linear_reward_active(omega, c1, w1, n1)
             target = reward
             if done and absorbing:
                 target = reward / (1.0 - gamma)  # R(x') + γ R(x') + … in the absorbing touch state
             if not done:
-                _values(q, c1, w1, n1, v)
-                best = v[0]
-                for b in range(1, v.shape[0]):
-                    if v[b] > best:
-                        best = v[b]
-                target += gamma * best
-            _values(q, c0, w0, n0, v)
-            td = target - v[act]
-            for i in range(n0):
-                q[c0[i], act] += alpha * w0[i] * td
+                fuzzy_action_values_into(q, c1, w1, n1, v)
+                target += gamma * max_value(v)
+            fuzzy_q_update_active(q, c0, w0, n0, act, target, alpha)
             steps += 1
             if done:
                 break
             a, d, prev = a2, d2, act
-            for i in range(n1):
+            for i in range(n1):  # x ← x' (copied: swapping array variables costs reference-count updates)
                 c0[i] = c1[i]
                 w0[i] = w1[i]
             n0 = n1
@@ -428,13 +348,12 @@ class SoccerLearner:
             self.total_steps += run_rounds(self._agent, self._pworld, reward, c.rounds, c.max_steps,
                                            n_starts=len(self.task.starts))
             return
-        m, cfg = self.model, self.task.config
+        m = self.model
         seed_kernels(int(self.rng.integers(2**31 - 1)))
         self.total_steps += q_learning_model(
             self.q, np.ascontiguousarray(omega, dtype=np.float64), self.starts_rel, m.delta, m.touch,
-            m.n_angle, m.n_distance, cfg.n_angle_bins, cfg.n_distance_bins, cfg.distance_upper,
-            self.fuzzy, float(self.grid.width), c.rounds, c.max_steps, c.alpha, c.gamma, c.epsilon,
-            bool(self.task.settings.absorbing))
+            m.n_angle, m.n_distance, *self.grid.kernel_args(), self.fuzzy, c.rounds, c.max_steps, c.alpha,
+            c.gamma, c.epsilon, bool(self.task.settings.absorbing))
 
     def policy_key(self) -> bytes:
         if not self.fuzzy:
