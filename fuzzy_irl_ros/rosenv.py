@@ -12,6 +12,7 @@ other and nothing leaves the machine.
 """
 from __future__ import annotations
 
+import atexit
 import os
 import sys
 import tempfile
@@ -89,6 +90,12 @@ def unique_domain_id(salt: int = 0) -> int:
         if _try_lock(candidate):
             return candidate
     return DOMAIN_ID_MIN + start  # everything reserved: fall back to the hash
+
+
+@atexit.register
+def _release_all() -> None:
+    for domain_id in list(_held_locks):
+        release_domain_id(domain_id)
 
 
 def release_domain_id(domain_id: int) -> None:
