@@ -4,8 +4,8 @@
 # coordinator publishes on /irl/demo_starts until the first touch of the ball (absorbing touch state).
 learner:
   ros__parameters:
-    rounds_per_iteration: 40   # ε-greedy training rounds per IRL iteration (each ω); round r from demo start r mod k
-    max_steps: 100             # lockstep steps per training round (cap; a round ends at the first touch)
+    rounds_per_iteration: 30   # ε-greedy training rounds per IRL iteration (each ω); round r from demo start r mod k
+    max_steps: 60              # lockstep steps per training round (cap; a round ends at the first touch)
     alpha: 0.7                 # Q-learning rate (0, 1] (batch soccer experiment: 0.7)
     gamma: 0.9                 # discount of Q-learning and of μ (eq. 3) [0, 1); must equal the coordinator's gamma
     epsilon: 0.05              # exploration rate [0, 1] (batch: 0.05)

@@ -2,10 +2,16 @@
 recorder) as separate processes on an isolated loopback domain: ω converges and the
 learner matches within a bound.
 
-Config: the demo defaults (fuzzy, 30 rounds x 50 steps per iteration, physics preset fast);
-the bound is 160 s of wall time / 40 iterations so the test stays under ~3 minutes. The run
-is stochastic only through the node processes' message timing (all RNGs are seeded), so a
-run that does not match within the bound fails the test rather than retrying.
+Task: the batch soccer experiment's (experiments/soccer.py), as the demo runs it: μ_E and the
+learner's starts from the first 3 bag episodes, each up to the expert's first touch of the
+ball; matched = from every demo start the greedy policy touches the ball with its front
+within ceil(1.25 × the expert's steps).
+Config: the demo defaults (fuzzy, warm start, 30 rounds x ≤ 60 steps per iteration, physics
+preset fast). Measured here: matched at iteration 18 after ~145 s (~270 steps/s lockstep);
+the bound is 210 s of wall time / 40 iterations, so the test stays under ~4 minutes. The
+lockstep is deterministic given the seeds (the iteration count repeats; only wall time
+varies with load), so a run that does not match within the bound fails the test rather
+than retrying.
 """
 
 from __future__ import annotations
@@ -29,7 +35,7 @@ def test_graph_matches_expert(fresh_ros_env, tmp_path, monkeypatch):
         monkeypatch.setenv(k, v)
     p = argparse.ArgumentParser()
     demo.add_arguments(p)
-    args = p.parse_args(["--out", str(tmp_path / "run"), "--max-iterations", "40", "--timeout", "160"])
+    args = p.parse_args(["--out", str(tmp_path / "run"), "--max-iterations", "40", "--timeout", "210"])
     code = demo.run(args)
     out = tmp_path / "run"
     summary = json.loads((out / "summary.json").read_text())
@@ -38,5 +44,6 @@ def test_graph_matches_expert(fresh_ros_env, tmp_path, monkeypatch):
     hist = summary["history"]
     assert hist and [h["iteration"] for h in hist] == list(range(1, len(hist) + 1))
     assert len(summary["omega"]) == 180
+    assert summary["demo_starts"] and len(summary["demo_starts"]) == 3 * 6  # 3 starts x (pose, ball, T_E)
     assert code == 0 and summary["matched"], f"no match within the bound: {summary['iterations']} iterations, " \
         f"‖Δμ‖ {[round(h['delta_mu_norm'], 3) for h in hist]}"

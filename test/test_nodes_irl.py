@@ -76,8 +76,11 @@ def graph(fresh_ros_env, tmp_path):
         rclpy.shutdown(context=ctx)
 
 
+FAKE_TOUCH = 10  # _feed_demos: the ball starts moving at step 10 (the expert's first touch)
+
+
 def _feed_demos(node, spin_until, episodes=2, steps=15):
-    """Publish fake demonstration episodes on /demo/... (robot drives at a ball)."""
+    """Publish fake demonstration episodes on /demo/... (robot drives at a ball, pushes it from step 10)."""
     from geometry_msgs.msg import PoseStamped
     from std_msgs.msg import Header, UInt32
 
@@ -103,7 +106,7 @@ def _feed_demos(node, spin_until, episodes=2, steps=15):
                 ns += 100_000_000
             stamp = ifc.time_msg(Time, ns)
             pr.publish(ifc.pose_stamped(PoseStamped, stamp, -0.6 + 0.03 * t, 0.1 * e, 0.0))
-            pb.publish(ifc.pose_stamped(PoseStamped, stamp, 0.0, 0.0))
+            pb.publish(ifc.pose_stamped(PoseStamped, stamp, 0.02 * max(0, t - FAKE_TOUCH + 1), 0.0))
         spin_until(lambda: False, 0.05)
 
 
@@ -138,7 +141,7 @@ def _mu(iteration, values, matched=False):
 
 def test_coordinator_waits_for_demonstrations(graph):
     start, node, spin_until, _ = graph
-    c = start("coordinator", "-p", "min_demo_episodes:=3", "-p", "status_period_s:=0.2")
+    c = start("coordinator", "-p", "demo_episodes:=3", "-p", "status_period_s:=0.2")
     got = _status_sub(node)
     assert spin_until(lambda: len(got) >= 3, 30), c.text()
     assert all(m.phase == "waiting_for_demonstrations" for m in got)
@@ -154,11 +157,12 @@ def test_invalid_parameters_rejected_with_reason(graph):
     c = start("coordinator")
     lrn = start("learner")
     results = {}
-    for target, params in (("coordinator", [Parameter("min_demo_episodes", value=0)]),
+    for target, params in (("coordinator", [Parameter("demo_episodes", value=0)]),
                            ("coordinator", [Parameter("reward_weights", value=[1.0] * 180)]),
                            ("learner", [Parameter("alpha", value=1.5)]),
                            ("learner", [Parameter("gamma", value=1.0)]),
-                           ("learner", [Parameter("eval_starts", value=[1.0, 2.0])]),
+                           ("learner", [Parameter("tolerance", value=-0.5)]),
+                           ("learner", [Parameter("front_bins", value=-1)]),
                            ("learner", [Parameter("epsilon", value=0.2)])):
         cli = node.create_client(SetParameters, f"/{target}/set_parameters")
         assert spin_until(lambda: cli.service_is_ready(), 20)
@@ -193,6 +197,16 @@ def test_bad_omega_rejected_by_learner(graph):
     pub.publish(Float64MultiArray(data=bad))
     assert spin_until(lambda: lrn.text().count("rejected reward weights") >= 3, 10)
     assert "accepted" not in lrn.text()
+    # malformed demo starts are rejected; a valid ω without demo starts waits for them
+    starts = node.create_publisher(Float64MultiArray, ifc.DEMO_STARTS, ifc.LATCHED)
+    assert spin_until(lambda: starts.get_subscription_count() > 0, 20)
+    starts.publish(Float64MultiArray(data=[0.0] * 5))
+    assert spin_until(lambda: "rejected demonstration starts" in lrn.text(), 10), lrn.text()
+    starts.publish(Float64MultiArray(data=[-0.5, 0.0, 0.0, 0.0, 0.0, 0.5]))  # T_E not a positive integer
+    assert spin_until(lambda: lrn.text().count("rejected demonstration starts") >= 2, 10), lrn.text()
+    pub.publish(Float64MultiArray(data=[0.0] * 180))
+    assert spin_until(lambda: "ω received; waiting for the demonstration starts" in lrn.text(), 10), lrn.text()
+    assert "iteration 1" not in lrn.text()
     assert lrn.p.poll() is None
 
 
@@ -206,7 +220,7 @@ def test_omega_plain_subscribers_parameter_events_bad_mu_and_resume(graph):
 
     start, node, spin_until, tmp = graph
     ckpt = tmp / "ckpt.json"
-    args = ("-p", "min_demo_episodes:=2", "-p", "demo_idle_s:=0.5", "-p", "status_period_s:=0.3",
+    args = ("-p", "demo_episodes:=2", "-p", "demo_idle_s:=0.5", "-p", "status_period_s:=0.3",
             "-p", f"checkpoint:={ckpt}", "-p", "method:=fuzzy")
     c = start("coordinator", *args)
     status = _status_sub(node)
@@ -217,6 +231,13 @@ def test_omega_plain_subscribers_parameter_events_bad_mu_and_resume(graph):
     _feed_demos(node, spin_until)
     assert spin_until(lambda: status and status[-1].phase == "learning", 30), c.text()
     assert spin_until(lambda: omegas, 10)
+    demo_starts = []
+    node.create_subscription(Float64MultiArray, ifc.DEMO_STARTS, demo_starts.append, ifc.LATCHED)
+    assert spin_until(lambda: demo_starts, 10), c.text()
+    ds = demo_starts[-1]
+    assert [(d.label, d.size) for d in ds.layout.dim] == [("start", 2), ("value", 6)]
+    assert list(ds.data) == pytest.approx([-0.6, 0.0, 0.0, 0.0, 0.0, FAKE_TOUCH, -0.6, 0.1, 0.0, 0.0, 0.0, FAKE_TOUCH])
+    assert "first touch (steps [10, 10]" in c.text()
     w = omegas[-1]
     assert len(w.data) == 180 and [d.label for d in w.layout.dim] == ["angle", "distance"]
     assert [d.size for d in w.layout.dim] == [18, 10]
@@ -268,6 +289,8 @@ def test_omega_plain_subscribers_parameter_events_bad_mu_and_resume(graph):
     pub.publish(_mu(3, mus[3]))
     c2 = start("coordinator", *args)
     assert spin_until(lambda: "resumed from" in c2.text(), 30), c2.text()
+    assert spin_until(lambda: len(demo_starts) >= 2, 10), c2.text()  # republished on resume
+    assert list(demo_starts[-1].data) == pytest.approx(list(ds.data))
     assert spin_until(lambda: status and status[-1].iteration == 3, 20), c2.text()
     assert json.loads(ckpt.read_text())["loop"]["iteration"] == 3
     # a matched μ ends the run

@@ -1,6 +1,6 @@
 """The main job: the whole IRL node graph as separate processes on a fresh loopback domain.
 
-    fuzzy-irl demo [--out DIR] [--bag BAG] [--method fuzzy] [--rounds 40] [--max-steps 100]
+    fuzzy-irl demo [--out DIR] [--bag BAG] [--method fuzzy] [--rounds 30] [--max-steps 60]
                    [--demos 3] [--max-iterations 60] [--timeout 600]
     python -m fuzzy_irl_ros.graph.demo ...
 
@@ -51,8 +51,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--bag", default=None, help="demonstration bag (default the bundled bags/soccer_expert_demo)")
     p.add_argument("--method", default="fuzzy", choices=("projection", "ensemble", "dissimilarity", "fuzzy"))
     p.add_argument("--crisp", action="store_true", help="crisp (one-hot) Q-learning and features")
-    p.add_argument("--rounds", type=int, default=40, help="training rounds per IRL iteration")
-    p.add_argument("--max-steps", type=int, default=100, help="steps per training round (cap; ends at the first touch)")
+    p.add_argument("--rounds", type=int, default=30, help="training rounds per IRL iteration")
+    p.add_argument("--max-steps", type=int, default=60, help="steps per training round (cap; ends at the first touch)")
     p.add_argument("--max-iterations", type=int, default=60)
     p.add_argument("--demos", type=int, default=3,
                    help="demonstration episodes (up to the first touch) for μ_E and the learner's starts")

@@ -91,8 +91,8 @@ from ._node_main import FinishMixin, NodeStartupError, run_node
 
 _TASK = SoccerSettings()  # the batch experiment's defaults (tolerance, front_bins)
 INT_PARAMS = {  # name: (default, min, max, description)
-    "rounds_per_iteration": (40, 1, 100000, "ε-greedy training rounds per IRL iteration (round r from demo start r mod k)"),
-    "max_steps": (100, 1, 100000, "lockstep steps per training round (cap; a round ends earlier at the first touch)"),
+    "rounds_per_iteration": (30, 1, 100000, "ε-greedy training rounds per IRL iteration (round r from demo start r mod k)"),
+    "max_steps": (60, 1, 100000, "lockstep steps per training round (cap; a round ends earlier at the first touch)"),
     "front_bins": (_TASK.front_bins, 0, 1000,
                    "match: the touch happens with the ball within ± this many angle bins of straight ahead"),
     "seed": (0, 0, 2**31 - 1, "RNG seed of exploration and tie-breaking"),
