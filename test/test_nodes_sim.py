@@ -224,6 +224,9 @@ def test_runtime_invalid_parameter_rejected(lockstep_sim, rclpy_context):
     (["-p", "rate_hz:=-5.0"], "rate_hz"),
     (["-p", "mode:=warp"], "mode"),
     (["-p", "physics_preset:=turbo"], "physics_preset"),
+    (["-p", "worlds:=0"], "worlds"),
+    (["-p", "worlds:=257"], "worlds"),
+    (["-p", "worlds:=two"], "worlds"),
 ])
 def test_invalid_parameter_at_startup(args, needle):
     proc = start("simulator", *args)
@@ -316,3 +319,183 @@ def test_expert_realtime_drives_episode(fresh_ros_env):
         stop(sim)
     assert proc.returncode == 0, out
     assert "expert: 1 episodes" in out and "episode 1/1" in out, out
+
+
+# ---------------------------------------------------------------- batched lockstep (/soccer/batch/*)
+N_BATCH = 4
+
+
+@pytest.fixture(scope="module")
+def batch_sim(tmp_path_factory):
+    """A simulator with worlds:=4 in a domain of its own (its /soccer/* names would collide with
+    lockstep_sim's), output to a file the tests read; plus a BatchClient on a spinning executor."""
+    import threading
+
+    from rclpy.context import Context
+
+    from fuzzy_irl_ros import rosenv
+    from fuzzy_irl_ros.nodes.batch_client import BatchClient
+
+    domain = rosenv.unique_domain_id(salt=4)
+    env = rosenv.loopback_env(domain)
+    log_path = tmp_path_factory.mktemp("batch_sim") / "simulator.log"
+    log = open(log_path, "w")
+    proc = subprocess.Popen([FUZZY_IRL, "simulator", "--ros-args", "-p", f"worlds:={N_BATCH}",
+                             "-p", "marker_rate_hz:=0.0"], env=env, stdout=log, stderr=subprocess.STDOUT, text=True)
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    node = rclpy.create_node("test_batch", context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    spinner = threading.Thread(target=ex.spin, daemon=True)
+    spinner.start()
+    client = BatchClient(node, N_BATCH, timeout=10.0)
+    seen = []  # every batch state message, as received
+    node.create_subscription(type(client._Float64MultiArray()), ifc.BATCH_STATE, seen.append, ifc.RELIABLE_STREAM)
+    try:
+        client.wait_for_simulator(timeout=30.0)
+        time.sleep(0.5)
+        yield client, proc, log_path, seen
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+        stop(proc)
+        log.close()
+        rosenv.release_domain_id(domain)
+
+
+def _wait(pred, timeout=5.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and not pred():
+        time.sleep(0.01)
+    return pred()
+
+
+def test_batch_n_actions_one_state_message_n_rows(batch_sim):
+    client, proc, _, seen = batch_sim
+    assert proc.poll() is None
+    n0 = len(seen)
+    rows = client.hold()
+    assert rows.shape == (N_BATCH, len(ifc.BATCH_STATE_FIELDS))
+    seq0 = int(rows[0, ifc.B_SEQ])
+    assert _wait(lambda: len(seen) == n0 + 1)
+    msg = seen[-1]
+    assert [(d.label, d.size, d.stride) for d in msg.layout.dim] == [
+        ("world", N_BATCH, N_BATCH * len(ifc.BATCH_STATE_FIELDS)),
+        ("value", len(ifc.BATCH_STATE_FIELDS), len(ifc.BATCH_STATE_FIELDS))]
+    assert len(msg.data) == N_BATCH * len(ifc.BATCH_STATE_FIELDS)
+    # one message per batch, seq counting up, every row with the same seq
+    for k in range(1, 6):
+        rows = client.step([0, 1, 2, 3])
+        assert (rows[:, ifc.B_SEQ] == seq0 + k).all()
+    assert _wait(lambda: len(seen) == n0 + 6)
+    time.sleep(0.3)
+    assert len(seen) == n0 + 6
+
+
+def test_batch_forward_moves_each_robot_along_its_heading(batch_sim):
+    client, _, _, _ = batch_sim
+    headings = [0.0, math.pi / 2, 2.5, 4.0]
+    ball = (0.9, 0.7)  # far from every robot
+    rows = client.reset({i: ((-0.2 + 0.1 * i, -0.1, th), ball) for i, th in enumerate(headings)})
+    assert (rows[:, ifc.B_STEP] == 0).all() and (rows[:, ifc.B_TERMINAL] == 0).all()
+    start = rows.copy()
+    for _ in range(5):
+        rows = client.step([0] * N_BATCH)
+    assert (rows[:, ifc.B_STEP] == 5).all()
+    for i, th in enumerate(headings):
+        dx = rows[i, ifc.B_ROBOT_X] - start[i, ifc.B_ROBOT_X]
+        dy = rows[i, ifc.B_ROBOT_Y] - start[i, ifc.B_ROBOT_Y]
+        dist = math.hypot(dx, dy)
+        assert dist > 0.1, (i, dist)
+        assert dx * math.cos(th) + dy * math.sin(th) > 0.99 * dist  # along the heading, forwards
+        assert abs(math.remainder(rows[i, ifc.B_ROBOT_THETA] - th, 2 * math.pi)) < 0.02
+        assert rows[i, ifc.B_TOUCHED] == 0
+    # backward on world 1 only, the others held: only world 1 moves (back towards its start)
+    import numpy as np
+
+    before = rows.copy()
+    for _ in range(3):
+        rows = client.step([ifc.BATCH_HOLD, 1, ifc.BATCH_HOLD, ifc.BATCH_HOLD])
+    keep = [0, 2, 3]
+    np.testing.assert_array_equal(rows[keep, :ifc.B_SEQ], before[keep, :ifc.B_SEQ])
+    assert rows[1, ifc.B_ROBOT_Y] < before[1, ifc.B_ROBOT_Y] and rows[1, ifc.B_STEP] == 8
+
+
+def test_batch_worlds_independent_resets(batch_sim):
+    import numpy as np
+
+    from fuzzy_irl_ros.envs.soccer import SoccerConfig, SoccerWorld
+
+    client, _, _, _ = batch_sim
+    for _ in range(3):
+        client.step([0, 2, 3, 1])
+    before = client.hold()
+    # seeded reset of world 2: exactly SoccerWorld.reset(rng=default_rng(7)); others untouched
+    rows = client.reset({2: 7})
+    others = [0, 1, 3]
+    np.testing.assert_array_equal(rows[others, :ifc.B_SEQ], before[others, :ifc.B_SEQ])
+    ref = SoccerWorld(SoccerConfig.from_yaml())
+    ref.reset(rng=np.random.default_rng(7))
+    assert tuple(rows[2, ifc.B_ROBOT_X:ifc.B_BALL_Y + 1]) == pytest.approx(ref.robot_pose + ref.ball_position)
+    assert rows[2, ifc.B_STEP] == 0 and rows[2, ifc.B_EPISODE] == before[2, ifc.B_EPISODE] + 1
+    again = client.reset({2: 7})
+    np.testing.assert_array_equal(again[2, :ifc.B_STEP], rows[2, :ifc.B_STEP])
+    # code 255 in the batch: world 1 reset from its own RNG, not stepped; 0 and 3 step; 2 held
+    before = again
+    rows = client.step([0, ifc.BATCH_RESET_CODE, ifc.BATCH_HOLD, 0])
+    assert rows[1, ifc.B_STEP] == 0 and rows[1, ifc.B_EPISODE] == before[1, ifc.B_EPISODE] + 1
+    assert tuple(rows[1, :5]) != tuple(before[1, :5])
+    np.testing.assert_array_equal(rows[2, :ifc.B_SEQ], before[2, :ifc.B_SEQ])
+    assert (rows[[0, 3], ifc.B_STEP] == before[[0, 3], ifc.B_STEP] + 1).all()
+    assert (rows[[0, 3], ifc.B_EPISODE] == before[[0, 3], ifc.B_EPISODE]).all()
+
+
+def test_batch_goal_terminal_event_and_touch(batch_sim):
+    client, _, _, _ = batch_sim
+    rows = client.reset({0: ((0.75, 0.0, 0.0), (0.92, 0.0)), 3: ((-0.5, 0.0, math.pi), (0.5, 0.0))})
+    assert rows[0, ifc.B_TERMINAL] == 0 and rows[0, ifc.B_TOUCHED] == 0
+    for _ in range(30):
+        rows = client.step([0, ifc.BATCH_HOLD, ifc.BATCH_HOLD, 0])
+        if rows[0, ifc.B_TERMINAL]:
+            break
+    assert rows[0, ifc.B_TERMINAL] == 1 and rows[0, ifc.B_TOUCHED] == 1
+    assert ifc.TERMINAL_REASONS[int(rows[0, ifc.B_EVENT]) - 1] == "goal"
+    assert rows[3, ifc.B_TOUCHED] == 0 and rows[3, ifc.B_TERMINAL] == 0  # drove away from its ball
+    rows = client.step([0, ifc.BATCH_HOLD, ifc.BATCH_HOLD, ifc.BATCH_HOLD])  # latched while it keeps stepping
+    assert rows[0, ifc.B_TERMINAL] == 1 and ifc.TERMINAL_REASONS[int(rows[0, ifc.B_EVENT]) - 1] == "goal"
+    rows = client.step([ifc.BATCH_RESET_CODE, ifc.BATCH_HOLD, ifc.BATCH_HOLD, ifc.BATCH_HOLD])
+    assert rows[0, ifc.B_TERMINAL] == 0 and rows[0, ifc.B_EVENT] == 0 and rows[0, ifc.B_TOUCHED] == 0
+
+
+def test_batch_invalid_requests_logged_and_ignored(batch_sim):
+    import array
+
+    from std_msgs.msg import Float64MultiArray, UInt8MultiArray
+
+    client, proc, log_path, seen = batch_sim
+    seq = int(client.hold()[0, ifc.B_SEQ])
+    assert _wait(lambda: seen and int(seen[-1].data[ifc.B_SEQ]) == seq)
+    n0 = len(seen)
+    client.pub_action.publish(UInt8MultiArray(data=bytes([0, 0, 0])))  # wrong length
+    client.pub_action.publish(UInt8MultiArray(data=bytes([0, 7, 0, 0])))  # bad code
+    bad_reset = Float64MultiArray()
+    bad_reset.data = array.array("d", [9, 0, 0, 0, 0, 0, -1])  # no world 9
+    client.pub_reset.publish(bad_reset)
+    time.sleep(1.0)
+    assert len(seen) == n0 and proc.poll() is None
+    # nothing changed, no seq used up: the next request is answered by seq + 1
+    assert int(client.hold()[0, ifc.B_SEQ]) == seq + 1
+    # the client helper refuses them before they reach the wire
+    with pytest.raises(ValueError):
+        client.step([0, 0, 0])
+    with pytest.raises(ValueError):
+        client.step([0, 7, 0, 0])
+    with pytest.raises(ValueError):
+        client.reset({9: 1})
+    text = log_path.read_text()
+    assert "ignoring batch action: 3 codes for 4 worlds" in text, text
+    assert "ignoring batch action: invalid code(s) [7]" in text, text
+    assert "ignoring batch reset: world 9.0 not an index in 0..3" in text, text
+    assert "Traceback" not in text

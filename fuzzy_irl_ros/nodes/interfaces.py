@@ -108,3 +108,30 @@ def time_msg(msg_cls, ns: int):
 def stamp_ns(stamp) -> int:
     """Integer nanoseconds of a builtin_interfaces/Time."""
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+# batched lockstep: N independent soccer worlds in one simulator (see fuzzy_irl_ros/nodes/simulator.py)
+# std_msgs/UInt8MultiArray, exactly N codes (one per world, index = world): 0..3 step that world one control
+# period with that action, BATCH_HOLD leave it as it is, BATCH_RESET reset it to a random start drawn from the
+# world's own RNG stream. Answered by exactly one BATCH_STATE message.
+BATCH_ACTION = "/soccer/batch/action"
+# std_msgs/Float64MultiArray, layout ("world", M) x ("value", len(BATCH_RESET_FIELDS)): reset the listed worlds
+# (seed >= 0: random start of np.random.default_rng(seed), as ResetWorld randomize; seed -1: the given poses).
+# Answered by exactly one BATCH_STATE message.
+BATCH_RESET = "/soccer/batch/reset"
+# std_msgs/Float64MultiArray, layout ("world", N) x ("value", len(BATCH_STATE_FIELDS)), row-major: one message
+# answering each accepted BATCH_ACTION / BATCH_RESET message, all N worlds.
+BATCH_STATE = "/soccer/batch/state"
+BATCH_HOLD = 254  # batch action code: world not stepped (its row is reported unchanged)
+BATCH_RESET_CODE = 255  # batch action code: reset this world (random start from its RNG), not stepped
+BATCH_MAX_WORLDS = 256
+BATCH_RESET_FIELDS = ("world", "robot_x", "robot_y", "robot_theta", "ball_x", "ball_y", "seed")
+#: robot_theta in [0, 2π); terminal 0/1 (latched until the world's reset); event 0 = none, else
+#: 1 + index into TERMINAL_REASONS (latched too); touched 0/1 = the ball moved more than BATCH_TOUCH_EPS from
+#: its position at the reset (latched); step = control steps since the world's reset; episode = resets of that
+#: world (0 = the start-up world); seq = sequence number of the request this message answers (1, 2, ... per
+#: simulator process, counting accepted batch action and batch reset messages together).
+BATCH_STATE_FIELDS = ("robot_x", "robot_y", "robot_theta", "ball_x", "ball_y",
+                      "terminal", "event", "touched", "step", "episode", "seq")
+BATCH_TOUCH_EPS = 1e-5  # m, = fuzzy_irl_ros.envs.soccer_model.TOUCH_EPS
+(B_ROBOT_X, B_ROBOT_Y, B_ROBOT_THETA, B_BALL_X, B_BALL_Y,
+ B_TERMINAL, B_EVENT, B_TOUCHED, B_STEP, B_EPISODE, B_SEQ) = range(len(BATCH_STATE_FIELDS))

@@ -48,18 +48,59 @@ A wall timer at ``rate_hz`` advances 1/rate_hz of sim time per tick
 came last; a command older than ``cmd_timeout_s`` means stop. Every tick publishes one pose
 pair + terminal. Reset works as in lockstep.
 
+
+Batched lockstep (N independent worlds, parameter ``worlds``, both modes)
+------------------------------------------------------------------------
+Vectorised environments: the node also hosts ``worlds`` = N independent SoccerWorld
+instances (world 0..N-1, separate from the single world above, which they never touch: no
+/clock, pose, terminal or episode messages for them). One round trip advances all N.
+Standard message types only; names and field constants in :mod:`~fuzzy_irl_ros.nodes.interfaces`.
+
+``/soccer/batch/action``  std_msgs/UInt8MultiArray (subscribed, RELIABLE_STREAM)
+  ``data`` = exactly N codes, ``data[i]`` for world i: 0..3 step world i one control period
+  with that action (0 forward, 1 backward, 2 rotate cw, 3 rotate ccw); 254 (BATCH_HOLD) leave
+  it as it is; 255 (BATCH_RESET_CODE) reset it to a random start drawn from world i's own RNG
+  (``np.random.default_rng([batch_seed, i])``, a stream per world), not stepped. ``layout``
+  is ignored.
+``/soccer/batch/reset``   std_msgs/Float64MultiArray (subscribed, RELIABLE_STREAM)
+  M rows of 7 values, row-major (layout ("world", M) x ("value", 7) recommended, not
+  required: ``len(data)`` must be a multiple of 7): world, robot_x, robot_y, robot_theta,
+  ball_x, ball_y, seed. seed >= 0 (an integer < 2**63): random start of
+  ``np.random.default_rng(seed)`` (the same start as ResetWorld randomize with that seed;
+  the poses are ignored and may be NaN); seed -1: exactly the given poses (finite). Each
+  world at most once per message; worlds not listed are untouched.
+``/soccer/batch/state``   std_msgs/Float64MultiArray (published, RELIABLE_STREAM)
+  Exactly one message answering each accepted batch action or batch reset message, in
+  order: layout dims ("world", N, stride N*11) x ("value", 11, stride 11), data row-major,
+  row i = world i: robot_x, robot_y, robot_theta [0, 2π), ball_x, ball_y, terminal (0/1),
+  event (0 none, else 1 + index into goal|ball_out|ball_lodged|robot_out), touched (0/1: the
+  ball moved more than 1e-5 m from where it was at the world's reset), step (control steps
+  since the world's reset), episode (resets of that world, 0 = start-up world), seq.
+  terminal, event and touched are latched until the world's next reset; a terminal world
+  keeps stepping if asked to (the client decides: hold it or reset it with code 255).
+  ``seq`` (same in every row) numbers the accepted requests 1, 2, ... since the node started
+  (batch actions and resets together); the k-th accepted request is answered by seq k.
+
+A malformed request (wrong number of codes, a code other than 0..3/254/255, a bad reset row:
+world index out of range or repeated, non-integer or out-of-range seed, non-finite pose with
+seed -1) is logged as a warning and ignored: nothing changes, nothing is published, seq is
+not used up. At start-up every world is reset once from its RNG (episode 0) and nothing is
+published (send an all-254 batch to read the current state). One client at a time: a
+client pairs its k-th request with the k-th answer (``fuzzy_irl_ros.nodes.batch_client``).
+
 Parameters: see ``config/simulator.yaml``.
 """
 
 from __future__ import annotations
 
+import array
 import dataclasses
 import math
 import time
 
 import numpy as np
 import rclpy
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
@@ -78,11 +119,112 @@ PHYSICS_PRESETS = {
 CLOCK_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
 
-def _descriptor(description, *, read_only=False, fmin=None, fmax=None, additional=""):
+def _descriptor(description, *, read_only=False, fmin=None, fmax=None, additional="", imin=None, imax=None):
     d = ParameterDescriptor(description=description, read_only=read_only, additional_constraints=additional)
     if fmin is not None:
         d.floating_point_range = [FloatingPointRange(from_value=float(fmin), to_value=float(fmax), step=0.0)]
+    if imin is not None:
+        d.integer_range = [IntegerRange(from_value=int(imin), to_value=int(imax), step=1)]
     return d
+
+
+_N_FIELDS = len(ifc.BATCH_STATE_FIELDS)
+_N_RESET = len(ifc.BATCH_RESET_FIELDS)
+_EVENT_CODE = {r: i + 1 for i, r in enumerate(ifc.TERMINAL_REASONS)}
+_VALID_CODES = frozenset((0, 1, 2, 3, ifc.BATCH_HOLD, ifc.BATCH_RESET_CODE))
+
+
+def _terminal_reason(w: SoccerWorld):
+    return ("goal" if w.goal_scored else "ball_out" if w.ball_out else
+            "ball_lodged" if w.ball_lodged else "robot_out" if w.robot_out else None)
+
+
+class _BatchWorlds:
+    """N independent SoccerWorlds and their state rows (bookkeeping only; physics is SoccerWorld's)."""
+
+    def __init__(self, config: SoccerConfig, n: int, seed: int):
+        self.n = n
+        self.worlds = [SoccerWorld(config) for _ in range(n)]
+        self.rngs = [np.random.default_rng([seed, i]) for i in range(n)]
+        self.rows = np.zeros((n, _N_FIELDS))
+        self.ball0 = [(0.0, 0.0)] * n
+        self.seq = 0
+        for i in range(n):
+            self.worlds[i].reset(rng=self.rngs[i])
+            self._reset_row(i)
+            self.rows[i, ifc.B_EPISODE] = 0
+
+    def _pose_row(self, i: int) -> None:
+        w, r = self.worlds[i], self.rows[i]
+        r[ifc.B_ROBOT_X], r[ifc.B_ROBOT_Y], r[ifc.B_ROBOT_THETA] = w.robot_pose
+        r[ifc.B_BALL_X], r[ifc.B_BALL_Y] = w.ball_position
+
+    def _reset_row(self, i: int) -> None:
+        r = self.rows[i]
+        self._pose_row(i)
+        self.ball0[i] = (r[ifc.B_BALL_X], r[ifc.B_BALL_Y])
+        r[ifc.B_TERMINAL] = r[ifc.B_EVENT] = r[ifc.B_TOUCHED] = r[ifc.B_STEP] = 0.0
+        r[ifc.B_EPISODE] += 1
+
+    def step(self, codes) -> None:
+        """Apply one validated batch of codes."""
+        for i, a in enumerate(codes):
+            if a == ifc.BATCH_HOLD:
+                continue
+            if a == ifc.BATCH_RESET_CODE:
+                self.worlds[i].reset(rng=self.rngs[i])
+                self._reset_row(i)
+                continue
+            w, r = self.worlds[i], self.rows[i]
+            w.step_discrete(a)
+            self._pose_row(i)
+            r[ifc.B_STEP] += 1
+            if not r[ifc.B_TOUCHED]:
+                bx, by = self.ball0[i]
+                if math.hypot(r[ifc.B_BALL_X] - bx, r[ifc.B_BALL_Y] - by) > ifc.BATCH_TOUCH_EPS:
+                    r[ifc.B_TOUCHED] = 1.0
+            if not r[ifc.B_TERMINAL]:
+                reason = _terminal_reason(w)
+                if reason is not None:
+                    r[ifc.B_TERMINAL], r[ifc.B_EVENT] = 1.0, _EVENT_CODE[reason]
+
+    def parse_resets(self, data) -> list:
+        """[(world, robot_pose | None, ball_xy | None, seed | None)] of a reset message; ValueError if malformed."""
+        vals = np.asarray(data, dtype=np.float64)
+        if vals.size == 0 or vals.size % _N_RESET:
+            raise ValueError(f"{vals.size} values is not a positive multiple of {_N_RESET} "
+                             f"({', '.join(ifc.BATCH_RESET_FIELDS)})")
+        out, seen = [], set()
+        for row in vals.reshape(-1, _N_RESET):
+            wi, rx, ry, rth, bx, by, seed = (float(v) for v in row)
+            if not (wi.is_integer() and 0 <= wi < self.n):
+                raise ValueError(f"world {wi!r} not an index in 0..{self.n - 1}")
+            wi = int(wi)
+            if wi in seen:
+                raise ValueError(f"world {wi} listed twice")
+            seen.add(wi)
+            if seed == -1.0:
+                if not all(math.isfinite(v) for v in (rx, ry, rth, bx, by)):
+                    raise ValueError(f"world {wi}: non-finite pose with seed -1")
+                out.append((wi, (rx, ry, rth), (bx, by), None))
+            elif seed.is_integer() and 0 <= seed < 2.0 ** 63:
+                out.append((wi, None, None, int(seed)))
+            else:
+                raise ValueError(f"world {wi}: seed {seed!r} is neither -1 nor an integer in 0..2**63-1")
+        return out
+
+    def reset(self, resets) -> None:
+        for wi, rp, bp, seed in resets:
+            if seed is None:
+                self.worlds[wi].reset(rp, bp)
+            else:
+                self.worlds[wi].reset(rng=np.random.default_rng(seed))
+            self._reset_row(wi)
+
+    def next_rows(self) -> np.ndarray:
+        self.seq += 1
+        self.rows[:, ifc.B_SEQ] = self.seq
+        return self.rows
 
 
 class SimulatorNode(FinishMixin, Node):
@@ -105,6 +247,12 @@ class SimulatorNode(FinishMixin, Node):
         self.declare_parameter("physics_preset", "config", _descriptor(
             "physics step: config (dt/substeps of the YAML), fast (dt 0.02 x5), accurate (dt 0.005 x20)",
             read_only=True, additional="one of: " + ", ".join(PHYSICS_PRESETS)))
+        self.declare_parameter("worlds", 1, _descriptor(
+            "batched lockstep: number of independent worlds on /soccer/batch/*",
+            read_only=True, imin=1, imax=ifc.BATCH_MAX_WORLDS))
+        self.declare_parameter("batch_seed", 0, _descriptor(
+            "batched lockstep: world i draws its random starts (code 255) from default_rng([batch_seed, i])",
+            read_only=True, imin=0, imax=2**31 - 1))
 
         self.mode = self.get_parameter("mode").value
         path = self.get_parameter("config").value or None
@@ -118,10 +266,12 @@ class SimulatorNode(FinishMixin, Node):
         self.episode = 0
         self.reason = None  # terminal reason of the current episode
         self.last_cmd = None  # ("vel", v, w, t) | ("act", a, t)
+        self.batch = _BatchWorlds(self.config, int(self.get_parameter("worlds").value),
+                                  int(self.get_parameter("batch_seed").value))
 
         from geometry_msgs.msg import PoseStamped, Twist
         from rosgraph_msgs.msg import Clock
-        from std_msgs.msg import Bool, Header, String, UInt8, UInt32
+        from std_msgs.msg import Bool, Float64MultiArray, Header, MultiArrayDimension, String, UInt8, UInt8MultiArray, UInt32
         from visualization_msgs.msg import MarkerArray
 
         from builtin_interfaces.msg import Time
@@ -139,6 +289,14 @@ class SimulatorNode(FinishMixin, Node):
         self.pub_markers = self.create_publisher(MarkerArray, ifc.MARKERS, ifc.LATCHED)
         self.create_subscription(UInt8, ifc.ACTION, self._on_action, ifc.RELIABLE_STREAM)
         self.create_service(ResetWorld, ifc.RESET_SERVICE, self._on_reset)
+        n = self.batch.n
+        self._batch_msg = Float64MultiArray()
+        self._batch_msg.layout.dim = [
+            MultiArrayDimension(label="world", size=n, stride=n * _N_FIELDS),
+            MultiArrayDimension(label="value", size=_N_FIELDS, stride=_N_FIELDS)]
+        self.pub_batch = self.create_publisher(Float64MultiArray, ifc.BATCH_STATE, ifc.RELIABLE_STREAM)
+        self.create_subscription(UInt8MultiArray, ifc.BATCH_ACTION, self._on_batch_action, ifc.RELIABLE_STREAM)
+        self.create_subscription(Float64MultiArray, ifc.BATCH_RESET, self._on_batch_reset, ifc.RELIABLE_STREAM)
         if self.mode == "realtime":
             self.create_subscription(Twist, ifc.CMD_VEL, self._on_cmd_vel, 10)
         self._tick_timer = None
@@ -149,7 +307,7 @@ class SimulatorNode(FinishMixin, Node):
         self._start_episode(publish_state=self.mode == "realtime")
         self.get_logger().info(
             f"mode={self.mode} control period {self._period_s():.3f} s "
-            f"(dt={self.config.dt}, substeps={self.world.config.substeps})")
+            f"(dt={self.config.dt}, substeps={self.world.config.substeps}), batch worlds={self.batch.n}")
 
     # ------------------------------------------------------------ parameters
     def _on_set_parameters(self, params):
@@ -159,6 +317,11 @@ class SimulatorNode(FinishMixin, Node):
             if p.name == "physics_preset" and p.value not in PHYSICS_PRESETS:
                 return SetParametersResult(
                     successful=False, reason=f"physics_preset must be one of {tuple(PHYSICS_PRESETS)}, got {p.value!r}")
+            if p.name in ("worlds", "batch_seed"):
+                lo, hi = (1, ifc.BATCH_MAX_WORLDS) if p.name == "worlds" else (0, 2**31 - 1)
+                if isinstance(p.value, bool) or not isinstance(p.value, int) or not lo <= p.value <= hi:
+                    return SetParametersResult(
+                        successful=False, reason=f"{p.name} must be an integer in {lo}..{hi}, got {p.value!r}")
             if p.name in ("rate_hz", "marker_rate_hz", "cmd_timeout_s"):
                 lo = 1.0 if p.name == "rate_hz" else 0.0
                 v = p.value
@@ -278,6 +441,38 @@ class SimulatorNode(FinishMixin, Node):
         response.message = (f"episode {self.episode}: robot ({rp[0]:.3f}, {rp[1]:.3f}, {rp[2]:.3f}) "
                             f"ball ({bp[0]:.3f}, {bp[1]:.3f})")
         return response
+
+    # ------------------------------------------------------------ batched lockstep
+    def _publish_batch(self) -> None:
+        rows = self.batch.next_rows()
+        data = array.array("d")
+        data.frombytes(rows.tobytes())
+        self._batch_msg.data = data
+        self.pub_batch.publish(self._batch_msg)
+
+    def _on_batch_action(self, msg) -> None:
+        codes = bytes(msg.data)
+        if len(codes) != self.batch.n:
+            self.get_logger().warning(
+                f"ignoring batch action: {len(codes)} codes for {self.batch.n} worlds", throttle_duration_sec=1.0)
+            return
+        bad = set(codes) - _VALID_CODES
+        if bad:
+            self.get_logger().warning(
+                f"ignoring batch action: invalid code(s) {sorted(bad)} (expected 0..3, "
+                f"{ifc.BATCH_HOLD} hold, {ifc.BATCH_RESET_CODE} reset)", throttle_duration_sec=1.0)
+            return
+        self.batch.step(codes)
+        self._publish_batch()
+
+    def _on_batch_reset(self, msg) -> None:
+        try:
+            resets = self.batch.parse_resets(msg.data)
+        except ValueError as exc:
+            self.get_logger().warning(f"ignoring batch reset: {exc}", throttle_duration_sec=1.0)
+            return
+        self.batch.reset(resets)
+        self._publish_batch()
 
     # ------------------------------------------------------------ markers
     def _publish_markers(self) -> None:
