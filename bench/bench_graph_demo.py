@@ -1,6 +1,6 @@
 """Time for the demo node graph to match the expert (fuzzy_irl_ros.graph.demo), N runs.
 
-    .venv/bin/python bench/bench_graph_demo.py [--runs 3] [--seeds 0,1,2] [demo args...]
+    .venv/bin/python bench/bench_graph_demo.py [--seeds 0,1,2] [demo args...]
 
 Each run is a fresh loopback domain and output folder under runs/bench_graph_demo/; prints
 per run: matched, iterations, wall time, and the median.
