@@ -5,6 +5,12 @@
 * lockstep: the simulator node (subprocess, ``fuzzy-irl simulator``) against an in-process
   rclpy client following the lockstep protocol (action -> robot pose, ball pose, terminal),
   for each physics preset; with the in-process physics rate for reference;
+* batched lockstep: the simulator with ``worlds`` = N (1, 8, 32) on ``/soccer/batch/*``: one
+  UInt8MultiArray of N random actions -> one Float64MultiArray of N state rows per round trip
+  (finished worlds, terminal or 200 steps, get code 255 = reset instead); steps/s = N x round
+  trips/s. Two clients: ``callback`` sends the next batch from the state callback (the DDS
+  bound), ``BatchClient`` steps synchronously from a worker thread while an executor spins in
+  another (what a learner node does);
 * realtime: the simulator at ``rate_hz`` 50; period error of the robot-pose arrival times
   at the client (p50/p99 of |dt - 20 ms|, so it includes DDS delivery jitter);
 * bag: BagWriter raw writes and BagReader reads (PoseStamped), and the same bag through
@@ -32,7 +38,7 @@ import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
 from geometry_msgs.msg import PoseStamped  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from std_msgs.msg import Bool, UInt8  # noqa: E402
+from std_msgs.msg import Bool, Float64MultiArray, UInt8, UInt8MultiArray  # noqa: E402
 
 from fuzzy_irl_ros.nodes import interfaces as ifc  # noqa: E402
 from fuzzy_irl_ros_msgs.srv import ResetWorld  # noqa: E402
@@ -127,6 +133,90 @@ def bench_lockstep(preset: str, steps: int) -> tuple[float, float]:
     return done / dt, physics
 
 
+def _batch_codes(rows, rng, cap=200):
+    codes = rng.integers(0, 4, size=len(rows))
+    done = (rows[:, ifc.B_TERMINAL] > 0) | (rows[:, ifc.B_STEP] >= cap)
+    codes[done] = ifc.BATCH_RESET_CODE
+    return bytes(codes.astype(np.uint8))
+
+
+def bench_batch(preset: str, worlds: int, rounds: int, client: str = "callback") -> float:
+    """Batched lockstep steps/s (worlds x round trips/s) for ``rounds`` round trips."""
+    import threading
+
+    from fuzzy_irl_ros.nodes.batch_client import BatchClient
+
+    sim = start_sim("-p", "mode:=lockstep", "-p", f"physics_preset:={preset}", "-p", f"worlds:={worlds}")
+    node = rclpy.create_node("bench_batch")
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    rng = np.random.default_rng(0)
+    K = len(ifc.BATCH_STATE_FIELDS)
+    try:
+        if client == "callback":
+            pub = node.create_publisher(UInt8MultiArray, ifc.BATCH_ACTION, ifc.RELIABLE_STREAM)
+            st = {"n": 0, "target": 0}
+            msg = UInt8MultiArray()
+
+            def on_state(m):
+                st["n"] += 1
+                if st["n"] <= st["target"]:
+                    msg.data = _batch_codes(np.frombuffer(m.data, dtype=np.float64).reshape(worlds, K), rng)
+                    pub.publish(msg)
+
+            node.create_subscription(Float64MultiArray, ifc.BATCH_STATE, on_state, ifc.RELIABLE_STREAM)
+            deadline = time.monotonic() + 30
+            while time.monotonic() < deadline and not (pub.get_subscription_count()
+                                                       and node.count_publishers(ifc.BATCH_STATE)):
+                ex.spin_once(timeout_sec=0.05)
+            t_end = time.monotonic() + 1.0
+            while time.monotonic() < t_end:
+                ex.spin_once(timeout_sec=0.05)
+            st["target"] = rounds
+            t0 = time.perf_counter()
+            msg.data = bytes([ifc.BATCH_HOLD] * worlds)
+            pub.publish(msg)  # answer 1 starts the chain; rounds more follow
+            deadline = time.monotonic() + 300
+            while st["n"] < rounds + 1 and time.monotonic() < deadline:
+                ex.spin_once(timeout_sec=0.5)
+            dt = time.perf_counter() - t0
+            done = st["n"] - 1
+        else:
+            bc = BatchClient(node, worlds, timeout=30.0)
+            spinner = threading.Thread(target=ex.spin, daemon=True)
+            spinner.start()
+            bc.wait_for_simulator(timeout=30.0)
+            time.sleep(0.7)
+            rows = bc.hold()
+            t0 = time.perf_counter()
+            for _ in range(rounds):
+                rows = bc.step(list(_batch_codes(rows, rng)))
+            dt = time.perf_counter() - t0
+            done = rounds
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        stop(sim)
+    return worlds * done / dt
+
+
+def bench_batch_inprocess(preset: str, worlds: int, steps: int = 4000) -> float:
+    """The node's batch bookkeeping + physics without DDS (the ceiling of the batched lockstep)."""
+    from dataclasses import replace
+
+    from fuzzy_irl_ros.envs.soccer import SoccerConfig
+    from fuzzy_irl_ros.nodes.simulator import PHYSICS_PRESETS, _BatchWorlds
+
+    b = _BatchWorlds(replace(SoccerConfig.from_yaml(), **PHYSICS_PRESETS[preset]), worlds, 0)
+    rng = np.random.default_rng(0)
+    rounds = max(20, steps // worlds)
+    t = time.perf_counter()
+    for _ in range(rounds):
+        b.step(_batch_codes(b.rows, rng))
+        b.next_rows()
+    return worlds * rounds / (time.perf_counter() - t)
+
+
 def bench_realtime(seconds: float, rate_hz: float = 50.0) -> dict:
     sim = start_sim("-p", "mode:=realtime", "-p", f"rate_hz:={rate_hz}")
     node = rclpy.create_node("bench_rt")
@@ -186,6 +276,9 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=1000)
     ap.add_argument("--seconds", type=float, default=10.0)
+    ap.add_argument("--batch-steps", type=int, default=8000, help="world steps per batched measurement")
+    ap.add_argument("--worlds", type=int, nargs="+", default=[1, 8, 32])
+    ap.add_argument("--only-batch", action="store_true", help="skip realtime and bag")
     ap.add_argument("--bag-messages", type=int, default=50_000)
     args = ap.parse_args()
     rclpy.init()
@@ -195,7 +288,18 @@ def main() -> int:
               f"load {load:.1f})")
         for preset in ("config", "fast"):
             sps, phys = bench_lockstep(preset, args.steps)
-            print(f"lockstep  preset={preset:<7} {sps:8,.0f} steps/s over DDS   (physics alone {phys:7,.0f} steps/s)")
+            print(f"lockstep  preset={preset:<7} {sps:8,.0f} steps/s over DDS   (physics alone {phys:7,.0f} steps/s)",
+                  flush=True)
+            for n in args.worlds:
+                rounds = max(200, args.batch_steps // n)
+                cb = bench_batch(preset, n, rounds, "callback")
+                bc = bench_batch(preset, n, rounds, "BatchClient")
+                ip = bench_batch_inprocess(preset, n)
+                print(f"batched   preset={preset:<7} N={n:<3} {cb:8,.0f} steps/s callback client, {bc:8,.0f} steps/s "
+                      f"BatchClient ({cb / n:6,.0f} / {bc / n:6,.0f} round trips/s; in-process worlds alone "
+                      f"{ip:7,.0f} steps/s)", flush=True)
+        if args.only_batch:
+            return 0
         rt = bench_realtime(args.seconds)
         print(f"realtime  50 Hz: {rt['rate']:.2f} Hz, period error p50 {rt['p50']:.2f} ms, "
               f"p99 {rt['p99']:.2f} ms, max {rt['max']:.2f} ms ({rt['n']} poses)")
