@@ -212,7 +212,7 @@ def bench_batch_inprocess(preset: str, worlds: int, steps: int = 4000) -> float:
     rounds = max(20, steps // worlds)
     t = time.perf_counter()
     for _ in range(rounds):
-        b.step(_batch_codes(b.rows, rng))
+        b.step(_batch_codes(b.array(), rng))
         b.next_rows()
     return worlds * rounds / (time.perf_counter() - t)
 

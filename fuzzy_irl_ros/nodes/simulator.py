@@ -95,6 +95,7 @@ from __future__ import annotations
 
 import array
 import dataclasses
+import itertools
 import math
 import time
 
@@ -140,53 +141,52 @@ def _terminal_reason(w: SoccerWorld):
 
 
 class _BatchWorlds:
-    """N independent SoccerWorlds and their state rows (bookkeeping only; physics is SoccerWorld's)."""
+    """N independent SoccerWorlds and their state rows (bookkeeping only; physics is SoccerWorld's).
+    Rows are plain Python lists (cheaper than numpy scalar indexing at ~10 values per world step)."""
 
     def __init__(self, config: SoccerConfig, n: int, seed: int):
         self.n = n
         self.worlds = [SoccerWorld(config) for _ in range(n)]
         self.rngs = [np.random.default_rng([seed, i]) for i in range(n)]
-        self.rows = np.zeros((n, _N_FIELDS))
+        self.rows = [[0.0] * _N_FIELDS for _ in range(n)]
         self.ball0 = [(0.0, 0.0)] * n
         self.seq = 0
         for i in range(n):
             self.worlds[i].reset(rng=self.rngs[i])
             self._reset_row(i)
-            self.rows[i, ifc.B_EPISODE] = 0
-
-    def _pose_row(self, i: int) -> None:
-        w, r = self.worlds[i], self.rows[i]
-        r[ifc.B_ROBOT_X], r[ifc.B_ROBOT_Y], r[ifc.B_ROBOT_THETA] = w.robot_pose
-        r[ifc.B_BALL_X], r[ifc.B_BALL_Y] = w.ball_position
+            self.rows[i][ifc.B_EPISODE] = 0.0
 
     def _reset_row(self, i: int) -> None:
-        r = self.rows[i]
-        self._pose_row(i)
-        self.ball0[i] = (r[ifc.B_BALL_X], r[ifc.B_BALL_Y])
+        w, r = self.worlds[i], self.rows[i]
+        r[ifc.B_ROBOT_X], r[ifc.B_ROBOT_Y], r[ifc.B_ROBOT_THETA] = w.robot_pose
+        r[ifc.B_BALL_X], r[ifc.B_BALL_Y] = self.ball0[i] = w.ball_position
         r[ifc.B_TERMINAL] = r[ifc.B_EVENT] = r[ifc.B_TOUCHED] = r[ifc.B_STEP] = 0.0
-        r[ifc.B_EPISODE] += 1
+        r[ifc.B_EPISODE] += 1.0
 
     def step(self, codes) -> None:
         """Apply one validated batch of codes."""
+        hold, reset, eps = ifc.BATCH_HOLD, ifc.BATCH_RESET_CODE, ifc.BATCH_TOUCH_EPS
+        worlds, rows, ball0 = self.worlds, self.rows, self.ball0
         for i, a in enumerate(codes):
-            if a == ifc.BATCH_HOLD:
+            if a == hold:
                 continue
-            if a == ifc.BATCH_RESET_CODE:
-                self.worlds[i].reset(rng=self.rngs[i])
+            if a == reset:
+                worlds[i].reset(rng=self.rngs[i])
                 self._reset_row(i)
                 continue
-            w, r = self.worlds[i], self.rows[i]
+            w, r = worlds[i], rows[i]
             w.step_discrete(a)
-            self._pose_row(i)
-            r[ifc.B_STEP] += 1
+            r[0], r[1], r[2] = w.robot_pose
+            r[3], r[4] = bx, by = w.ball_position
+            r[ifc.B_STEP] += 1.0
             if not r[ifc.B_TOUCHED]:
-                bx, by = self.ball0[i]
-                if math.hypot(r[ifc.B_BALL_X] - bx, r[ifc.B_BALL_Y] - by) > ifc.BATCH_TOUCH_EPS:
+                b0 = ball0[i]
+                if math.hypot(bx - b0[0], by - b0[1]) > eps:
                     r[ifc.B_TOUCHED] = 1.0
             if not r[ifc.B_TERMINAL]:
                 reason = _terminal_reason(w)
                 if reason is not None:
-                    r[ifc.B_TERMINAL], r[ifc.B_EVENT] = 1.0, _EVENT_CODE[reason]
+                    r[ifc.B_TERMINAL], r[ifc.B_EVENT] = 1.0, float(_EVENT_CODE[reason])
 
     def parse_resets(self, data) -> list:
         """[(world, robot_pose | None, ball_xy | None, seed | None)] of a reset message; ValueError if malformed."""
@@ -221,10 +221,17 @@ class _BatchWorlds:
                 self.worlds[wi].reset(rng=np.random.default_rng(seed))
             self._reset_row(wi)
 
-    def next_rows(self) -> np.ndarray:
+    def next_rows(self) -> array.array:
+        """The next answer: seq + 1 in every row, all rows flattened (row-major float64)."""
         self.seq += 1
-        self.rows[:, ifc.B_SEQ] = self.seq
-        return self.rows
+        seq = float(self.seq)
+        for r in self.rows:
+            r[ifc.B_SEQ] = seq
+        return array.array("d", itertools.chain.from_iterable(self.rows))
+
+    def array(self) -> np.ndarray:
+        """The current rows as an (N, K) numpy array (a copy)."""
+        return np.array(self.rows, dtype=np.float64)
 
 
 class SimulatorNode(FinishMixin, Node):
@@ -444,10 +451,7 @@ class SimulatorNode(FinishMixin, Node):
 
     # ------------------------------------------------------------ batched lockstep
     def _publish_batch(self) -> None:
-        rows = self.batch.next_rows()
-        data = array.array("d")
-        data.frombytes(rows.tobytes())
-        self._batch_msg.data = data
+        self._batch_msg.data = self.batch.next_rows()
         self.pub_batch.publish(self._batch_msg)
 
     def _on_batch_action(self, msg) -> None:
