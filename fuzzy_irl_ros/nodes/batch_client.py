@@ -47,7 +47,7 @@ class BatchClient:
         if not 1 <= int(worlds) <= ifc.BATCH_MAX_WORLDS:
             raise ValueError(f"worlds must be in 1..{ifc.BATCH_MAX_WORLDS}, got {worlds!r}")
         self.node, self.n, self.timeout = node, int(worlds), float(timeout)
-        self._UInt8MultiArray, self._Float64MultiArray, self._Dim = UInt8MultiArray, Float64MultiArray, MultiArrayDimension
+        self._Float64MultiArray, self._Dim = Float64MultiArray, MultiArrayDimension
         self.pub_action = node.create_publisher(UInt8MultiArray, ifc.BATCH_ACTION, ifc.RELIABLE_STREAM)
         self.pub_reset = node.create_publisher(Float64MultiArray, ifc.BATCH_RESET, ifc.RELIABLE_STREAM)
         self.sub_state = node.create_subscription(Float64MultiArray, ifc.BATCH_STATE, self._on_state,
@@ -152,7 +152,7 @@ class BatchClient:
                 data += [wi, *vals, -1.0]
         msg = self._Float64MultiArray()
         m = len(starts)
-        msg.layout.dim = [self._Dim(label="world", size=m, stride=m * len(ifc.BATCH_RESET_FIELDS)),
-                          self._Dim(label="value", size=len(ifc.BATCH_RESET_FIELDS), stride=len(ifc.BATCH_RESET_FIELDS))]
+        k = len(ifc.BATCH_RESET_FIELDS)
+        msg.layout.dim = [self._Dim(label="world", size=m, stride=m * k), self._Dim(label="value", size=k, stride=k)]
         msg.data = array.array("d", data)
         return self._request(lambda: self.pub_reset.publish(msg))

@@ -278,7 +278,8 @@ class SimulatorNode(FinishMixin, Node):
 
         from geometry_msgs.msg import PoseStamped, Twist
         from rosgraph_msgs.msg import Clock
-        from std_msgs.msg import Bool, Float64MultiArray, Header, MultiArrayDimension, String, UInt8, UInt8MultiArray, UInt32
+        from std_msgs.msg import (Bool, Float64MultiArray, Header, MultiArrayDimension, String, UInt8,
+                                  UInt8MultiArray, UInt32)
         from visualization_msgs.msg import MarkerArray
 
         from builtin_interfaces.msg import Time
