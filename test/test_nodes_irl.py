@@ -38,11 +38,12 @@ class Proc:
 
 
 @pytest.fixture
-def graph(fresh_ros_env, tmp_path):
+def graph(fresh_ros_env, tmp_path, monkeypatch):
     import rclpy
     from rclpy.context import Context
 
-    os.environ.update(fresh_ros_env)  # the in-test node joins the same domain
+    for key, value in fresh_ros_env.items():  # the in-test node joins the same domain (restored after)
+        monkeypatch.setenv(key, value)
     ctx = Context()
     rclpy.init(context=ctx, domain_id=int(fresh_ros_env["ROS_DOMAIN_ID"]))
     procs = []
