@@ -3,7 +3,8 @@
     .venv/bin/python bench/bench_graph_demo.py [--seeds 0,1,2] [demo args...]
 
 Each run is a fresh loopback domain and output folder under runs/bench_graph_demo/; prints
-per run: matched, iterations, wall time, and the median.
+per run: matched, iterations, wall time, the learner's median lockstep steps/s (from its
+per-iteration log lines), and the medians.
 """
 
 from __future__ import annotations
@@ -34,11 +35,16 @@ def main() -> int:
         code = demo.run(args)
         wall = time.monotonic() - t0
         s = json.loads((out / "summary.json").read_text())
-        rows.append((seed, s["matched"], s["iterations"], wall))
-        print(f"seed {seed}: matched={s['matched']} iterations={s['iterations']} wall={wall:.1f} s (exit {code})", flush=True)
+        rates = s.get("learner_steps_per_s") or []
+        sps = statistics.median(rates) if rates else float("nan")
+        rows.append((seed, s["matched"], s["iterations"], wall, sps))
+        print(f"seed {seed}: matched={s['matched']} iterations={s['iterations']} wall={wall:.1f} s "
+              f"learner {sps:.0f} steps/s ({s.get('worlds')} worlds) (exit {code})", flush=True)
     walls = [r[3] for r in rows if r[1]]
-    print(f"matched {len(walls)}/{len(rows)}; median time to match {statistics.median(walls):.1f} s" if walls
-          else f"matched 0/{len(rows)}")
+    rates = [r[4] for r in rows if r[4] == r[4]]
+    rate = f"; median learner {statistics.median(rates):.0f} steps/s" if rates else ""
+    print(f"matched {len(walls)}/{len(rows)}; median time to match {statistics.median(walls):.1f} s{rate}" if walls
+          else f"matched 0/{len(rows)}{rate}")
     return 0
 
 

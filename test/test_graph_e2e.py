@@ -7,8 +7,9 @@ learner's starts from the first 3 bag episodes, each up to the expert's first to
 ball; matched = from every demo start the greedy policy touches the ball with its front
 within ceil(1.25 × the expert's steps).
 Config: the demo defaults (fuzzy, warm start, 30 rounds x ≤ 60 steps per iteration, physics
-preset fast). Measured here: matched at iteration 18 after ~145 s (~270 steps/s lockstep);
-the bound is 210 s of wall time / 40 iterations, so the test stays under ~4 minutes. The
+preset fast, 8 batched lockstep worlds). Measured here: matched at iteration 15 after ~22 s
+(~2,000–2,400 learner steps/s; the single-world lockstep, --worlds 1, took 18 iterations /
+~145 s at ~270 steps/s); the bound is 210 s of wall time / 40 iterations. The
 lockstep is deterministic given the seeds (the iteration count repeats; only wall time
 varies with load), so a run that does not match within the bound fails the test rather
 than retrying.
@@ -45,5 +46,6 @@ def test_graph_matches_expert(fresh_ros_env, tmp_path, monkeypatch):
     assert hist and [h["iteration"] for h in hist] == list(range(1, len(hist) + 1))
     assert len(summary["omega"]) == 180
     assert summary["demo_starts"] and len(summary["demo_starts"]) == 3 * 6  # 3 starts x (pose, ball, T_E)
+    assert summary["worlds"] == 8 and summary["learner_steps_per_s"], "learner logged no lockstep steps/s"
     assert code == 0 and summary["matched"], f"no match within the bound: {summary['iterations']} iterations, " \
         f"‖Δμ‖ {[round(h['delta_mu_norm'], 3) for h in hist]}"

@@ -1,12 +1,13 @@
 """The main job: the whole IRL node graph as separate processes on a fresh loopback domain.
 
     fuzzy-irl demo [--out DIR] [--bag BAG] [--method fuzzy] [--rounds 30] [--max-steps 60]
-                   [--demos 3] [--max-iterations 60] [--timeout 600]
+                   [--demos 3] [--worlds 8] [--max-iterations 60] [--timeout 600]
     python -m fuzzy_irl_ros.graph.demo ...
 
 Starts (each `.venv/bin/fuzzy-irl <node>` with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and a
-ROS_DOMAIN_ID reserved for this run): simulator (lockstep, physics preset ``fast``),
-learner, coordinator (checkpoint in the output folder), recorder (poses, actions, ω, μ,
+ROS_DOMAIN_ID reserved for this run): simulator (lockstep, physics preset ``fast``,
+``--worlds`` batch worlds), learner (same ``worlds``: with N > 1 it trains N rounds at once on
+the simulator's batched lockstep, one round trip stepping all of them), coordinator (checkpoint in the output folder), recorder (poses, actions, ω, μ,
 status → ``OUT/run_bag``) and finally expert_player on the bundled demo bag
 (``bags/soccer_expert_demo``, rate 0 = as fast as possible). The task is the batch soccer
 experiment's (experiments/soccer.py): the coordinator builds μ_E from the first ``--demos``
@@ -19,6 +20,7 @@ iteration, stops when the coordinator reports ``matched`` / ``failed`` or at ``-
 then SIGINTs every child (recorder last, so its bag is closed) and writes plots:
 ``delta_mu.png`` (‖Δμ‖ per iteration), ``omega.png`` (ω as an 18×10 heat map),
 ``paths.png`` (learner's greedy path vs the first demonstration), plus ``summary.json``
+(with ``learner_steps_per_s``: the learner's lockstep steps/s per iteration, from its log)
 and ``logs/<node>.log``.
 """
 
@@ -56,6 +58,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-iterations", type=int, default=60)
     p.add_argument("--demos", type=int, default=3,
                    help="demonstration episodes (up to the first touch) for μ_E and the learner's starts")
+    p.add_argument("--worlds", type=int, default=8,
+                   help="lockstep worlds, passed to simulator and learner (1 = single world, one step per round trip)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--physics", default="fast", choices=("config", "fast", "accurate"))
     p.add_argument("--timeout", type=float, default=600.0, help="wall-clock cap (s)")
@@ -84,8 +88,10 @@ def run(args) -> int:
     fuzzy = "false" if args.crisp else "true"
     exe = _exe()
     cmds = {
-        "simulator": ["-p", "mode:=lockstep", "-p", f"physics_preset:={args.physics}", "-p", "marker_rate_hz:=0.0"],
+        "simulator": ["-p", "mode:=lockstep", "-p", f"physics_preset:={args.physics}", "-p", "marker_rate_hz:=0.0",
+                      "-p", f"worlds:={args.worlds}"],
         "learner": ["-p", f"rounds_per_iteration:={args.rounds}", "-p", f"max_steps:={args.max_steps}",
+                    "-p", f"worlds:={args.worlds}",
                     "-p", f"fuzzy:={fuzzy}", "-p", f"seed:={args.seed}"],
         "coordinator": ["-p", f"method:={args.method}", "-p", f"fuzzy_features:={fuzzy}",
                         "-p", f"demo_episodes:={args.demos}", "-p", f"max_iterations:={args.max_iterations}",
@@ -195,13 +201,15 @@ def run(args) -> int:
             node.destroy_node()
         rclpy.try_shutdown()
         release_domain_id(domain)
+    rates = learner_steps_per_s(out / "logs" / "learner.log")
     summary = {
         "matched": code == 0,
         "iterations": int(state["status"].iteration) if state["status"] else 0,
         "phase": state["status"].phase if state["status"] else None,
         "wall_s": round(time.monotonic() - t0, 2),
         "method": args.method, "fuzzy": not args.crisp, "rounds": args.rounds, "max_steps": args.max_steps,
-        "physics": args.physics, "bag": str(bag), "domain_id": domain,
+        "physics": args.physics, "worlds": args.worlds, "bag": str(bag), "domain_id": domain,
+        "learner_steps_per_s": rates,
         "demo_starts": state.get("demo_starts"),
         "history": state["history"],
         "omega": list(state["omega"].weights) if state["omega"] is not None else None,
@@ -209,8 +217,9 @@ def run(args) -> int:
         "expert_xy": list(state["expert"].trajectory_xy) if state["expert"] is not None else None,
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    rate = f", learner lockstep median {np.median(rates):.0f} steps/s ({args.worlds} worlds)" if rates else ""
     say(f"demo: {'MATCHED' if summary['matched'] else 'not matched'} (phase {summary['phase']}) after "
-        f"{summary['iterations']} iterations, {summary['wall_s']:.1f} s")
+        f"{summary['iterations']} iterations, {summary['wall_s']:.1f} s{rate}")
     if not args.no_plots:
         from .plots import plot_run
 
@@ -218,6 +227,18 @@ def run(args) -> int:
             say(f"wrote {path}")
     say(f"run bag: {out / 'run_bag'}")
     return code
+
+
+def learner_steps_per_s(log: Path) -> list:
+    """The learner's lockstep steps/s of each IRL iteration, from its log lines
+    ("iteration i: ... lockstep N steps/s ...")."""
+    import re
+
+    try:
+        text = log.read_text(errors="replace")
+    except OSError:
+        return []
+    return [float(m) for m in re.findall(r"lockstep (\d+(?:\.\d+)?) steps/s", text)]
 
 
 def main(argv=None) -> int:
