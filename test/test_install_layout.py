@@ -30,13 +30,6 @@ def _p(*parts):
     return os.path.join(PREFIX, *parts)
 
 
-def _importable(module: str) -> bool:
-    try:
-        return importlib.util.find_spec(module) is not None
-    except (ImportError, ValueError):
-        return False
-
-
 def test_running_inside_the_project_venv():
     assert sys.prefix != sys.base_prefix, f"tests must run with the venv's python ({HINT})"
 
@@ -114,8 +107,6 @@ def test_console_scripts_declared():
 
 
 def test_fuzzy_irl_help_runs(ros_env):
-    if not _importable("fuzzy_irl_ros.cli"):
-        pytest.skip("fuzzy_irl_ros.cli not written yet")
     out = subprocess.run(
         [_p("bin", "fuzzy-irl"), "--help"], env=ros_env, capture_output=True, text=True, timeout=120
     )
@@ -125,9 +116,6 @@ def test_fuzzy_irl_help_runs(ros_env):
 
 def test_node_executable_runs_from_lib(ros_env):
     """`ros2 run fuzzy_irl_ros coordinator --help` equivalent: run it from lib/<pkg>/."""
-    module = NODE_EXECUTABLES["coordinator"]
-    if not _importable(module):
-        pytest.skip(f"{module} not written yet (node author: remove this skip once it exists)")
     out = subprocess.run(
         [_p("lib", PKG, "coordinator"), "--help"], env=ros_env, capture_output=True, text=True, timeout=120
     )
