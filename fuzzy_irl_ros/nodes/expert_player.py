@@ -69,7 +69,7 @@ class ExpertPlayerNode(FinishMixin, Node):
             integer_range=[IntegerRange(from_value=0, to_value=1000, step=1)]))
         self.declare_parameter("wait_timeout_s", 30.0, _ro("give up waiting for subscribers (exit 1)",
                                                            floating_point_range=_frange(0.0, 3600.0)))
-        self.declare_parameter("start_delay_s", 0.5, _ro("pause after creating the publishers (discovery)",
+        self.declare_parameter("start_delay_s", 0.5, _ro("pause after creating the publishers, and again once subscribers matched (discovery)",
                                                          floating_point_range=_frange(0.0, 3600.0)))
         self.declare_parameter("burst_pause_s", 0.005, _ro("rate 0: pause after each burst",
                                                            floating_point_range=_frange(0.0, 10.0)))
@@ -185,6 +185,10 @@ class ExpertPlayerNode(FinishMixin, Node):
                     self.finish(1)
                     return
                 time.sleep(0.02)
+            # A writer sees the reader before the reader has matched the writer; messages sent in
+            # between are dropped by the reader (seen under load: a lost first episode). Settle.
+            if not self._sleep_until(time.monotonic() + self.start_delay):
+                return
         try:
             while self._ok():
                 self._play_pass()
