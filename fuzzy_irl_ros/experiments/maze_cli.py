@@ -13,11 +13,10 @@ from ..engine.loop import FEATURE_MAPS, METHODS
 from ..engine.qlearning import QLearningConfig
 from ..engine.readings import READINGS, get_reading
 from ..envs.maze import DEFAULT_MAP, load_maze, shortest_path
-from . import plots, report
+from . import paper, plots, report
 from .maze import maze_features, run_maze
 from .runner import run_many
 
-PAPER_TABLE_2 = {"projection": (26.844, 3.280), "proposed": (23.299, 2.582)}
 
 
 def comma_list(choices):
@@ -124,8 +123,7 @@ def main(args: argparse.Namespace) -> int:
         print(report.markdown_table(report.summarize(runs, args.methods), args.max_iterations))
         if out:
             _plots(maze, args, reading, q_config, runs, out / name)
-    print(f"\npaper Table 2: projection {PAPER_TABLE_2['projection'][0]} ± {PAPER_TABLE_2['projection'][1]}, "
-          f"proposed {PAPER_TABLE_2['proposed'][0]} ± {PAPER_TABLE_2['proposed'][1]}")
+    print("\n" + paper.mean_sd_line("Table 2", paper.TABLE_2))
     if out:
         report.write_csv(all_runs, out / "runs.csv")
         print(f"wrote {out}/runs.csv and plots under {out}/")

@@ -16,14 +16,11 @@ import numpy as np
 from ..engine.loop import uses_fuzzy_features
 from ..engine.qlearning import QLearningConfig
 from ..engine.readings import get_reading
-from . import plots, report
+from . import paper, plots, report
 from .maze_cli import add_common_options, features_note, positive_int
 from .mountain_car import DYNAMICS, MATCH_MODES, MountainCarSetup, MountainCarTask, run_mountain_car
 from .runner import run_many
 
-PAPER_TABLE_3 = {"projection": (74.421, 8.203), "proposed": (63.672, 5.956)}
-PAPER_TABLE_5 = {"dissimilarity": (278.6, 195.69, 156.29, 109.91, 74.77),
-                 "fuzzy": (213.66, 153.11, 128.88, 88.19, 69.98)}  # rounds 100 … 500 (soccer, §4.4)
 TABLE_5_METHODS = ("dissimilarity", "fuzzy")
 
 
@@ -136,11 +133,9 @@ def main(args: argparse.Namespace) -> int:
             print(table5_markdown(per_rounds, args.max_iterations))
             if out:
                 _plots(args, reading, configs[-1], setup, per_rounds[configs[-1].rounds], methods, out / name)
-    print(f"\npaper Table 3: counterpart {PAPER_TABLE_3['projection'][0]} ± {PAPER_TABLE_3['projection'][1]}, "
-          f"proposed {PAPER_TABLE_3['proposed'][0]} ± {PAPER_TABLE_3['proposed'][1]}")
+    print("\n" + paper.mean_sd_line("Table 3", paper.TABLE_3))
     if table5:
-        print("paper Table 5 (rounds 100…500): proposed " + ", ".join(map(str, PAPER_TABLE_5["dissimilarity"]))
-              + "; proposed-fuzzy " + ", ".join(map(str, PAPER_TABLE_5["fuzzy"])))
+        print(paper.table5_line())
     if out:
         report.write_csv(all_runs, out / "runs.csv")
         print(f"wrote {out}/runs.csv and plots under {out}/")

@@ -18,12 +18,11 @@ import numpy as np
 from ..engine.qlearning import QLearningConfig
 from ..engine.readings import get_reading
 from ..envs.soccer import DEFAULT_CONFIG_PATH, SoccerConfig
-from . import plots, report
+from . import paper, plots, report
 from .maze_cli import add_common_options, features_note, positive_int
 from .runner import run_many
 from .soccer import SoccerSettings, cached_model, cached_task, run_soccer
 
-PAPER_TABLE_4 = {"projection": (85.974, 9.956), "proposed": (73.722, 6.620)}
 DEFAULT_METHODS = "projection,fuzzy"
 TABLE5_METHODS = ["dissimilarity", "fuzzy"]
 
@@ -171,8 +170,7 @@ def main(args: argparse.Namespace) -> int:
         if out:
             _plots(config, settings, task, args, reading, dataclasses.replace(base_q, rounds=args.rounds[0]),
                    methods, [r for r in runs if r.rounds == args.rounds[0]], out / name)
-    print(f"\npaper Table 4: projection {PAPER_TABLE_4['projection'][0]} ± {PAPER_TABLE_4['projection'][1]}, "
-          f"proposed {PAPER_TABLE_4['proposed'][0]} ± {PAPER_TABLE_4['proposed'][1]}")
+    print("\n" + (paper.table5_line() if len(args.rounds) > 1 else paper.mean_sd_line("Table 4", paper.TABLE_4)))
     if out:
         write_csv(all_runs, out / "runs.csv")
         print(f"wrote {out}/runs.csv and plots under {out}/")
