@@ -46,11 +46,13 @@ def plot_run(summary: dict, out: Path) -> list[Path]:
     fig, ax = plt.subplots(figsize=(6, 5))
     ax.add_patch(plt.Rectangle((-1.1, -0.9), 2.2, 1.8, fill=False, color="k"))
     ax.plot([1.1, 1.1], [-0.25, 0.25], color="gold", lw=4, label="goal")
-    for key, style, label in (("expert_xy", "g.-", "expert (first demo)"), ("learner_xy", "b.-", "learner (greedy)")):
+    # The expert is drawn wide underneath, so a learner that follows it exactly stays visible on top.
+    for key, style, width, label in (("expert_xy", "g-", 6.0, "expert (first demo)"),
+                                     ("learner_xy", "b.-", 1.5, "learner (greedy)")):
         xy = summary.get(key)
         if xy:
             a = np.asarray(xy, dtype=float).reshape(-1, 2)
-            ax.plot(a[:, 0], a[:, 1], style, ms=3, label=label)
+            ax.plot(a[:, 0], a[:, 1], style, ms=3, lw=width, alpha=0.6 if width > 2 else 1.0, label=label)
             ax.plot(a[0, 0], a[0, 1], "ko", ms=4)
     ax.set_aspect("equal")
     ax.set_xlim(-1.2, 1.35)
