@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
-
 import numpy as np
 
 from ..engine.features import FuzzyGrid, OneHotFeatures
@@ -13,6 +11,7 @@ from ..engine.qlearning import QLearningConfig
 from ..engine.readings import Reading
 from ..engine.tabular import SoftValueIterationLearner, TabularQLearner, TabularTask
 from ..envs.maze import Maze, shortest_path
+from .results import RunResult, run_until_done
 
 
 def maze_features(maze: Maze, method: str, reading: Reading, features: str = "auto") -> np.ndarray:
@@ -29,22 +28,6 @@ def maze_task(maze: Maze, features: np.ndarray) -> TabularTask:
     terminal = np.zeros(maze.n_cells, dtype=bool)
     terminal[maze.index(maze.goal)] = True
     return TabularTask(maze.transition_table(), terminal, maze.index(maze.start), features)
-
-
-@dataclass
-class RunResult:
-    method: str
-    seed: int
-    iterations: int | None  # first matching iteration, None if the cap was hit
-    matched: bool
-    epsilon_iteration: int | None
-    goal_reached: bool
-    steps: int
-    wall_s: float
-    delta_mu_norms: list[float] = field(default_factory=list)
-    omega: list[float] | None = None
-    agent_path: list[int] | None = None
-    reading: str = ""
 
 
 def run_maze(
@@ -78,22 +61,5 @@ def run_maze(
         method, mu_expert, exact_path_match(expert_path),
         rule_options=reading.rule_options(method), max_iterations=max_iterations, epsilon=epsilon, seed=seed,
     )
-    last = None
-    path: list[int] = []
-    while not loop.done:
-        evaluation = learner.learn(loop.omega.copy())
-        last = loop.observe(evaluation)
-        path = list(evaluation.trajectory)
-    return RunResult(
-        method=method,
-        seed=seed,
-        iterations=loop.matched_at,
-        matched=loop.matched_at is not None,
-        epsilon_iteration=loop.epsilon_at,
-        goal_reached=last.goal_reached,
-        steps=last.steps,
-        wall_s=time.perf_counter() - started,
-        delta_mu_norms=[r.delta_mu_norm for r in loop.history] if keep_detail else [],
-        omega=loop.omega.tolist() if keep_detail else None,
-        agent_path=path if keep_detail else None,
-    )
+    last = run_until_done(loop, learner)
+    return RunResult.from_loop(method, seed, loop, last, started, keep_detail)

@@ -50,7 +50,7 @@ from ..envs.mountain_car import (
     state_features,
     verify_against_gymnasium,
 )
-from .maze import RunResult
+from .results import RunResult, run_until_done
 
 MATCH_MODES = ("steps", "cells")
 DYNAMICS = ("compiled", "gymnasium")
@@ -396,23 +396,8 @@ def run_mountain_car(
     learner = MountainCarQLearner(task, q_config, seed=seed, dynamics=dynamics)
     loop = IrlLoop(method, task.mu_expert, task.matcher(), rule_options=reading.rule_options(method),
                    max_iterations=max_iterations, epsilon=epsilon, seed=seed)
-    last = evaluation = None
-    while not loop.done:
-        evaluation = learner.learn(loop.omega.copy())
-        last = loop.observe(evaluation)
-    result = RunResult(
-        method=method,
-        seed=seed,
-        iterations=loop.matched_at,
-        matched=loop.matched_at is not None,
-        epsilon_iteration=loop.epsilon_at,
-        goal_reached=last.goal_reached,
-        steps=last.steps,
-        wall_s=time.perf_counter() - started,
-        delta_mu_norms=[r.delta_mu_norm for r in loop.history] if keep_detail else [],
-        omega=loop.omega.tolist() if keep_detail else None,
-        agent_path=list(evaluation.trajectory) if keep_detail else None,
-    )
+    evaluation = run_until_done(loop, learner)
+    result = RunResult.from_loop(method, seed, loop, evaluation, started, keep_detail)
     if keep_detail:
         result.agent_states = evaluation.info["states"]
     result.q_steps = learner.total_steps

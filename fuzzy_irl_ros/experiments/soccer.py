@@ -32,7 +32,7 @@ from ..engine.readings import Reading
 from ..envs.soccer import TWO_PI, SoccerConfig, SoccerWorld, relative_ball_from, state_cell
 from ..envs.soccer_expert import Demonstration, generate_demonstrations
 from ..envs.soccer_model import REST, TOUCH_EPS, TransitionModel, _model_step, load_or_build_model, polar_cell
-from .maze import RunResult
+from .results import RunResult, run_until_done
 
 N_ACTIONS = 4
 
@@ -480,10 +480,7 @@ def run_soccer(
     mu_expert = learner.mu(task.expert_states)
     loop = IrlLoop(method, mu_expert, soccer_matcher(task), rule_options=reading.rule_options(method),
                    max_iterations=max_iterations, epsilon=epsilon, seed=seed)
-    last = ev = None
-    while not loop.done:
-        ev = learner.learn(loop.omega.copy())
-        last = loop.observe(ev)
+    ev = run_until_done(loop, learner)
     touched = goals = 0
     if outcome:
         for s in task.starts:
@@ -491,13 +488,8 @@ def run_soccer(
                                cap=config.max_steps, after_touch=config.max_steps)
             touched += r.touched
             goals += r.goal
-    return SoccerRunResult(
-        method=method, seed=seed, iterations=loop.matched_at, matched=loop.matched_at is not None,
-        epsilon_iteration=loop.epsilon_at, goal_reached=last.goal_reached, steps=last.steps,
-        wall_s=time.perf_counter() - started,
-        delta_mu_norms=[r.delta_mu_norm for r in loop.history] if keep_detail else [],
-        omega=loop.omega.tolist() if keep_detail else None,
-        agent_path=list(ev.info["cell_paths"][0]) if keep_detail else None,  # start 0
+    return SoccerRunResult.from_loop(
+        method, seed, loop, ev, started, keep_detail, agent_path=ev.info["cell_paths"][0],  # start 0
         touched=touched, goals=goals, cell_agreement=float(np.mean(ev.info["cell_agreement"])),
         q_learning_s=learner.timing["q_learning"], rollout_s=learner.timing["rollouts"], rounds=q_config.rounds,
         q=learner.q.tolist() if keep_detail else None,
