@@ -118,3 +118,11 @@ def test_cli_render_soccer(tmp_path, cache):
     rc = cli_main(["render", "soccer", "--policy", str(tmp_path / "policy.json"), "--demos", "1", "--demo-seed", "1",
                    "--out", str(tmp_path / "again")])
     assert rc == 0 and (tmp_path / "again" / "soccer_fuzzy_seed0.gif").exists()
+
+
+def test_maxent_is_refused_without_a_tabular_model(capsys):
+    from fuzzy_irl_ros.cli import main
+
+    assert main(["experiment", "soccer", "--methods", "maxent", "--seeds", "1", "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["error: maxent needs a known tabular model; not available for soccer (use the maze)"]

@@ -134,6 +134,9 @@ def main(args: argparse.Namespace) -> int:
     methods = list(args.methods)
     if len(args.rounds) > 1 and methods == DEFAULT_METHODS.split(","):
         methods = list(TABLE5_METHODS)
+    if "maxent" in methods:
+        print("error: maxent needs a known tabular model; not available for soccer (use the maze)", file=sys.stderr)
+        return 2
     task = cached_task(config, settings)  # build demos (and the model) once before forking workers
     if settings.learner == "model":
         model = cached_model(config, settings, args.cache_dir)
