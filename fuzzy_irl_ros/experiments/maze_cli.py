@@ -67,13 +67,19 @@ def features_note(features: str) -> str:
     return "" if features == "auto" else f", {features} features for every method"
 
 
+def add_q_learning_options(p: argparse.ArgumentParser, *, alpha: float, gamma: float, note: str) -> None:
+    """Q-learning rate, discount and exploration, with an experiment's own defaults (``note`` says whose)."""
+    p.add_argument("--alpha", type=float, default=alpha, help=f"Q-learning rate (default {alpha}{note})")
+    p.add_argument("--gamma", type=float, default=gamma, help=f"discount (default {gamma}{note})")
+    p.add_argument("--exploration", type=float, default=0.05,
+                   help="ε-greedy exploration rate (default 5%%, Table 1)")
+
+
 def add_parser(sub) -> None:
     p = sub.add_parser("maze", help="the maze of §4.1 (paper Table 2)")
     p.add_argument("--map", type=Path, default=DEFAULT_MAP, help="maze map file (default: the shipped 20×20 map)")
     add_common_options(p, "projection,ensemble,dissimilarity,fuzzy")
-    p.add_argument("--alpha", type=float, default=0.7, help="Q-learning rate (Table 1: 0.7)")
-    p.add_argument("--gamma", type=float, default=0.9, help="discount (Table 1: 0.9)")
-    p.add_argument("--exploration", type=float, default=0.05, help="ε-greedy exploration rate (Table 1: 5%%)")
+    add_q_learning_options(p, alpha=0.7, gamma=0.9, note=", Table 1")
     p.add_argument("--rounds", type=positive_int, default=200, help="Q-learning rounds per IRL iteration (Table 1: 200)")
     p.add_argument("--max-steps", type=positive_int, default=50, help="steps per round (Table 1: 50)")
     p.add_argument("--fuzzy-width", type=float, default=None,

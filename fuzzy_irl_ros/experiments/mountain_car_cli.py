@@ -17,7 +17,7 @@ from ..engine.loop import uses_fuzzy_features
 from ..engine.qlearning import QLearningConfig
 from ..engine.readings import get_reading
 from . import paper, plots, report
-from .maze_cli import add_common_options, features_note, positive_int
+from .maze_cli import add_common_options, add_q_learning_options, features_note, positive_int
 from .mountain_car import DYNAMICS, MATCH_MODES, MountainCarSetup, MountainCarTask, run_mountain_car
 from .runner import run_many
 
@@ -37,9 +37,7 @@ def positive_int_list(text):
 def add_parser(sub) -> None:
     p = sub.add_parser("mountain-car", help="the mountain car of §4.2 (paper Table 3)")
     add_common_options(p, "projection,fuzzy")
-    p.add_argument("--alpha", type=float, default=0.1, help="Q-learning rate (default 0.1; see docs/method.md)")
-    p.add_argument("--gamma", type=float, default=0.99, help="discount (default 0.99)")
-    p.add_argument("--exploration", type=float, default=0.05, help="ε-greedy exploration rate (default 5%%)")
+    add_q_learning_options(p, alpha=0.1, gamma=0.99, note="; docs/method.md, Mountain car")
     p.add_argument("--rounds", type=positive_int_list, default=[100],
                    help="Q-learning rounds per IRL iteration (default 100); a comma list (e.g. 100,200,300,400,500) "
                         "runs dissimilarity and fuzzy per value and prints a Table-5-style table")

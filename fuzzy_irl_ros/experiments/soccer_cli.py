@@ -19,7 +19,7 @@ from ..engine.qlearning import QLearningConfig
 from ..engine.readings import get_reading
 from ..envs.soccer import DEFAULT_CONFIG_PATH, SoccerConfig
 from . import paper, plots, report
-from .maze_cli import add_common_options, features_note, positive_int
+from .maze_cli import add_common_options, add_q_learning_options, features_note, positive_int
 from .runner import run_many
 from .soccer import SoccerSettings, cached_model, cached_task, run_soccer
 
@@ -41,9 +41,7 @@ def add_soccer_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", type=Path, default=Path(DEFAULT_CONFIG_PATH), help="soccer world YAML (default config/soccer.yaml)")
     p.add_argument("--learner", choices=("model", "pymunk"), default="model",
                    help="Q-learn on the measured transition model (default) or directly in pymunk (slow)")
-    p.add_argument("--alpha", type=float, default=0.7, help="Q-learning rate (default 0.7, as Table 1)")
-    p.add_argument("--gamma", type=float, default=0.9, help="discount (default 0.9)")
-    p.add_argument("--exploration", type=float, default=0.05, help="ε-greedy exploration rate (default 5%%)")
+    add_q_learning_options(p, alpha=0.7, gamma=0.9, note=", as Table 1")
     p.add_argument("--max-steps", type=positive_int, default=100, help="steps per Q-learning round (default 100)")
     p.add_argument("--demos", type=positive_int, default=3, help="expert demonstrations = evaluation starts (default 3)")
     p.add_argument("--demo-seed", type=int, default=0, help="start seed of demonstration 0 (default 0)")
