@@ -285,9 +285,15 @@ def test_player_truncated_to_no_poses(tmp_path, recorded):
 
 def test_player_corrupt_chunk(tmp_path, recorded):
     src = sorted(recorded[0].glob("*.mcap"))[0]
+    from mcap.reader import make_reader
+
+    with open(src, "rb") as fh:
+        chunk = make_reader(fh).get_summary().chunk_indexes[0]
     data = bytearray(src.read_bytes())
-    mid = len(data) // 3
-    data[mid:mid + 64] = os.urandom(64)  # inside a chunk
+    # The middle of the first chunk's record (compressed messages, CRC-checked), not a message
+    # index or the summary, which a reader may legitimately not need.
+    mid = chunk.chunk_start_offset + chunk.chunk_length // 2
+    data[mid:mid + 64] = bytes((b ^ 0xFF) for b in data[mid:mid + 64])
     bad = tmp_path / "badchunk.mcap"
     bad.write_bytes(bytes(data))
     rc, out = _player_error(bad, "-p", "rate:=0.0")
