@@ -17,7 +17,7 @@ run() {  # run NAME ARGS...: one experiment, log + outputs under runs/NAME
 }
 want() { [ $# -eq 0 ] || [[ " $* " == *" $NAME "* ]]; }
 ALL=("$@")
-for NAME in maze maze-fuzzy-features mountain-car mountain-car-fuzzy-features soccer-table4 soccer-fuzzy-features soccer-table5; do
+for NAME in maze maze-fuzzy-features mountain-car mountain-car-fuzzy-features soccer-table4 soccer-fuzzy-features soccer-table5 soccer-table5-paper100; do
   want "${ALL[@]}" || continue
   case $NAME in
     maze) run maze experiment maze --seeds "$SEEDS" --readings paper,ours,extended \
@@ -31,6 +31,8 @@ for NAME in maze maze-fuzzy-features mountain-car mountain-car-fuzzy-features so
     soccer-fuzzy-features) run soccer-fuzzy-features experiment soccer --seeds "$SEEDS" --readings paper,ours \
             --methods projection --features fuzzy ;;
     soccer-table5) run soccer-table5 experiment soccer --seeds "${TABLE5_SEEDS:-20}" --readings paper,ours \
+            --rounds 100,200,300,400,500 ;;
+    soccer-table5-paper100) run soccer-table5-paper100 experiment soccer --seeds "$SEEDS" --readings paper \
             --rounds 100,200,300,400,500 ;;
   esac
 done
