@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Re-measure every table in README.md. Outputs (tables, CSV, JSON, plots) land in runs/<name>/,
-# the printed tables in runs/<name>.log. Takes about an hour on 2 cores; pass names to run a subset:
+# the printed tables in runs/<name>.log. Takes about 1.5 hours on 2 cores; pass names to run a subset:
 #   bash scripts/reproduce.sh maze soccer-table4
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
