@@ -10,11 +10,12 @@ ROS_ENV   := ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \
 PYTEST_ARGS ?=
 DEMO_ARGS   ?= --out out/demo
 
-.PHONY: help venv test demo bench clean-venv
+.PHONY: help venv test test-quick demo bench clean-venv
 
 help:
 	@echo "make venv   - create/update .venv (ROS 2 Jazzy wheels, msgs, this package)"
 	@echo "make test   - run the test suite (loopback-only ROS)"
+	@echo "make test-quick - the suite without the tests marked slow (> ~5 s each)"
 	@echo "make demo   - the ROS 2 node graph until the learner matches: fuzzy-irl demo $(DEMO_ARGS)"
 	@echo "make bench  - run the benchmarks in bench/"
 
@@ -23,6 +24,9 @@ venv:
 
 test: venv
 	@$(ROS_ENV) $(PY) -m pytest -q test $(PYTEST_ARGS)
+
+test-quick: venv
+	@$(ROS_ENV) $(PY) -m pytest -q test -m "not slow" $(PYTEST_ARGS)
 
 demo: venv
 	@$(ROS_ENV) $(VENV)/bin/fuzzy-irl demo $(DEMO_ARGS)

@@ -173,6 +173,7 @@ def test_mcap_ros2_decoder_reads_bag(recorded):
     assert [p.pose.position.y for p in poses] == pytest.approx([-0.02 * i for i in range(N)])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("rate", [0.0, 4.0])
 def test_replay_gives_identical_messages(recorded, rate, rclpy_context):
     bag, _rc, _out = recorded

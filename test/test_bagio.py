@@ -440,9 +440,9 @@ def test_truncated_file_recovery(tmp_path):
     mcap, expected, per_chunk = _multi_chunk_file(tmp_path)
     total = len(expected)
     data = mcap.read_bytes()
-    with pytest.raises(Exception):
-        from rosbags.highlevel import AnyReader
+    from rosbags.highlevel import AnyReader, AnyReaderError
 
+    with pytest.raises(AnyReaderError, match="File end magic is invalid"):  # rosbags cannot read a cut file; we can
         cut_probe = tmp_path / "probe.mcap"
         cut_probe.write_bytes(data[: len(data) // 2])
         with AnyReader([cut_probe]) as ar:
