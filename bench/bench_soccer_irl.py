@@ -20,15 +20,15 @@ from fuzzy_irl_ros.engine.qlearning import QLearningConfig
 from fuzzy_irl_ros.engine.readings import get_reading
 from fuzzy_irl_ros.envs.soccer import SoccerConfig
 from fuzzy_irl_ros.envs.soccer_model import build_model
-from fuzzy_irl_ros.experiments.soccer import (
-    SoccerLearner, SoccerSettings, cached_model, cached_task, run_soccer, soccer_matcher,
-)
+from fuzzy_irl_ros.experiments.soccer import cached_model, cached_task, run_soccer
+from fuzzy_irl_ros.tasks.soccer import SoccerSettings
+from fuzzy_irl_ros.tasks.soccer_learner import SoccerLearner
 
 
 def per_iteration(config, settings, method, reading, q, model, iterations):
     task = cached_task(config, settings)
     learner = SoccerLearner(task, method, q, 0, model)
-    loop = IrlLoop(method, learner.mu(task.expert_states), soccer_matcher(task),
+    loop = IrlLoop(method, learner.mu(task.expert_states), task.matches,
                    rule_options=reading.rule_options(method), max_iterations=iterations)
     update = 0.0
     n = 0

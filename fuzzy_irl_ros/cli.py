@@ -27,13 +27,18 @@ def build_parser() -> argparse.ArgumentParser:
         except ModuleNotFoundError as err:
             if err.name != f"{__package__}.experiments.{module}":
                 raise
-    for module in ("render_cli", "demo_cli"):
-        try:
-            importlib.import_module(f".experiments.{module}", __package__).add_parser(sub)
-        except ModuleNotFoundError as err:
-            if err.name != f"{__package__}.experiments.{module}":
-                raise
+    importlib.import_module(".experiments.render_cli", __package__).add_parser(sub)
+    _add_demo_parser(sub)
     return parser
+
+
+def _add_demo_parser(sub) -> None:
+    from .graph import demo
+
+    p = sub.add_parser("demo", help="run the ROS node graph (simulator, expert_player, learner, coordinator, "
+                                    "recorder) until the learner matches the expert")
+    demo.add_arguments(p)
+    p.set_defaults(run=demo.run)
 
 
 def main(argv: list[str] | None = None) -> int:

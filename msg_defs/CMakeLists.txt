@@ -11,7 +11,12 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/RewardWeights.msg"
   "msg/IrlStatus.msg"
   "msg/FeatureExpectation.msg"
+  "msg/IrlTask.msg"
+  "msg/BatchAction.msg"
+  "msg/BatchReset.msg"
+  "msg/BatchState.msg"
   "srv/ResetWorld.srv"
+  "srv/ConfigureBatch.srv"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
 )
 

@@ -152,7 +152,8 @@ def test_mountain_car_cli_features(tmp_path, capsys):
 
 def test_soccer_onehot_fuzzy_is_dissimilarity_and_cli(tmp_path, capsys):
     from fuzzy_irl_ros.envs.soccer import SoccerConfig
-    from fuzzy_irl_ros.experiments.soccer import SoccerSettings, run_soccer
+    from fuzzy_irl_ros.experiments.soccer import run_soccer
+    from fuzzy_irl_ros.tasks.soccer import SoccerSettings
 
     config, settings = SoccerConfig(), SoccerSettings(n_demos=1, demo_seed=1)
     q, reading = QLearningConfig(rounds=100, max_steps=100), get_reading("ours")

@@ -11,9 +11,9 @@ from fuzzy_irl_ros.engine.qlearning import QLearningConfig
 from fuzzy_irl_ros.engine.readings import get_reading
 from fuzzy_irl_ros.envs.soccer import SoccerConfig, state_cell
 from fuzzy_irl_ros.envs.soccer_model import load_or_build_model, measure
-from fuzzy_irl_ros.experiments.soccer import (
-    SoccerSettings, cached_task, learner_features, run_soccer, soccer_grid, touch_index,
-)
+from fuzzy_irl_ros.experiments.soccer import cached_task, run_soccer
+from fuzzy_irl_ros.tasks.soccer import SoccerSettings, soccer_grid
+from fuzzy_irl_ros.tasks.soccer_learner import learner_features
 
 
 @pytest.fixture(scope="module")
@@ -73,8 +73,12 @@ def test_fuzzy_features_sum_to_one_and_wrap(config):
 def test_expert_demos_touch(config):
     task = cached_task(config, SoccerSettings())
     assert len(task.starts) == 3
-    for demo, t in zip(task.demos, task.expert_touch_steps):
-        assert touch_index(demo) == t and demo.success
+    for demo, t, states in zip(task.demos, task.expert_touch_steps, task.expert_states):
+        assert demo.success  # the expert went on to score
+        moved = np.hypot(*(np.asarray(demo.ball) - demo.ball[0]).T)  # the ball's displacement from its start
+        assert np.all(moved[:t] <= 1e-5) and moved[t] > 1e-5  # T_E is the first step after which it moved
+        assert len(states) == t + 1 and tuple(task.starts[0][1]) == tuple(task.demos[0].ball[0])
+        assert np.allclose(states, demo.states[: t + 1], rtol=0, atol=0)  # the demonstration's own states
 
 
 @pytest.mark.parametrize("method", ["projection", "fuzzy"])
@@ -106,6 +110,7 @@ def test_cli_experiment_soccer(tmp_path, cache, capsys):
         assert (out / name).exists()
 
 
+@pytest.mark.slow
 def test_cli_render_soccer(tmp_path, cache):
     rc = cli_main(["render", "soccer", "--method", "fuzzy", "--seed", "0", "--demos", "1", "--demo-seed", "1",
                    "--max-iterations", "30", "--out", str(tmp_path)])

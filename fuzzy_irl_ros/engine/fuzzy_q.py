@@ -1,16 +1,13 @@
 """Q-learning on a continuous state seen through a grid: crisp (one-hot) or fuzzy (§3.3).
 
 :class:`GridQAgent` holds Q over grid cells and takes one transition at a time, so the
-same agent learns in-process (batch experiments, :func:`run_rounds`) and from live ROS
-topics (the learner node feeds it transitions as they arrive). With ``fuzzy=True``
+same agent learns in-process and over ROS: the loops that drive it are
+:func:`fuzzy_irl_ros.engine.episodes.train_rounds` and :func:`~fuzzy_irl_ros.engine.episodes.greedy_rollouts`. With ``fuzzy=True``
 action values and updates are membership-weighted over the active cells; with
 ``fuzzy=False`` only the crisp cell is active (plain tabular Q-learning).
 """
 
 from __future__ import annotations
-
-from collections.abc import Callable, Sequence
-from typing import Protocol
 
 import numpy as np
 
@@ -19,8 +16,13 @@ from .qlearning import QLearningConfig
 
 
 class GridQAgent:
-    def __init__(self, grid: FuzzyGrid, n_actions: int, config: QLearningConfig, fuzzy: bool, seed: int):
+    """Q over the cells of ``grid``; ``cell_of(x)`` is the crisp cell of a state (default ``grid.crisp_cell``:
+    a task whose cells are numbered by its own function, e.g. soccer's ``state_cell``, passes that)."""
+
+    def __init__(self, grid: FuzzyGrid, n_actions: int, config: QLearningConfig, fuzzy: bool, seed: int,
+                 cell_of=None):
         self.grid = grid
+        self.cell_of = grid.crisp_cell if cell_of is None else cell_of
         self.n_actions = int(n_actions)
         self.config = config
         self.fuzzy = bool(fuzzy)
@@ -39,7 +41,7 @@ class GridQAgent:
             if self.fuzzy:
                 hit = self.grid.memberships(key)
             else:
-                hit = (np.array([self.grid.crisp_cell(key)]), np.ones(1))
+                hit = (np.array([self.cell_of(key)]), np.ones(1))
             if len(self._cache) >= 4:
                 self._cache.pop(next(iter(self._cache)))
             self._cache[key] = hit
@@ -79,45 +81,3 @@ class GridQAgent:
 
     def reset(self) -> None:
         self.q[:] = 0.0
-
-
-class EpisodicWorld(Protocol):
-    """What :func:`run_rounds` needs from an environment (a gymnasium env adapts trivially)."""
-
-    def start(self, index: int):
-        """Reset to the ``index``-th training start; returns the state x."""
-
-    def step(self, action: int) -> tuple[object, bool]:
-        """Apply an action; returns (next state x', terminal)."""
-
-
-def run_rounds(
-    agent: GridQAgent,
-    world: EpisodicWorld,
-    reward: Callable[[object], float],
-    rounds: int,
-    max_steps: int,
-    n_starts: int = 1,
-) -> int:
-    """ε-greedy Q-learning rounds against ``world``; the reward is R(x') = ω·φ(x'). Returns steps."""
-    steps = 0
-    for r in range(rounds):
-        x = world.start(r % n_starts)
-        for _ in range(max_steps):
-            a = agent.act(x)
-            x2, terminal = world.step(a)
-            agent.update(x, a, reward(x2), x2, terminal)
-            steps += 1
-            x = x2
-            if terminal:
-                break
-    return steps
-
-
-def discounted_phi_sum(agent: GridQAgent, states: Sequence, gamma: float) -> np.ndarray:
-    """Σ_t γ^t φ(x_t) along a state sequence, under the agent's feature view (eq. 3)."""
-    out = np.zeros(agent.grid.n_features)
-    for t, x in enumerate(states):
-        cells, weights = agent.active(x)
-        np.add.at(out, cells, gamma**t * weights)
-    return out

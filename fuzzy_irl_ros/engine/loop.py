@@ -18,7 +18,9 @@ from .updates import (
     EnsembleRule,
     MaxEntRule,
     ProjectionRule,
+    FeatureRange,
     UpdateRule,
+    dissimilarity_scalar,
     feature_expectation_difference,
 )
 
@@ -54,6 +56,7 @@ class IterationRecord:
     goal_reached: bool
     steps: int
     stats: dict
+    dissimilarity: float = float("nan")  # eq. (11) as one scalar, over the observed feature ranges
 
 
 def make_rule(method: str, options: dict | None = None) -> UpdateRule:
@@ -124,6 +127,7 @@ class IrlLoop:
         self.matched_at: int | None = None
         self.epsilon_at: int | None = None
         self.history: list[IterationRecord] = []
+        self.feature_range = FeatureRange()  # for the reported eq.-11 dissimilarity, whatever the rule
 
     @property
     def n_features(self) -> int:
@@ -150,7 +154,9 @@ class IrlLoop:
         if not np.all(np.isfinite(mu)):
             raise ValueError("μ_i contains NaN or inf")
         self.iteration += 1
-        delta_norm = float(np.linalg.norm(feature_expectation_difference(self.mu_expert, mu)))
+        delta_mu = feature_expectation_difference(self.mu_expert, mu)
+        delta_norm = float(np.linalg.norm(delta_mu))
+        dissim = dissimilarity_scalar(delta_mu, self.feature_range.observe(self.mu_expert, mu))
         is_match = bool(self.matcher(evaluation) if matched is None else matched)
         if self.epsilon_at is None and delta_norm <= self.epsilon:
             self.epsilon_at = self.iteration
@@ -160,7 +166,8 @@ class IrlLoop:
         else:
             self.omega, stats = self.rule.update(self.omega, self.mu_expert, mu)
         record = IterationRecord(
-            self.iteration, delta_norm, is_match, bool(evaluation.goal_reached), int(evaluation.steps), stats
+            self.iteration, delta_norm, is_match, bool(evaluation.goal_reached), int(evaluation.steps), stats,
+            dissim,
         )
         self.history.append(record)
         return record
@@ -179,6 +186,7 @@ class IrlLoop:
             "max_iterations": self.max_iterations,
             "epsilon": self.epsilon,
             "history": [r.__dict__ for r in self.history],
+            "feature_range": self.feature_range.state_dict(),
         }
 
     @classmethod
@@ -197,4 +205,5 @@ class IrlLoop:
         loop.matched_at = state.get("matched_at")
         loop.epsilon_at = state.get("epsilon_at")
         loop.history = [IterationRecord(**r) for r in state.get("history", [])]
+        loop.feature_range.load_state_dict(state.get("feature_range", {}))
         return loop

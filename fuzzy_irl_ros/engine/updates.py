@@ -171,6 +171,36 @@ class EnsembleRule(UpdateRule):
         self.d = _array_or_none(state.get("d"))
 
 
+class FeatureRange:
+    """D_{j,range} of eq. (11): the observed range of each feature over μ_E and every μ_i seen so far."""
+
+    def __init__(self):
+        self.low: np.ndarray | None = None
+        self.high: np.ndarray | None = None
+
+    def observe(self, mu_expert: np.ndarray, mu_agent: np.ndarray) -> np.ndarray:
+        """Widen the range by μ_i (and μ_E the first time); returns range_j = max_j − min_j."""
+        if self.low is None:
+            self.low = np.minimum(mu_expert, mu_agent).astype(np.float64)
+            self.high = np.maximum(mu_expert, mu_agent).astype(np.float64)
+        else:
+            self.low = np.minimum(self.low, mu_agent)
+            self.high = np.maximum(self.high, mu_agent)
+        return self.high - self.low
+
+    def state_dict(self) -> dict:
+        return {"low": _list_or_none(self.low), "high": _list_or_none(self.high)}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.low = _array_or_none(state.get("low"))
+        self.high = _array_or_none(state.get("high"))
+
+
+def dissimilarity_scalar(delta_mu: np.ndarray, feature_range: np.ndarray) -> float:
+    """Eq. (11) read as one number: sqrt(mean_j (Δμ_j / range_j)²) (what a status report shows)."""
+    return float(dissimilarity(delta_mu, feature_range, "rms")[0]) if delta_mu.size else 0.0
+
+
 @dataclass
 class DissimilarityRule(UpdateRule):
     """§3.2: ω_{i+1} = ω_i + S ⊙ Δμ_i (eq. 12) with the dissimilarity S of eq. (11).
@@ -188,8 +218,7 @@ class DissimilarityRule(UpdateRule):
     def __post_init__(self):
         if self.scale not in DISSIMILARITY_SCALES:
             raise ValueError(f"unknown dissimilarity scale {self.scale!r}; choose from {', '.join(DISSIMILARITY_SCALES)}")
-        self.low: np.ndarray | None = None
-        self.high: np.ndarray | None = None
+        self.range = FeatureRange()
         self.last_s: float = 0.0
 
     def initial_omega(self, n_features, rng):
@@ -198,23 +227,17 @@ class DissimilarityRule(UpdateRule):
         return np.zeros(n_features)
 
     def update(self, omega, mu_expert, mu_agent):
-        if self.low is None:
-            self.low = np.minimum(mu_expert, mu_agent).astype(np.float64)
-            self.high = np.maximum(mu_expert, mu_agent).astype(np.float64)
-        else:
-            self.low = np.minimum(self.low, mu_agent)
-            self.high = np.maximum(self.high, mu_agent)
+        feature_range = self.range.observe(mu_expert, mu_agent)
         delta_mu = feature_expectation_difference(mu_expert, mu_agent)
-        s = dissimilarity(delta_mu, self.high - self.low, self.scale)
+        s = dissimilarity(delta_mu, feature_range, self.scale)
         self.last_s = float(np.sqrt(np.mean(s**2)))
         return omega + s * delta_mu, {"dissimilarity": self.last_s}
 
     def state_dict(self):
-        return {"low": _list_or_none(self.low), "high": _list_or_none(self.high)}
+        return self.range.state_dict()
 
     def load_state_dict(self, state):
-        self.low = _array_or_none(state.get("low"))
-        self.high = _array_or_none(state.get("high"))
+        self.range.load_state_dict(state)
 
 
 @dataclass

@@ -187,6 +187,10 @@ class SoccerConfig:
 # --------------------------------------------------------------------------
 # learner state
 # --------------------------------------------------------------------------
+#: The episode ends for these reasons (``SoccerWorld.terminal_reason``).
+TERMINAL_REASONS = ("goal", "ball_out", "ball_lodged", "robot_out")
+
+
 def wrap_angle(a: float) -> float:
     """Wrap an angle into [0, 2π)."""
     a = math.fmod(a, TWO_PI)
@@ -220,6 +224,18 @@ def state_cell(angle: float, distance: float, config: SoccerConfig) -> int:
 def cell_to_bins(cell: int, config: SoccerConfig) -> tuple:
     """Inverse of :func:`state_cell`: ``(angle_bin, distance_bin)``."""
     return divmod(int(cell), config.n_distance_bins)
+
+
+#: Ball displacement (m) since the episode's start that counts as "the robot touched the ball".
+TOUCH_EPS = 1e-5
+
+
+def ball_touched(ball_start: Sequence[float], ball_xy: Sequence[float]) -> bool:
+    """The robot has touched the ball: it moved more than TOUCH_EPS from where it was at the episode's start.
+
+    The one definition of a touch: the worlds, the simulator node, the demonstrations and the match test use it.
+    """
+    return math.hypot(ball_xy[0] - ball_start[0], ball_xy[1] - ball_start[1]) > TOUCH_EPS
 
 
 def relative_ball_from(robot_pose: Sequence[float], ball_xy: Sequence[float]) -> tuple:
@@ -480,6 +496,19 @@ class SoccerWorld:
         bx, by = self.ball.position
         hl, hw, m = c.field_length / 2, c.field_width / 2, c.corner_margin + c.ball_radius
         return abs(by) > hw - m and abs(bx) > hl - m
+
+    @property
+    def terminal_reason(self) -> Optional[str]:
+        """Why the episode is over (one of TERMINAL_REASONS), or None: goal, ball out, ball lodged, robot out."""
+        if self.goal_scored:
+            return "goal"
+        if self.ball_out:
+            return "ball_out"
+        if self.ball_lodged:
+            return "ball_lodged"
+        if self.robot_out:
+            return "robot_out"
+        return None
 
     @property
     def ball_stopped(self) -> bool:

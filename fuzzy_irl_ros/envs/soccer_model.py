@@ -35,12 +35,11 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-from .soccer import TWO_PI, SoccerConfig, SoccerWorld, relative_ball_from
+from .soccer import TOUCH_EPS, TWO_PI, SoccerConfig, SoccerWorld, ball_touched, relative_ball_from
 
 MODEL_VERSION = 1
 N_ACTIONS = 4
 REST = N_ACTIONS  # "previous action" index of a robot at rest (episode start)
-TOUCH_EPS = 1e-5  # ball displacement (m) that counts as a touch
 
 
 def default_cache_dir() -> Path:
@@ -140,7 +139,7 @@ class _Placer:
         w.step_discrete(action)
         b1 = w.ball_position
         a, d = relative_ball_from(w.robot_pose, b1)
-        return a, d, math.hypot(b1[0] - b0[0], b1[1] - b0[1]) > TOUCH_EPS
+        return a, d, ball_touched(b0, b1)
 
 
 def measure(config: SoccerConfig, angle: float, distance: float, prev: int, action: int, placer=None):

@@ -37,9 +37,9 @@ def add_parser(sub) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from ..envs.soccer import SoccerWorld
     from ..envs.soccer_render import render_state, save_gif, save_png
-    from .soccer import cached_task, greedy_rollout, run_soccer, soccer_grid
+    from ..tasks.soccer import PymunkWorlds, play_out, scored, soccer_agent
+    from .soccer import cached_task, run_soccer
     from .soccer_cli import settings_from
 
     config, settings = settings_from(args)
@@ -66,17 +66,18 @@ def main(args: argparse.Namespace) -> int:
         (args.out / "policy.json").write_text(json.dumps({"method": method, "features": features,
                                                           "seed": args.seed, "q": r.q,
                                                           "omega": r.omega, "iterations": r.iterations}))
-    roll = greedy_rollout(SoccerWorld(config), q, soccer_grid(config, settings.fuzzy_width),
-                          uses_fuzzy_features(method, features),
-                          task.starts[args.start], cap=config.max_steps, after_touch=config.max_steps)
+    agent = soccer_agent(config, task.grid, QLearningConfig(), uses_fuzzy_features(method, features), args.seed)
+    agent.q[:] = q
+    roll = play_out(agent, PymunkWorlds(config), task, [task.starts[args.start]], config.max_steps)[0]
     demo = task.demos[args.start]
     expert_xy = [tuple(p[:2]) for p in demo.robot_pose]
+    played = roll.infos + roll.after  # Frame(robot, ball, reason) per step
     frames = []
-    for t, (pose, ball) in enumerate(zip(roll.poses, roll.balls)):
-        agent_xy = [tuple(p[:2]) for p in roll.poses[: t + 1]]
-        frames.append(render_state(config, pose, ball, agent_xy, expert_xy, px_per_m=160.0))
+    for t, frame in enumerate(played):
+        agent_xy = [tuple(f.robot[:2]) for f in played[: t + 1]]
+        frames.append(render_state(config, frame.robot, frame.ball, agent_xy, expert_xy, px_per_m=160.0))
     gif = save_gif(frames, str(args.out / f"soccer_{method}_seed{args.seed}.gif"), fps=args.fps)
     png = save_png(frames[-1], str(args.out / f"soccer_{method}_seed{args.seed}.png"))
-    print(f"episode: {len(roll.actions)} steps, ball {'touched' if roll.touched else 'not touched'}, "
-          f"{'goal' if roll.goal else 'no goal'}; wrote {gif} and {png}")
+    print(f"episode: {len(roll.actions)} steps, ball {'touched' if roll.absorbed else 'not touched'}, "
+          f"{'goal' if scored(roll) else 'no goal'}; wrote {gif} and {png}")
     return 0

@@ -5,23 +5,18 @@
     python -m fuzzy_irl_ros.graph.demo ...
 
 Starts (each `.venv/bin/fuzzy-irl <node>` with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and a
-ROS_DOMAIN_ID reserved for this run): simulator (lockstep, physics preset ``fast``,
-``--worlds`` batch worlds), learner (same ``worlds``: with N > 1 it trains N rounds at once on
-the simulator's batched lockstep, one round trip stepping all of them), coordinator (checkpoint in the output folder), recorder (poses, actions, ω, μ,
-status → ``OUT/run_bag``) and finally expert_player on the bundled demo bag
-(``bags/soccer_expert_demo``, rate 0 = as fast as possible). The task is the batch soccer
-experiment's (experiments/soccer.py): the coordinator builds μ_E from the first ``--demos``
-replayed episodes, each up to the expert's first touch of the ball, and publishes their
-starts on /irl/demo_starts; the learner trains and evaluates from those starts until the
-first touch; "matched" = from every demo start the greedy policy touches the ball with its
-front within ceil(1.25 × the expert's steps). This process listens to
-/irl/status etc. itself (an rclpy node on the same domain), prints one line per IRL
-iteration, stops when the coordinator reports ``matched`` / ``failed`` or at ``--timeout``,
-then SIGINTs every child (recorder last, so its bag is closed) and writes plots:
-``delta_mu.png`` (‖Δμ‖ per iteration), ``omega.png`` (ω as an 18×10 heat map),
-``paths.png`` (learner's greedy path vs the first demonstration), plus ``summary.json``
-(with ``learner_steps_per_s``: the learner's lockstep steps/s per iteration, from its log)
-and ``logs/<node>.log``.
+ROS_DOMAIN_ID reserved for this run): simulator (lockstep, physics preset ``fast``), learner (it
+asks the simulator for ``--worlds`` batched-lockstep worlds and trains that many rounds at once),
+coordinator (checkpoint in the output folder), recorder (poses, ω, μ, task, status →
+``OUT/run_bag``) and finally expert_player on the bundled demo bag (``bags/soccer_expert_demo``,
+rate 0 = as fast as acknowledged). The task is the soccer task of :mod:`fuzzy_irl_ros.tasks.soccer`,
+owned by the coordinator and sent to the learner on /irl/task. This process listens to /irl/status
+etc. itself (an rclpy node on the same domain), prints one line per IRL iteration, stops when the
+coordinator reports ``matched`` / ``failed`` or at ``--timeout``, then SIGINTs every child (recorder
+last, so its bag is closed) and writes plots: ``delta_mu.png`` (‖Δμ‖ per iteration), ``omega.png`` (ω
+as an 18×10 heat map), ``paths.png`` (learner's greedy path vs the first demonstration), plus
+``summary.json`` (with ``learner_steps_per_s``: the learner's lockstep steps/s per iteration, from its
+log) and ``logs/<node>.log``.
 """
 
 from __future__ import annotations
@@ -38,9 +33,8 @@ from pathlib import Path
 import numpy as np
 
 NODES_ORDER = ("simulator", "learner", "coordinator", "recorder", "expert_player")
-RUN_TOPICS = ("/soccer/robot_pose", "/soccer/ball_pose", "/soccer/action", "/soccer/episode",
-              "/irl/reward_weights", "/irl/reward_weights_full", "/irl/status",
-              "/irl/learner_feature_expectations", "/irl/expert_feature_expectations", "/irl/demo_starts")
+RUN_TOPICS = ("/demo/soccer/robot_pose", "/demo/soccer/ball_pose", "/demo/soccer/episode", "/irl/task", "/irl/reward_weights", "/irl/reward_weights_full", "/irl/status",
+              "/irl/learner_feature_expectations", "/irl/expert_feature_expectations")
 
 
 def _exe() -> str:
@@ -59,7 +53,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--demos", type=int, default=3,
                    help="demonstration episodes (up to the first touch) for μ_E and the learner's starts")
     p.add_argument("--worlds", type=int, default=8,
-                   help="lockstep worlds, passed to simulator and learner (1 = single world, one step per round trip)")
+                   help="batched-lockstep worlds the learner asks the simulator for (rounds at once)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--physics", default="fast", choices=("config", "fast", "accurate"))
     p.add_argument("--timeout", type=float, default=600.0, help="wall-clock cap (s)")
@@ -68,155 +62,36 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args) -> int:
-    from ..resources import data_path
+    """The demo, step by step: output folder, domain, nodes, watch the run, stop, summary and plots."""
     from ..rosenv import loopback_env, release_domain_id, unique_domain_id
 
-    out = Path(args.out or f"runs/demo_{time.strftime('%Y%m%d_%H%M%S')}").resolve()
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "logs").mkdir(exist_ok=True)
-    bag = Path(args.bag) if args.bag else data_path("bags", "soccer_expert_demo")
-    ckpt = out / "coordinator_checkpoint.json"
-    if ckpt.exists():
-        ckpt.unlink()
-    if (out / "run_bag").exists():
-        import shutil
-
-        shutil.rmtree(out / "run_bag")
+    out, bag = prepare_output(args)
     domain = unique_domain_id()
     env = loopback_env(domain)
     os.environ.update(env)  # this process joins the same loopback domain
-    fuzzy = "false" if args.crisp else "true"
-    exe = _exe()
-    cmds = {
-        "simulator": ["-p", "mode:=lockstep", "-p", f"physics_preset:={args.physics}", "-p", "marker_rate_hz:=0.0",
-                      "-p", f"worlds:={args.worlds}"],
-        "learner": ["-p", f"rounds_per_iteration:={args.rounds}", "-p", f"max_steps:={args.max_steps}",
-                    "-p", f"worlds:={args.worlds}",
-                    "-p", f"fuzzy:={fuzzy}", "-p", f"seed:={args.seed}"],
-        "coordinator": ["-p", f"method:={args.method}", "-p", f"fuzzy_features:={fuzzy}",
-                        "-p", f"demo_episodes:={args.demos}", "-p", f"max_iterations:={args.max_iterations}",
-                        "-p", f"checkpoint:={ckpt}", "-p", f"seed:={args.seed}"],
-        "recorder": ["-p", f"output:={out / 'run_bag'}", "-p", "topics:=[" + ",".join(RUN_TOPICS) + "]"],
-        "expert_player": ["-p", f"bag:={bag}", "-p", "rate:=0.0", "-p", "wait_for_subscribers:=1",
-                          "-p", "wait_timeout_s:=60.0",
-                          "-p", "topics:=[/soccer/robot_pose,/soccer/ball_pose,/soccer/episode,/soccer/episode_start]"],
-    }
     say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
     say(f"demo: ROS_DOMAIN_ID={domain} (loopback only), output {out}")
-    procs: dict[str, subprocess.Popen] = {}
-    logs = {}
     import rclpy
 
     rclpy.init()
-    node = None
+    procs, logs, monitor = {}, {}, None
     t0 = time.monotonic()
-    state = {"status": None, "history": [], "omega": None, "learner": None, "expert": None, "iters_seen": set()}
     code = 1
     try:
-        for name in NODES_ORDER:
-            if name == "expert_player":
-                time.sleep(1.0)  # let the recorder and coordinator subscribe first
-            logs[name] = open(out / "logs" / f"{name}.log", "w")
-            procs[name] = subprocess.Popen([exe, name, "--ros-args", *cmds[name]], env=env,
-                                           stdout=logs[name], stderr=subprocess.STDOUT)
-        from fuzzy_irl_ros_msgs.msg import FeatureExpectation, IrlStatus, RewardWeights
-
-        from ..nodes import interfaces as ifc
-
-        node = rclpy.create_node("demo_monitor")
-
-        def on_status(m):
-            state["status"] = m
-            if m.iteration > 0 and m.iteration not in state["iters_seen"]:
-                state["iters_seen"].add(m.iteration)
-                state["history"].append({"iteration": int(m.iteration), "delta_mu_norm": float(m.delta_mu_norm),
-                                         "dissimilarity": float(m.dissimilarity), "matched": bool(m.matched),
-                                         "t_s": round(time.monotonic() - t0, 2)})
-                say(f"[{time.monotonic() - t0:6.1f} s] iteration {m.iteration:3d}  ‖Δμ‖={m.delta_mu_norm:.4f}  "
-                    f"S={m.dissimilarity:.4f}  matched={m.matched}  phase={m.phase}")
-
-        node.create_subscription(IrlStatus, ifc.STATUS, on_status, ifc.LATCHED)
-
-        def on_demo_starts(m):
-            from .soccer_defs import parse_demo_starts
-
-            try:
-                starts, steps = parse_demo_starts(m.data)
-            except ValueError:
-                return
-            state["demo_starts"] = list(m.data)
-            say(f"[{time.monotonic() - t0:6.1f} s] {len(starts)} demo starts, expert steps to first touch {steps}")
-
-        from std_msgs.msg import Float64MultiArray
-
-        node.create_subscription(Float64MultiArray, ifc.DEMO_STARTS, on_demo_starts, ifc.LATCHED)
-        node.create_subscription(RewardWeights, ifc.REWARD_WEIGHTS_FULL, lambda m: state.__setitem__("omega", m), ifc.LATCHED)
-        node.create_subscription(FeatureExpectation, ifc.LEARNER_MU, lambda m: state.__setitem__("learner", m), ifc.LATCHED)
-        node.create_subscription(FeatureExpectation, ifc.EXPERT_MU, lambda m: state.__setitem__("expert", m), ifc.LATCHED)
-        last_phase = None
-        while time.monotonic() - t0 < args.timeout:
-            rclpy.spin_once(node, timeout_sec=0.2)
-            s = state["status"]
-            if s is not None and s.phase != last_phase:
-                last_phase = s.phase
-                say(f"[{time.monotonic() - t0:6.1f} s] phase {s.phase}")
-            if s is not None and s.phase in ("matched", "failed"):
-                break
-            dead = [n for n, p in procs.items() if n != "expert_player" and p.poll() is not None]
-            if dead:
-                say(f"node(s) exited early: {', '.join(dead)} (see {out / 'logs'})")
-                break
-        for _ in range(5):  # last messages (final ω / μ)
-            rclpy.spin_once(node, timeout_sec=0.05)
-        elapsed = time.monotonic() - t0
-        s = state["status"]
-        matched = s is not None and s.phase == "matched"
-        code = 0 if matched else 1
+        procs = start_nodes(node_commands(args, out, bag), env, out)
+        monitor = RunMonitor(say, t0)
+        code = 0 if monitor.wait(procs, args.timeout, out) == "matched" else 1
     except KeyboardInterrupt:
         say("demo: interrupted")
         code = 130
     finally:
-        for name in reversed(NODES_ORDER):  # recorder after the producers stop? stop producers first
-            p = procs.get(name)
-            if p is not None and p.poll() is None and name != "recorder":
-                p.send_signal(signal.SIGINT)
-        for name, p in procs.items():
-            if name != "recorder":
-                try:
-                    p.wait(10)
-                except subprocess.TimeoutExpired:
-                    p.kill()
-                    p.wait(5)
-        rec = procs.get("recorder")
-        if rec is not None and rec.poll() is None:
-            rec.send_signal(signal.SIGINT)
-            try:
-                rec.wait(15)
-            except subprocess.TimeoutExpired:
-                rec.kill()
-                rec.wait(5)
-        for f in logs.values():
-            f.close()
-        if node is not None:
-            node.destroy_node()
+        stop_nodes(procs)
+        if monitor is not None:
+            monitor.node.destroy_node()
         rclpy.try_shutdown()
         release_domain_id(domain)
-    rates = learner_steps_per_s(out / "logs" / "learner.log")
-    summary = {
-        "matched": code == 0,
-        "iterations": int(state["status"].iteration) if state["status"] else 0,
-        "phase": state["status"].phase if state["status"] else None,
-        "wall_s": round(time.monotonic() - t0, 2),
-        "method": args.method, "fuzzy": not args.crisp, "rounds": args.rounds, "max_steps": args.max_steps,
-        "physics": args.physics, "worlds": args.worlds, "bag": str(bag), "domain_id": domain,
-        "learner_steps_per_s": rates,
-        "demo_starts": state.get("demo_starts"),
-        "history": state["history"],
-        "omega": list(state["omega"].weights) if state["omega"] is not None else None,
-        "learner_xy": list(state["learner"].trajectory_xy) if state["learner"] is not None else None,
-        "expert_xy": list(state["expert"].trajectory_xy) if state["expert"] is not None else None,
-    }
-    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    summary = write_summary(args, out, bag, domain, code, monitor, time.monotonic() - t0)
+    rates = summary["learner_steps_per_s"]
     rate = f", learner lockstep median {np.median(rates):.0f} steps/s ({args.worlds} worlds)" if rates else ""
     say(f"demo: {'MATCHED' if summary['matched'] else 'not matched'} (phase {summary['phase']}) after "
         f"{summary['iterations']} iterations, {summary['wall_s']:.1f} s{rate}")
@@ -227,6 +102,158 @@ def run(args) -> int:
             say(f"wrote {path}")
     say(f"run bag: {out / 'run_bag'}")
     return code
+
+
+def prepare_output(args) -> tuple[Path, Path]:
+    """The output folder (emptied of a previous run's checkpoint, learner state and bag) and the demo bag."""
+    import shutil
+
+    from ..resources import data_path
+
+    out = Path(args.out or f"runs/demo_{time.strftime('%Y%m%d_%H%M%S')}").resolve()
+    (out / "logs").mkdir(parents=True, exist_ok=True)
+    for stale in (out / "coordinator_checkpoint.json", out / "learner_state.json"):
+        stale.unlink(missing_ok=True)
+    if (out / "run_bag").exists():
+        shutil.rmtree(out / "run_bag")
+    return out, (Path(args.bag) if args.bag else data_path("bags", "soccer_expert_demo"))
+
+
+def node_commands(args, out: Path, bag: Path) -> dict[str, list[str]]:
+    """``--ros-args`` of each node: the defaults, plus the demo's options."""
+    return {
+        "simulator": ["-p", f"physics_preset:={args.physics}", "-p", "marker_rate_hz:=0.0"],
+        "learner": ["-p", f"rounds_per_iteration:={args.rounds}", "-p", f"max_steps:={args.max_steps}",
+                    "-p", f"worlds:={args.worlds}", "-p", f"seed:={args.seed}",
+                    "-p", f"state_file:={out / 'learner_state.json'}"],
+        "coordinator": ["-p", f"method:={args.method}", "-p", f"fuzzy_features:={'false' if args.crisp else 'true'}",
+                        "-p", f"demo_episodes:={args.demos}", "-p", f"max_iterations:={args.max_iterations}",
+                        "-p", f"checkpoint:={out / 'coordinator_checkpoint.json'}", "-p", f"seed:={args.seed}"],
+        "recorder": ["-p", f"output:={out / 'run_bag'}", "-p", "topics:=[" + ",".join(RUN_TOPICS) + "]"],
+        "expert_player": ["-p", f"bag:={bag}", "-p", "rate:=0.0", "-p", "wait_for_subscribers:=1",
+                          "-p", "wait_timeout_s:=60.0",
+                          "-p", "topics:=[/soccer/robot_pose,/soccer/ball_pose,/soccer/episode,/soccer/episode_start]"],
+    }
+
+
+def start_nodes(cmds: dict, env: dict, out: Path) -> dict[str, subprocess.Popen]:
+    """Each node as a ``fuzzy-irl <node>`` process logging to ``out/logs/<node>.log``; the player last."""
+    exe = _exe()
+    procs = {}
+    for name in NODES_ORDER:
+        if name == "expert_player":
+            time.sleep(1.0)  # let the recorder and coordinator subscribe first
+        with open(out / "logs" / f"{name}.log", "w") as log:
+            procs[name] = subprocess.Popen([exe, name, "--ros-args", *cmds[name]], env=env,
+                                           stdout=log, stderr=subprocess.STDOUT)
+    return procs
+
+
+def stop_nodes(procs: dict) -> None:
+    """SIGINT the producers, then the recorder (so its bag is closed after their last messages)."""
+    for name, p in procs.items():
+        if name != "recorder" and p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    for name, p in procs.items():
+        if name != "recorder":
+            _wait_or_kill(p, 10)
+    rec = procs.get("recorder")
+    if rec is not None and rec.poll() is None:
+        rec.send_signal(signal.SIGINT)
+        _wait_or_kill(rec, 15)
+
+
+def _wait_or_kill(p: subprocess.Popen, timeout: float) -> None:
+    try:
+        p.wait(timeout)
+    except subprocess.TimeoutExpired:
+        p.kill()
+        p.wait(5)
+
+
+class RunMonitor:
+    """An rclpy node of this process that follows the run: status, ω, μ_i, μ_E and the task."""
+
+    def __init__(self, say, t0: float):
+        import rclpy
+        from fuzzy_irl_ros_msgs.msg import FeatureExpectation, IrlStatus, IrlTask, RewardWeights
+
+        from ..nodes import interfaces as ifc
+
+        self.say, self.t0 = say, t0
+        self.status = None
+        self.history: list[dict] = []
+        self.omega = self.learner = self.expert = self.task = None
+        self.node = rclpy.create_node("demo_monitor")
+        self.node.create_subscription(IrlStatus, ifc.STATUS, self._on_status, ifc.LATCHED)
+        self.node.create_subscription(IrlTask, ifc.IRL_TASK, self._on_task, ifc.LATCHED)
+        self.node.create_subscription(RewardWeights, ifc.REWARD_WEIGHTS_FULL, lambda m: setattr(self, "omega", m),
+                                      ifc.LATCHED)
+        self.node.create_subscription(FeatureExpectation, ifc.LEARNER_MU, lambda m: setattr(self, "learner", m),
+                                      ifc.LATCHED)
+        self.node.create_subscription(FeatureExpectation, ifc.EXPERT_MU, lambda m: setattr(self, "expert", m),
+                                      ifc.LATCHED)
+
+    def _elapsed(self) -> str:
+        return f"[{time.monotonic() - self.t0:6.1f} s]"
+
+    def _on_status(self, m) -> None:
+        self.status = m
+        if m.iteration > 0 and all(h["iteration"] != m.iteration for h in self.history):
+            self.history.append({"iteration": int(m.iteration), "delta_mu_norm": float(m.delta_mu_norm),
+                                 "dissimilarity": float(m.dissimilarity), "matched": bool(m.matched),
+                                 "t_s": round(time.monotonic() - self.t0, 2)})
+            self.say(f"{self._elapsed()} iteration {m.iteration:3d}  ‖Δμ‖={m.delta_mu_norm:.4f}  "
+                     f"S={m.dissimilarity:.4f}  matched={m.matched}  phase={m.phase}")
+
+    def _on_task(self, m) -> None:
+        if self.task is None or self.task.run_id != m.run_id:
+            self.say(f"{self._elapsed()} run {m.run_id}: {len(m.expert_steps)} demo starts, expert steps to first "
+                     f"touch {list(m.expert_steps)}")
+        self.task = m
+
+    def wait(self, procs: dict, timeout: float, out: Path) -> str | None:
+        """Spin until the run ends (the final phase), a node dies, or ``timeout``; the last phase seen."""
+        import rclpy
+
+        last_phase = None
+        while time.monotonic() - self.t0 < timeout:
+            rclpy.spin_once(self.node, timeout_sec=0.2)
+            s = self.status
+            if s is not None and s.phase != last_phase:
+                last_phase = s.phase
+                self.say(f"{self._elapsed()} phase {s.phase}")
+            if s is not None and s.phase in ("matched", "failed"):
+                break
+            dead = [n for n, p in procs.items() if n != "expert_player" and p.poll() is not None]
+            if dead:
+                self.say(f"node(s) exited early: {', '.join(dead)} (see {out / 'logs'})")
+                break
+        for _ in range(5):  # the last messages (final ω / μ)
+            rclpy.spin_once(self.node, timeout_sec=0.05)
+        return self.status.phase if self.status is not None else None
+
+
+def write_summary(args, out: Path, bag: Path, domain: int, code: int, monitor, wall_s: float) -> dict:
+    s = monitor.status if monitor is not None else None
+    task = monitor.task if monitor is not None else None
+    summary = {
+        "matched": code == 0,
+        "iterations": int(s.iteration) if s else 0,
+        "phase": s.phase if s else None,
+        "run_id": s.run_id if s else None,
+        "wall_s": round(wall_s, 2),
+        "method": args.method, "fuzzy": not args.crisp, "rounds": args.rounds, "max_steps": args.max_steps,
+        "physics": args.physics, "worlds": args.worlds, "bag": str(bag), "domain_id": domain,
+        "learner_steps_per_s": learner_steps_per_s(out / "logs" / "learner.log"),
+        "expert_steps": list(task.expert_steps) if task is not None else None,
+        "history": monitor.history if monitor is not None else [],
+        "omega": list(monitor.omega.weights) if monitor is not None and monitor.omega is not None else None,
+        "learner_xy": list(monitor.learner.trajectory_xy) if monitor is not None and monitor.learner else None,
+        "expert_xy": list(monitor.expert.trajectory_xy) if monitor is not None and monitor.expert else None,
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    return summary
 
 
 def learner_steps_per_s(log: Path) -> list:

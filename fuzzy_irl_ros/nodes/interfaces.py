@@ -37,10 +37,8 @@ REWARD_WEIGHTS_FULL = "/irl/reward_weights_full"  # fuzzy_irl_ros_msgs/RewardWei
 STATUS = "/irl/status"  # fuzzy_irl_ros_msgs/IrlStatus
 LEARNER_MU = "/irl/learner_feature_expectations"  # fuzzy_irl_ros_msgs/FeatureExpectation
 EXPERT_MU = "/irl/expert_feature_expectations"  # fuzzy_irl_ros_msgs/FeatureExpectation (coordinator's μ_E)
-# std_msgs/Float64MultiArray (LATCHED), layout ("start", k) x ("value", 6): per demonstration start
-# robot x, y, theta, ball x, y, and the expert's steps to its first touch of the ball (coordinator → learner)
-DEMO_STARTS = "/irl/demo_starts"
-DEMO_START_FIELDS = ("robot_x", "robot_y", "robot_theta", "ball_x", "ball_y", "expert_touch_steps")
+# fuzzy_irl_ros_msgs/IrlTask (LATCHED): the run's task, owned by the coordinator (coordinator → learners)
+IRL_TASK = "/irl/task"
 
 # A late joiner still gets the latest ω.
 LATCHED = QoSProfile(
@@ -98,6 +96,14 @@ def reward_weights_array(msg_cls, dim_cls, weights, dims: tuple[tuple[str, int],
     return msg
 
 
+def vector_problem(values, n: int) -> str | None:
+    """None if ``values`` is n finite numbers, else the reason (for a rejection warning)."""
+    if len(values) != n:
+        return f"{len(values)} values, expected {n}"
+    bad = sum(1 for v in values if not math.isfinite(v))
+    return f"{bad} NaN/inf value(s)" if bad else None
+
+
 def time_msg(msg_cls, ns: int):
     """builtin_interfaces/Time from integer nanoseconds."""
     t = msg_cls()
@@ -109,17 +115,22 @@ def stamp_ns(stamp) -> int:
     """Integer nanoseconds of a builtin_interfaces/Time."""
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
-# batched lockstep: N independent soccer worlds in one simulator (see fuzzy_irl_ros/nodes/simulator.py)
-# std_msgs/UInt8MultiArray, exactly N codes (one per world, index = world): 0..3 step that world one control
-# period with that action, BATCH_HOLD leave it as it is, BATCH_RESET reset it to a random start drawn from the
-# world's own RNG stream. Answered by exactly one BATCH_STATE message.
+# batched lockstep: N independent soccer worlds in one simulator, served to one session at a time (protocol:
+# fuzzy_irl_ros/nodes/simulator.py; client: fuzzy_irl_ros/nodes/batch_client.py).
+# fuzzy_irl_ros_msgs/srv/ConfigureBatch: worlds (1..BATCH_MAX_WORLDS) -> success, message, worlds, session. The
+# simulator re-creates that many worlds and draws a new random nonzero 64-bit session; from then on only requests
+# carrying that session are served (any other session: rejected, one warning per distinct value, no answer).
+BATCH_CONFIGURE = "/soccer/batch/configure"
+# fuzzy_irl_ros_msgs/msg/BatchAction: session, request, codes = exactly N codes (index = world): 0..3 step that
+# world one control period with that action, BATCH_HOLD leave it as it is, BATCH_RESET_CODE reset it to a random
+# start drawn from the world's own RNG stream. Answered by exactly one BATCH_STATE message.
 BATCH_ACTION = "/soccer/batch/action"
-# std_msgs/Float64MultiArray, layout ("world", M) x ("value", len(BATCH_RESET_FIELDS)): reset the listed worlds
-# (seed >= 0: random start of np.random.default_rng(seed), as ResetWorld randomize; seed -1: the given poses).
-# Answered by exactly one BATCH_STATE message.
+# fuzzy_irl_ros_msgs/msg/BatchReset: session, request, rows = M rows of len(BATCH_RESET_FIELDS) values, row-major:
+# reset the listed worlds (seed >= 0: random start of np.random.default_rng(seed), as ResetWorld randomize;
+# seed -1: the given poses). Answered by exactly one BATCH_STATE message.
 BATCH_RESET = "/soccer/batch/reset"
-# std_msgs/Float64MultiArray, layout ("world", N) x ("value", len(BATCH_STATE_FIELDS)), row-major: one message
-# answering each accepted BATCH_ACTION / BATCH_RESET message, all N worlds.
+# fuzzy_irl_ros_msgs/msg/BatchState: session and request of the request it answers, worlds = N, rows = N rows of
+# len(BATCH_STATE_FIELDS) values, row-major: exactly one message answering each accepted request, all N worlds.
 BATCH_STATE = "/soccer/batch/state"
 BATCH_HOLD = 254  # batch action code: world not stepped (its row is reported unchanged)
 BATCH_RESET_CODE = 255  # batch action code: reset this world (random start from its RNG), not stepped
@@ -128,8 +139,9 @@ BATCH_RESET_FIELDS = ("world", "robot_x", "robot_y", "robot_theta", "ball_x", "b
 #: robot_theta in [0, 2π); terminal 0/1 (latched until the world's reset); event 0 = none, else
 #: 1 + index into TERMINAL_REASONS (latched too); touched 0/1 = the ball moved more than BATCH_TOUCH_EPS from
 #: its position at the reset (latched); step = control steps since the world's reset; episode = resets of that
-#: world (0 = the start-up world); seq = sequence number of the request this message answers (1, 2, ... per
-#: simulator process, counting accepted batch action and batch reset messages together).
+#: world (0 = its reset at configure); seq = accepted requests of the session so far, this one included (1, 2, ...,
+#: batch actions and batch resets together; equals the request number of a client that numbers from 1 and whose
+#: requests are all accepted). Pair answers with requests by BatchState.session and .request, not by seq.
 BATCH_STATE_FIELDS = ("robot_x", "robot_y", "robot_theta", "ball_x", "ball_y",
                       "terminal", "event", "touched", "step", "episode", "seq")
 BATCH_TOUCH_EPS = 1e-5  # m, = fuzzy_irl_ros.envs.soccer_model.TOUCH_EPS

@@ -4,9 +4,13 @@ string SOURCE_LEARNER="learner"
 
 std_msgs/Header header
 string source            # one of the SOURCE_* constants
-uint32 iteration
+string run_id            # the run (IrlTask.run_id); a learner answer for another run is rejected
+uint32 iteration         # the IRL iteration (RewardWeights.iteration) this answers; 0 = expert
 float64[] mu             # discounted feature expectation
 uint32 episodes          # episodes averaged into mu
-bool matched             # learner's greedy path reproduced the expert's
-float64[] trajectory_xy  # flattened (x, y) pairs along the greedy rollout
-uint32[] trajectory_cells # grid/fuzzy cell index per trajectory step
+bool matched             # the learner's own match verdict (the coordinator re-checks it from the rollouts)
+uint32[] rollout_steps   # per start: control steps of the greedy rollout (to the first touch or the cap)
+bool[] rollout_touched   # per start: the rollout touched the ball
+uint32[] rollout_final_cells # per start: the grid cell of the rollout's last state
+float64[] trajectory_xy  # flattened (x, y) pairs along the first greedy rollout
+uint32[] trajectory_cells # grid cell index per step of the first rollout

@@ -1,0 +1,173 @@
+"""One parameter convention for every node: declarative specs, declared and validated in one place.
+
+A node lists its parameters as :class:`Param` specs and calls :func:`declare_params` once::
+
+    PARAMS = (
+        Param("rate_hz", 50.0, "ticks per second of wall time", low=1.0, high=1000.0,
+              applies="at the next tick"),
+        Param("mode", "lockstep", "lockstep or realtime", choices=("lockstep", "realtime"), read_only=True),
+    )
+    values = declare_params(self, PARAMS)
+
+Each spec becomes a ``ParameterDescriptor`` (description, type, integer/floating-point range,
+``additional_constraints`` naming the choices and when a run-time change takes effect,
+read-only flag), and one ``add_on_set_parameters_callback`` validates every set, at declaration
+(``-p name:=value`` overrides) and at run time (``ros2 param set``), refusing bad values with a
+reason that names the parameter. An invalid override at start-up makes the node exit 2 with one
+line (``_node_main.run_node``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    ParameterType,
+    SetParametersResult,
+)
+
+__all__ = ["Param", "declare_params", "check_value"]
+
+_TYPES = {
+    bool: ParameterType.PARAMETER_BOOL,
+    int: ParameterType.PARAMETER_INTEGER,
+    float: ParameterType.PARAMETER_DOUBLE,
+    str: ParameterType.PARAMETER_STRING,
+}
+
+
+@dataclass(frozen=True)
+class Param:
+    """One node parameter. The type is the default's (``array_of`` for list parameters)."""
+
+    name: str
+    default: object
+    description: str
+    low: float | None = None  # inclusive unless low_open
+    high: float | None = None  # inclusive unless high_open
+    low_open: bool = False
+    high_open: bool = False
+    choices: tuple | None = None
+    read_only: bool = False
+    array_of: type | None = None  # element type of a list parameter (str, float, int)
+    applies: str = ""  # when a run-time change takes effect (read-only parameters: never)
+
+    @property
+    def ptype(self) -> int:
+        if self.array_of is not None:
+            return {str: ParameterType.PARAMETER_STRING_ARRAY, float: ParameterType.PARAMETER_DOUBLE_ARRAY,
+                    int: ParameterType.PARAMETER_INTEGER_ARRAY}[self.array_of]
+        return _TYPES[type(self.default)]
+
+    def interval(self) -> str:
+        lb = "(" if self.low_open else "["
+        hb = ")" if self.high_open else "]"
+        return f"{lb}{self.low}, {self.high}{hb}"
+
+    def descriptor(self) -> ParameterDescriptor:
+        extra = []
+        if self.choices:
+            extra.append("one of: " + ", ".join(str(c) for c in self.choices))
+        if self.low is not None and (self.low_open or self.high_open):
+            extra.append(f"in {self.interval()}")
+        extra.append("read-only (fixed at start-up)" if self.read_only else
+                     f"run-time changes take effect {self.applies or 'immediately'}")
+        d = ParameterDescriptor(name=self.name, description=self.description, type=self.ptype,
+                                read_only=self.read_only, additional_constraints="; ".join(extra))
+        if self.low is not None and self.array_of is None:
+            if isinstance(self.default, int) and not isinstance(self.default, bool):
+                d.integer_range = [IntegerRange(from_value=int(self.low), to_value=int(self.high), step=1)]
+            elif isinstance(self.default, float):
+                d.floating_point_range = [FloatingPointRange(from_value=float(self.low), to_value=float(self.high),
+                                                             step=0.0)]
+        return d
+
+
+def check_value(spec: Param, value) -> str | None:
+    """None if ``value`` is valid for ``spec``, else the reason (naming the parameter)."""
+    name = spec.name
+    if spec.array_of is not None:
+        if not isinstance(value, (list, tuple)) and not hasattr(value, "tolist"):
+            return f"{name} must be a list of {spec.array_of.__name__}, got {value!r}"
+        return None
+    kind = type(spec.default)
+    if kind is bool:
+        return None if isinstance(value, bool) else f"{name} must be true or false, got {value!r}"
+    if kind is int:
+        if not isinstance(value, int) or isinstance(value, bool):
+            return f"{name} must be an integer, got {value!r}"
+    elif kind is float:
+        if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
+            return f"{name} must be a finite number, got {value!r}"
+    elif kind is str and not isinstance(value, str):
+        return f"{name} must be a string, got {value!r}"
+    if spec.choices is not None and value not in spec.choices:
+        return f"{name} must be one of {', '.join(str(c) for c in spec.choices)}, got {value!r}"
+    if spec.low is not None:
+        lo_ok = value > spec.low if spec.low_open else value >= spec.low
+        hi_ok = value < spec.high if spec.high_open else value <= spec.high
+        if not (lo_ok and hi_ok):
+            return f"{name} must be in {spec.interval()}, got {value!r}"
+    return None
+
+
+class ParamValues:
+    """Current values of a node's declared parameters: ``values.rate_hz`` or ``values["rate_hz"]``."""
+
+    def __init__(self, node, names: Sequence[str]):
+        self._node = node
+        self._names = tuple(names)
+
+    def __getitem__(self, name: str):
+        if name not in self._names:
+            raise KeyError(name)
+        return self._node.get_parameter(name).value
+
+    def __getattr__(self, name: str):
+        if name.startswith("_"):
+            raise AttributeError(name)
+        try:
+            return self[name]
+        except KeyError:
+            raise AttributeError(name) from None
+
+    def as_dict(self) -> dict:
+        return {n: self[n] for n in self._names}
+
+
+def declare_params(node, specs: Sequence[Param],
+                   extra_check: Callable[[str, object], str | None] | None = None) -> ParamValues:
+    """Declare ``specs`` on ``node`` and validate every later set of them.
+
+    ``extra_check(name, value)`` may refuse a value for reasons beyond the spec (e.g. a parameter that
+    cannot change once a run has started); it returns the reason or None.
+    """
+    by_name = {s.name: s for s in specs}
+
+    def on_set(params):
+        for p in params:
+            spec = by_name.get(p.name)
+            if spec is None:
+                continue
+            reason = check_value(spec, p.value)
+            if reason is None and extra_check is not None:
+                reason = extra_check(p.name, p.value)
+            if reason is not None:
+                return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(on_set)
+    for spec in specs:
+        default = list(spec.default) if spec.array_of is not None else spec.default
+        if spec.array_of is not None and not default:
+            from rclpy.parameter import Parameter
+
+            node.declare_parameter(spec.name, Parameter.Type(spec.ptype), spec.descriptor())
+        else:
+            node.declare_parameter(spec.name, default, spec.descriptor())
+    return ParamValues(node, [s.name for s in specs])

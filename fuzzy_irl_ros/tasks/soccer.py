@@ -1,0 +1,345 @@
+"""The robot-soccer IRL task of §4.3–4.4 (Tables 4–5): one home for its definitions.
+
+The batch experiment (``fuzzy-irl experiment soccer``) and the ROS node graph (coordinator and
+learner) both use exactly these functions; docs/method.md, "Soccer", states every choice.
+
+* **State and features.** The learner's state x is the ball's (angle ∈ [0, 2π), distance) seen
+  from the robot (``envs.soccer.relative_ball_from``), on the paper's 18 × 10 grid (Fig. 8;
+  :func:`soccer_grid`, cells numbered by ``envs.soccer.state_cell``, angle-major). φ(x) is the
+  one-hot cell or, for the fuzzy feature map, the triangular memberships of Fig. 4
+  (:func:`soccer_phi`).
+* **Episode.** From a demonstration's start pose until the robot first touches the ball
+  (``envs.soccer.ball_touched``: the ball moved more than TOUCH_EPS). The touch state is
+  absorbing: in μ a touch at step T adds γ^{T+1}/(1−γ)·φ(x_T) (:func:`absorbing_mu`) and the
+  Q target on touching is R(x')/(1−γ) (``engine.episodes.absorbing_target``).
+* **μ_E** from demonstration episodes (:func:`task_from_episodes`): each cut at the expert's
+  first touch (T_E = :func:`touch_index_of`); episodes without a touch are skipped.
+* **Matches the expert** (:func:`frontal_touch_match`): from every demonstration start the
+  greedy policy touches the ball within ceil((1 + tol)·T_E) steps (:func:`match_caps`), with the
+  ball within ± ``front_bins`` angle bins of straight ahead.
+* **Worlds** for the engine's loops (``engine.episodes``): :class:`PymunkWorlds` (the real
+  physics, in process) and :class:`ModelWorlds` (the measured transition model).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+
+from ..engine.episodes import Rollout, Step, greedy_rollouts, train_rounds
+from ..engine.features import FuzzyGrid
+from ..engine.fuzzy_q import GridQAgent
+from ..engine.loop import PolicyEvaluation
+from ..engine.qlearning import QLearningConfig
+from ..envs.soccer import TWO_PI, SoccerConfig, SoccerWorld, ball_touched, relative_ball_from, state_cell
+from ..envs.soccer_model import REST, TransitionModel
+
+N_ACTIONS = 4
+#: (label, size) of the feature grid's dimensions, row-major: ω and μ are laid out this way on every topic
+DIMENSION_NAMES = ("angle", "distance")
+
+
+@dataclass(frozen=True)
+class SoccerSettings:
+    """Everything that defines the soccer IRL task besides the world, the method and the seed."""
+
+    n_demos: int = 3  # expert demonstrations (= evaluation starts)
+    demo_seed: int = 0  # demonstration i uses start seed demo_seed + i (successful episodes only)
+    tolerance: float = 0.25  # match: touch within ceil((1 + tol) × the expert's steps to touch
+    front_bins: int = 1  # match: the touch happens with the ball within ± front_bins angle bins of ahead
+    fuzzy_width: float = 1.0  # triangle half-width in cells (1 = paper Fig 4: 2 cells per dimension)
+    learner: str = "model"  # "model" (measured transition model) or "pymunk" (the literal setting)
+    angle_sub: int = 2  # model resolution: fine sub-cells per learner cell
+    distance_sub: int = 2
+    absorbing: bool = True  # the touch state is absorbing: it repeats forever in μ and in the Q target
+
+
+# ------------------------------------------------------------------ state and features
+def soccer_grid(config: SoccerConfig, width: float = 1.0) -> FuzzyGrid:
+    """The paper's 18 × 10 grid over (angle, distance), angle-major like ``state_cell``, angle wrapping."""
+    return FuzzyGrid(lows=(0.0, 0.0), highs=(TWO_PI, config.distance_upper),
+                     counts=(config.n_angle_bins, config.n_distance_bins), wrap=(True, False), width=width)
+
+
+def soccer_phi(state, grid: FuzzyGrid, config: SoccerConfig, fuzzy: bool) -> np.ndarray:
+    """φ(x) of a learner state (angle, distance): fuzzy memberships over ``grid`` or the one-hot ``state_cell``."""
+    if fuzzy:
+        return grid.phi(state)
+    out = np.zeros(grid.n_features)
+    out[state_cell(state[0], state[1], config)] = 1.0
+    return out
+
+
+def soccer_agent(config: SoccerConfig, grid: FuzzyGrid, q_config: QLearningConfig, fuzzy: bool,
+                 seed: int) -> GridQAgent:
+    """The task's Q-learner: membership-weighted over ``grid`` if ``fuzzy``, else tabular over ``state_cell``."""
+    return GridQAgent(grid, N_ACTIONS, q_config, fuzzy, seed, cell_of=lambda x: state_cell(x[0], x[1], config))
+
+
+def linear_reward_of(agent: GridQAgent, omega: np.ndarray):
+    """R(x) = ω·φ(x) (eq. 1) under the agent's feature view."""
+    omega = np.asarray(omega, dtype=np.float64)
+
+    def reward(x) -> float:
+        cells, weights = agent.active(x)
+        return float(weights @ omega[cells])
+
+    return reward
+
+
+# ------------------------------------------------------------------ episodes and μ
+def touch_index_of(balls) -> int | None:
+    """Index of the first ball position of a sequence that the robot has touched (``ball_touched`` against
+    the first position) — the state in which the robot first touched the ball; None if it never moved."""
+    balls = [tuple(b) for b in np.asarray(balls, dtype=np.float64).reshape(-1, 2)]
+    for t, b in enumerate(balls):
+        if ball_touched(balls[0], b):
+            return t
+    return None
+
+
+def absorbing_mu(phi, trajectories, touched, gamma: float, absorbing: bool = True) -> np.ndarray:
+    """Eq. (3) with the absorbing touch: mean over trajectories of Σ_t γ^t φ(x_t); with ``absorbing``, a
+    trajectory that ends in a touch at step T adds Σ_{t>T} γ^t φ(x_T) = γ^{T+1}/(1−γ) φ(x_T)."""
+    total = None
+    for states, hit in zip(trajectories, touched):
+        for t, x in enumerate(states):
+            f = gamma**t * phi(x)
+            total = f if total is None else total + f
+        if hit and absorbing:
+            total = total + gamma ** len(states) / (1.0 - gamma) * phi(states[-1])
+    return total / len(trajectories)
+
+
+# ------------------------------------------------------------------ the match test
+def match_caps(expert_touch_steps, tolerance: float) -> list[int]:
+    """Greedy rollout length per start, ceil((1 + tol) × T_E): a later touch cannot match."""
+    return [int(math.ceil((1.0 + tolerance) * t)) for t in expert_touch_steps]
+
+
+def front_angle_bins(n_angle: int, front_bins: int) -> set:
+    """Angle bins within ± front_bins of straight ahead (bin 0 and its wrapped neighbours); all if negative."""
+    return {i % n_angle for i in range(-front_bins, front_bins + 1)} if front_bins >= 0 else set(range(n_angle))
+
+
+def frontal_touch_match(touched, touch_steps, touch_cells, caps, n_angle: int, n_distance: int,
+                        front_bins: int) -> bool:
+    """The soccer match test: from every start the greedy rollout touched the ball within its cap, with the
+    touch state's cell (``state_cell`` numbering) within ± front_bins angle bins of straight ahead."""
+    front = front_angle_bins(n_angle, front_bins)
+    if not len(touched):
+        return False
+    for hit, steps, cell, cap in zip(touched, touch_steps, touch_cells, caps, strict=True):
+        if not hit or steps > cap or (cell // n_distance) not in front:
+            return False
+    return True
+
+
+def prefix_agreement(cells, expert_cells) -> float:
+    """Share of the expert's cell sequence reproduced step by step from the start."""
+    n = 0
+    for x, y in zip(cells, expert_cells):
+        if x != y:
+            break
+        n += 1
+    return n / len(expert_cells)
+
+
+# ------------------------------------------------------------------ the task
+@dataclass
+class SoccerTask:
+    """One soccer IRL task: the world, the settings and the demonstrations (cut at the expert's first touch)."""
+
+    config: SoccerConfig
+    settings: SoccerSettings
+    starts: list  # ((robot x, y, θ), (ball x, y)) per demonstration
+    expert_states: list  # (T_E + 1, 2) continuous states up to and including the first touch
+    expert_touch_steps: list  # T_E per start
+    grid: FuzzyGrid
+    expert_poses: list = field(default_factory=list)  # robot (x, y, θ) per step, per demonstration
+    demos: list = field(default_factory=list)  # the Demonstration objects, when generated in process
+
+    @property
+    def caps(self) -> list[int]:
+        """Greedy rollout length per start: a later touch cannot match, so it is not simulated."""
+        return match_caps(self.expert_touch_steps, self.settings.tolerance)
+
+    @property
+    def expert_cells(self) -> list[list[int]]:
+        return [[self.cell(x) for x in states] for states in self.expert_states]
+
+    def cell(self, x) -> int:
+        return int(state_cell(x[0], x[1], self.config))
+
+    def phi(self, x, fuzzy: bool) -> np.ndarray:
+        return soccer_phi(x, self.grid, self.config, fuzzy)
+
+    def expert_mu(self, gamma: float, fuzzy: bool) -> np.ndarray:
+        """μ_E: eq. (3) over the demonstrations up to and including the first touch, plus the absorbing tail."""
+        return absorbing_mu(lambda x: self.phi(x, fuzzy), self.expert_states, [True] * len(self.expert_states),
+                            gamma, self.settings.absorbing)
+
+    def evaluation(self, rollouts: Sequence[Rollout], gamma: float, fuzzy: bool) -> PolicyEvaluation:
+        """μ_i (eq. 3 with the absorbing touch) and what the match test needs, from one greedy rollout per start."""
+        mu = absorbing_mu(lambda x: self.phi(x, fuzzy), [r.states for r in rollouts],
+                          [r.absorbed for r in rollouts], gamma, self.settings.absorbing)
+        cells = [[self.cell(x) for x in r.states] for r in rollouts]
+        return PolicyEvaluation(
+            mu=mu,
+            trajectory=[c for path in cells for c in path],
+            goal_reached=all(r.absorbed for r in rollouts),
+            steps=int(sum(r.steps for r in rollouts)),
+            info={"touched": [r.absorbed for r in rollouts], "touch_steps": [r.steps for r in rollouts],
+                  "touch_cells": [path[-1] for path in cells],
+                  "cell_agreement": [prefix_agreement(c, e) for c, e in zip(cells, self.expert_cells)],
+                  "cell_paths": cells, "rollouts": list(rollouts)},
+        )
+
+    def matches(self, evaluation: PolicyEvaluation) -> bool:
+        """"Matches the expert" (:func:`frontal_touch_match`) for an evaluation from :meth:`evaluation`."""
+        info = evaluation.info
+        return frontal_touch_match(info["touched"], info["touch_steps"], info["touch_cells"], self.caps,
+                                   self.config.n_angle_bins, self.config.n_distance_bins, self.settings.front_bins)
+
+
+def task_from_episodes(config: SoccerConfig, settings: SoccerSettings, episodes: Sequence) -> SoccerTask:
+    """The task of the first ``settings.n_demos`` demonstration episodes in which the expert touched the ball.
+
+    ``episodes``: per episode the robot poses (x, y, θ) and ball positions (x, y), one per control step,
+    from the start on. Each is cut at the expert's first touch; episodes without a touch are skipped.
+    Raises ValueError if fewer than ``n_demos`` episodes touched the ball.
+    """
+    usable = []
+    for robots, balls in episodes:
+        t = touch_index_of(balls)
+        if t is not None:
+            usable.append((robots, balls, t))
+    if len(usable) < settings.n_demos:
+        raise ValueError(f"{len(usable)} of {len(episodes)} demonstration episodes touch the ball, "
+                         f"{settings.n_demos} needed")
+    starts, states, steps, poses = [], [], [], []
+    for robots, balls, t in usable[: settings.n_demos]:
+        robots = [tuple(float(v) for v in p) for p in robots[: t + 1]]
+        balls = [tuple(float(v) for v in b) for b in balls[: t + 1]]
+        starts.append((robots[0], balls[0]))
+        states.append(np.array([relative_ball_from(p, b) for p, b in zip(robots, balls)], dtype=np.float64))
+        steps.append(int(t))
+        poses.append(robots)
+    return SoccerTask(config, settings, starts, states, steps, soccer_grid(config, settings.fuzzy_width), poses)
+
+
+def demonstrations_task(config: SoccerConfig, settings: SoccerSettings) -> SoccerTask:
+    """The task of the scripted expert's demonstrations from start seeds ``demo_seed``, ``demo_seed`` + 1, …"""
+    from ..envs.soccer_expert import generate_demonstrations
+
+    demos = [d for d in generate_demonstrations(config, settings.n_demos, seed=settings.demo_seed,
+                                                only_successful=True) if touch_index_of(d.ball) is not None]
+    try:
+        task = task_from_episodes(config, settings, [(d.robot_pose, d.ball) for d in demos])
+    except ValueError:
+        raise RuntimeError(f"only {len(demos)} successful expert demonstrations from seed {settings.demo_seed}") from None
+    task.demos = demos
+    return task
+
+
+# ------------------------------------------------------------------ worlds for engine.episodes
+class Frame(NamedTuple):
+    """``Step.info`` of the soccer worlds: where the robot and the ball are, and why the episode ended."""
+
+    robot: tuple  # (x, y, θ)
+    ball: tuple  # (x, y)
+    reason: str | None = None  # envs.soccer.TERMINAL_REASONS or None
+
+
+class PymunkWorlds:
+    """``n_worlds`` in-process pymunk worlds (:class:`~fuzzy_irl_ros.envs.soccer.SoccerWorld`) for the engine's
+    loops; a start is ((robot x, y, θ), (ball x, y)). absorbed = ``ball_touched`` since the reset; ended =
+    the world's ``terminal_reason``."""
+
+    def __init__(self, config: SoccerConfig, n_worlds: int = 1):
+        self.n_worlds = int(n_worlds)
+        self.worlds = [SoccerWorld(config) for _ in range(self.n_worlds)]
+        self.ball0 = [None] * self.n_worlds
+        self.steps = 0
+
+    def _frame(self, i: int, started: bool) -> Step:
+        w = self.worlds[i]
+        pose, ball = w.robot_pose, w.ball_position
+        reason = w.terminal_reason
+        return Step(relative_ball_from(pose, ball), absorbed=not started and ball_touched(self.ball0[i], ball),
+                    ended=reason is not None, info=Frame(pose, ball, reason))
+
+    def reset(self, starts: Mapping[int, object]) -> dict[int, Step]:
+        out = {}
+        for i, (robot, ball) in starts.items():
+            self.worlds[i].reset(robot, ball)
+            self.ball0[i] = self.worlds[i].ball_position
+            out[i] = self._frame(i, started=True)
+        return out
+
+    def step(self, actions: Mapping[int, int]) -> dict[int, Step]:
+        out = {}
+        for i, a in actions.items():
+            self.worlds[i].step_discrete(int(a))
+            out[i] = self._frame(i, started=False)
+        self.steps += len(actions)
+        return out
+
+
+class ModelWorlds:
+    """``n_worlds`` copies of the measured transition model (``envs.soccer_model``) for the engine's loops;
+    a start is a pose pair as for :class:`PymunkWorlds` (only the relative state matters). absorbed = the
+    model's touch flag; the model has no other end."""
+
+    def __init__(self, model: TransitionModel, n_worlds: int = 1):
+        self.model = model
+        self.n_worlds = int(n_worlds)
+        self.x = [None] * self.n_worlds
+        self.prev = [REST] * self.n_worlds
+
+    def reset(self, starts: Mapping[int, object]) -> dict[int, Step]:
+        out = {}
+        for i, (robot, ball) in starts.items():
+            self.x[i], self.prev[i] = relative_ball_from(robot, ball), REST
+            out[i] = Step(self.x[i])
+        return out
+
+    def step(self, actions: Mapping[int, int]) -> dict[int, Step]:
+        out = {}
+        for i, act in actions.items():
+            a, d, touched = self.model.step(self.x[i][0], self.x[i][1], self.prev[i], int(act))
+            self.x[i], self.prev[i] = (a, d), int(act)
+            out[i] = Step((a, d), absorbed=touched)
+        return out
+
+
+# ------------------------------------------------------------------ one IRL iteration's policy
+def learn_policy(agent: GridQAgent, worlds, task: SoccerTask, omega: np.ndarray, rounds: int, max_steps: int,
+                 check=None):
+    """Algorithm 1 step 2 on this task: ``rounds`` ε-greedy Q-learning rounds under R = ω·φ from the
+    demonstration starts (round r from start r mod k), each until the touch or ``max_steps``."""
+    return train_rounds(agent, worlds, linear_reward_of(agent, omega), task.starts, rounds, max_steps,
+                        agent.config.gamma, task.settings.absorbing, check)
+
+
+def evaluate_policy(agent: GridQAgent, worlds, task: SoccerTask, check=None) -> PolicyEvaluation:
+    """Algorithm 1 step 3 on this task: greedy rollouts from every demonstration start (each to the touch or
+    its match cap) → μ_i and the match inputs."""
+    rolls = greedy_rollouts(agent, worlds, task.starts, task.caps, check=check)
+    return task.evaluation(rolls, agent.config.gamma, agent.fuzzy)
+
+
+def play_out(agent: GridQAgent, worlds, task: SoccerTask, starts: Sequence, steps: int) -> list[Rollout]:
+    """The task outcome of the greedy policy from ``starts``: up to ``steps`` steps to the first touch, then up
+    to ``steps`` more or until the episode ends (``Rollout.ended_after`` with ``after[-1].reason``)."""
+    return greedy_rollouts(agent, worlds, starts, [steps] * len(starts), play_on=steps)
+
+
+def scored(rollout: Rollout) -> bool:
+    """The rollout put the ball into the goal (during or after the touch)."""
+    last = rollout.after[-1] if rollout.after else rollout.infos[-1]
+    return last is not None and last.reason == "goal"

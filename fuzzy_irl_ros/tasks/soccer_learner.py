@@ -1,0 +1,170 @@
+"""In-process learners of the soccer task for the batch experiment (Tables 4–5).
+
+:class:`SoccerLearner` learns a policy for ω with Q-learning on the measured transition model
+(``--learner model``, default: the compiled :func:`q_learning_model`) or directly in pymunk
+(``--learner pymunk``: ``engine.episodes.train_rounds`` on :class:`~fuzzy_irl_ros.tasks.soccer.PymunkWorlds`),
+and evaluates it with greedy rollouts in the real pymunk world (``tasks.soccer.evaluate_policy``).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from numba import njit
+
+from ..engine.features import linear_reward_active, membership_buffers, memberships_into
+from ..engine.loop import PolicyEvaluation, uses_fuzzy_features
+from ..engine.qlearning import (
+    QLearningConfig,
+    epsilon_greedy,
+    fuzzy_action_values_into,
+    fuzzy_q_update_active,
+    max_value,
+    seed_kernels,
+)
+from ..envs.soccer import relative_ball_from
+from ..envs.soccer_model import REST, TransitionModel, _model_step, polar_cell
+from .soccer import PymunkWorlds, SoccerTask, evaluate_policy, learn_policy, soccer_agent
+
+
+# ------------------------------------------------------------------ Q-learning on the model (numba)
+@njit(cache=True)
+def learner_features(a, d, fuzzy, lows, highs, counts, wrap, width, cells, weights, scratch_cells, scratch_weights):
+    """Active cells of the learner state (a, d) into the buffers; returns their number (allocation-free).
+
+    Crisp: the one cell of ``state_cell`` (:func:`~fuzzy_irl_ros.envs.soccer_model.polar_cell`).
+    Fuzzy: the engine's triangular memberships over the grid given by ``lows`` … ``width``
+    (``soccer_grid(...).kernel_args()``), i.e. exactly :meth:`FuzzyGrid.memberships`.
+    Buffers: ``soccer_grid(...).buffers()``.
+    """
+    if not fuzzy:
+        cells[0] = polar_cell(a, d, counts[0], counts[1], highs[1])
+        weights[0] = 1.0
+        return 1
+    return memberships_into((a, d), lows, highs, counts, wrap, width, cells, weights, scratch_cells, scratch_weights)
+
+
+@njit(cache=True)
+def q_learning_model(q, omega, starts, delta, touch, fine_a, fine_d, lows, highs, counts, wrap, width, fuzzy,
+                     rounds, max_steps, alpha, gamma, epsilon, absorbing):
+    """ε-greedy (membership-weighted if fuzzy) Q-learning on the measured model: the compiled twin of
+    ``engine.episodes.train_rounds`` on one :class:`~fuzzy_irl_ros.tasks.soccer.ModelWorlds` world (the same
+    schedule, targets and random draws; ``test_soccer_learner.py`` checks that both give the same Q).
+
+    ``lows`` … ``width`` are the learner grid (``soccer_grid(...).kernel_args()``). Round r starts at
+    ``starts[r % len(starts)]`` with the robot at rest; the reward on entering x' is ω·φ(x');
+    touching the ball ends the round (target R/(1−γ) if ``absorbing``). Returns the number of steps taken.
+    """
+    dmax = highs[1]
+    c0, w0, sc, sw = membership_buffers(counts.shape[0], width)
+    c1, w1, _, _ = membership_buffers(counts.shape[0], width)
+    v = np.zeros(q.shape[1])
+    steps = 0
+    for r in range(rounds):
+        a = starts[r % starts.shape[0], 0]
+        d = starts[r % starts.shape[0], 1]
+        prev = REST
+        n0 = learner_features(a, d, fuzzy, lows, highs, counts, wrap, width, c0, w0, sc, sw)
+        for _t in range(max_steps):
+            fuzzy_action_values_into(q, c0, w0, n0, v)
+            act = epsilon_greedy(v, epsilon)
+            a2, d2, done = _model_step(a, d, prev, act, delta, touch, fine_a, fine_d, dmax)
+            n1 = learner_features(a2, d2, fuzzy, lows, highs, counts, wrap, width, c1, w1, sc, sw)
+            reward = linear_reward_active(omega, c1, w1, n1)
+            target = reward
+            if done and absorbing:
+                target = reward / (1.0 - gamma)  # R(x') + γ R(x') + … in the absorbing touch state
+            if not done:
+                fuzzy_action_values_into(q, c1, w1, n1, v)
+                target += gamma * max_value(v)
+            fuzzy_q_update_active(q, c0, w0, n0, act, target, alpha)
+            steps += 1
+            if done:
+                break
+            a, d, prev = a2, d2, act
+            for i in range(n1):  # x ← x' (copied: swapping array variables costs reference-count updates)
+                c0[i] = c1[i]
+                w0[i] = w1[i]
+            n0 = n1
+    return steps
+
+
+class SoccerLearner:
+    """Q-learning on the (angle, distance) state; μ_i from greedy pymunk rollouts (eq. 3).
+
+    Crisp (one-hot) Q for projection/ensemble/dissimilarity, membership-weighted Q for fuzzy;
+    ``features`` ("onehot" / "fuzzy", engine.loop.FEATURE_MAPS) forces one for any method.
+    The rollouts are deterministic given the greedy policy, so they are cached on the
+    greedy action table (the policy often does not change between IRL iterations).
+    """
+
+    def __init__(self, task: SoccerTask, method: str, q_config: QLearningConfig, seed: int,
+                 model: TransitionModel | None = None, features: str = "auto"):
+        self.task = task
+        self.fuzzy = uses_fuzzy_features(method, features)
+        self.config = q_config
+        self.rng = np.random.default_rng(seed)
+        self.grid = task.grid
+        self.n_features = self.grid.n_features
+        self.agent = soccer_agent(task.config, self.grid, q_config, self.fuzzy, seed)
+        self.q = self.agent.q
+        self.model = model
+        self.worlds = PymunkWorlds(task.config)
+        self.starts_rel = np.array([relative_ball_from(p, b) for p, b in task.starts], dtype=np.float64)
+        self._cache: dict = {}
+        self.timing = {"q_learning": 0.0, "rollouts": 0.0}
+        self.total_steps = 0
+        self.rollout_steps = 0
+        if task.settings.learner not in ("model", "pymunk"):
+            raise ValueError(f"unknown soccer learner {task.settings.learner!r}; choose model or pymunk")
+        if task.settings.learner == "model" and model is None:
+            raise ValueError("the model learner needs a TransitionModel")
+
+    def mu(self, trajectories, touched=None) -> np.ndarray:
+        """μ of state sequences (eq. 3 with the absorbing touch) under this learner's feature view."""
+        from .soccer import absorbing_mu
+
+        touched = [True] * len(trajectories) if touched is None else touched
+        return absorbing_mu(lambda x: self.task.phi(x, self.fuzzy), trajectories, touched, self.config.gamma,
+                            self.task.settings.absorbing)
+
+    def _learn_q(self, omega: np.ndarray) -> None:
+        c = self.config
+        if self.task.settings.learner == "pymunk":
+            self.total_steps += learn_policy(self.agent, self.worlds, self.task, omega, c.rounds, c.max_steps).steps
+            return
+        m = self.model
+        seed_kernels(int(self.rng.integers(2**31 - 1)))
+        self.total_steps += q_learning_model(
+            self.q, np.ascontiguousarray(omega, dtype=np.float64), self.starts_rel, m.delta, m.touch,
+            m.n_angle, m.n_distance, *self.grid.kernel_args(), self.fuzzy, c.rounds, c.max_steps, c.alpha,
+            c.gamma, c.epsilon, bool(self.task.settings.absorbing))
+
+    def policy_key(self) -> bytes:
+        if not self.fuzzy:
+            return np.argmax(self.q, axis=1).astype(np.int8).tobytes()
+        return self.q.tobytes()  # fuzzy: greedy depends on Q values between cell centres
+
+    def evaluate(self) -> PolicyEvaluation:
+        """μ_i and the match inputs of the current greedy policy (cached on the policy)."""
+        key = self.policy_key()
+        hit = self._cache.get(key)
+        if hit is None:
+            hit = evaluate_policy(self.agent, self.worlds, self.task)
+            self.rollout_steps += hit.steps
+            if len(self._cache) > 64:
+                self._cache.clear()
+            self._cache[key] = hit
+        return hit
+
+    def learn(self, omega: np.ndarray) -> PolicyEvaluation:
+        if not self.config.warm_start:
+            self.q[:] = 0.0
+        t0 = time.perf_counter()
+        self._learn_q(np.asarray(omega, dtype=np.float64))
+        t1 = time.perf_counter()
+        ev = self.evaluate()
+        self.timing["q_learning"] += t1 - t0
+        self.timing["rollouts"] += time.perf_counter() - t1
+        return ev
