@@ -5,12 +5,12 @@
 * lockstep: the simulator node (subprocess, ``fuzzy-irl simulator``) against an in-process
   rclpy client following the lockstep protocol (action -> robot pose, ball pose, terminal),
   for each physics preset; with the in-process physics rate for reference;
-* batched lockstep: the simulator with ``worlds`` = N (1, 8, 32) on ``/soccer/batch/*``: one
-  UInt8MultiArray of N random actions -> one Float64MultiArray of N state rows per round trip
-  (finished worlds, terminal or 200 steps, get code 255 = reset instead); steps/s = N x round
-  trips/s. Two clients: ``callback`` sends the next batch from the state callback (the DDS
-  bound), ``BatchClient`` steps synchronously from a worker thread while an executor spins in
-  another (what a learner node does);
+* batched lockstep: the simulator with N (1, 8, 32) worlds on ``/soccer/batch/*``, negotiated with
+  ``/soccer/batch/configure`` (a session of N worlds): one BatchAction of N random actions -> one
+  BatchState of N state rows per round trip (finished worlds, terminal or 200 steps, get code
+  255 = reset instead); steps/s = N x round trips/s. Two clients: ``callback`` sends the next
+  batch from the state callback (the DDS bound), ``BatchClient`` steps synchronously from a
+  worker thread while an executor spins in another (what a learner node does);
 * realtime: the simulator at ``rate_hz`` 50; period error of the robot-pose arrival times
   at the client (p50/p99 of |dt - 20 ms|, so it includes DDS delivery jitter);
 * bag: BagWriter raw writes and BagReader reads (PoseStamped), and the same bag through
@@ -38,10 +38,11 @@ import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
 from geometry_msgs.msg import PoseStamped  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from std_msgs.msg import Bool, Float64MultiArray, UInt8, UInt8MultiArray  # noqa: E402
+from std_msgs.msg import Bool, UInt8  # noqa: E402
 
 from fuzzy_irl_ros.nodes import interfaces as ifc  # noqa: E402
-from fuzzy_irl_ros_msgs.srv import ResetWorld  # noqa: E402
+from fuzzy_irl_ros_msgs.msg import BatchAction, BatchState  # noqa: E402
+from fuzzy_irl_ros_msgs.srv import ConfigureBatch, ResetWorld  # noqa: E402
 
 FUZZY_IRL = os.path.join(os.path.dirname(sys.executable), "fuzzy-irl")
 
@@ -146,7 +147,7 @@ def bench_batch(preset: str, worlds: int, rounds: int, client: str = "callback")
 
     from fuzzy_irl_ros.nodes.batch_client import BatchClient
 
-    sim = start_sim("-p", "mode:=lockstep", "-p", f"physics_preset:={preset}", "-p", f"worlds:={worlds}")
+    sim = start_sim("-p", "mode:=lockstep", "-p", f"physics_preset:={preset}")  # worlds: the client configures
     node = rclpy.create_node("bench_batch")
     ex = SingleThreadedExecutor()
     ex.add_node(node)
@@ -154,27 +155,37 @@ def bench_batch(preset: str, worlds: int, rounds: int, client: str = "callback")
     K = len(ifc.BATCH_STATE_FIELDS)
     try:
         if client == "callback":
-            pub = node.create_publisher(UInt8MultiArray, ifc.BATCH_ACTION, ifc.RELIABLE_STREAM)
-            st = {"n": 0, "target": 0}
-            msg = UInt8MultiArray()
+            pub = node.create_publisher(BatchAction, ifc.BATCH_ACTION, ifc.RELIABLE_STREAM)
+            cli = node.create_client(ConfigureBatch, ifc.BATCH_CONFIGURE)
+            st = {"n": 0, "target": 0, "session": None}
+            msg = BatchAction()
 
             def on_state(m):
+                if (m.session, m.request) != (st["session"], st["n"] + 1):
+                    return  # not the answer to our latest request
                 st["n"] += 1
                 if st["n"] <= st["target"]:
-                    msg.data = _batch_codes(np.frombuffer(m.data, dtype=np.float64).reshape(worlds, K), rng)
+                    msg.request = st["n"] + 1
+                    msg.codes = _batch_codes(np.frombuffer(m.rows, dtype=np.float64).reshape(worlds, K), rng)
                     pub.publish(msg)
 
-            node.create_subscription(Float64MultiArray, ifc.BATCH_STATE, on_state, ifc.RELIABLE_STREAM)
+            node.create_subscription(BatchState, ifc.BATCH_STATE, on_state, ifc.RELIABLE_STREAM)
             deadline = time.monotonic() + 30
-            while time.monotonic() < deadline and not (pub.get_subscription_count()
+            while time.monotonic() < deadline and not (pub.get_subscription_count() and cli.service_is_ready()
                                                        and node.count_publishers(ifc.BATCH_STATE)):
                 ex.spin_once(timeout_sec=0.05)
             t_end = time.monotonic() + 1.0
             while time.monotonic() < t_end:
                 ex.spin_once(timeout_sec=0.05)
+            fut = cli.call_async(ConfigureBatch.Request(worlds=worlds))
+            ex.spin_until_future_complete(fut, timeout_sec=30.0)
+            res = fut.result()
+            if res is None or not res.success:
+                raise RuntimeError(f"configure {worlds} worlds failed: {res}")
+            st["session"] = msg.session = res.session
             st["target"] = rounds
             t0 = time.perf_counter()
-            msg.data = bytes([ifc.BATCH_HOLD] * worlds)
+            msg.request, msg.codes = 1, bytes([ifc.BATCH_HOLD] * worlds)
             pub.publish(msg)  # answer 1 starts the chain; rounds more follow
             deadline = time.monotonic() + 300
             while st["n"] < rounds + 1 and time.monotonic() < deadline:
@@ -187,6 +198,7 @@ def bench_batch(preset: str, worlds: int, rounds: int, client: str = "callback")
             spinner.start()
             bc.wait_for_simulator(timeout=30.0)
             time.sleep(0.7)
+            bc.configure()
             rows = bc.hold()
             t0 = time.perf_counter()
             for _ in range(rounds):

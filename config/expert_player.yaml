@@ -9,8 +9,9 @@ expert_player:
     expect_types: [/soccer/robot_pose=geometry_msgs/msg/PoseStamped,
                    /soccer/ball_pose=geometry_msgs/msg/PoseStamped,
                    /soccer/episode=std_msgs/msg/UInt32]
-    wait_for_subscribers: 0        # > 0: wait until each publisher has this many subscribers
-    wait_timeout_s: 30.0
+    wait_for_subscribers: 1        # wait until each publisher of wait_topics has this many subscribers (0: play at once)
+    wait_topics: [/soccer/robot_pose, /soccer/ball_pose, /soccer/episode, /soccer/episode_start]  # what a coordinator reads
+    wait_timeout_s: 300.0
     start_delay_s: 0.5
     burst: 20                      # rate 0: messages back to back, then burst_pause_s
     burst_pause_s: 0.005

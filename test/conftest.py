@@ -11,7 +11,8 @@ At import time (before any test module imports rclpy) this sets, in
 Fixtures for other test modules:
 
 * ``ros_env``        -- dict env for subprocesses (session domain, loopback).
-* ``fresh_ros_env``  -- like ``ros_env`` but with a newly reserved domain id,
+* ``fresh_ros_env``  -- like ``ros_env`` but with a newly reserved domain id
+                        and its own ``ROS_HOME`` (where nodes keep checkpoints),
                         for a test that needs a ROS graph of its own.
 * ``ros_domain_id``  -- the session's domain id (int).
 * ``rclpy_session``  -- session-scoped: initialises rclpy's default context
@@ -50,6 +51,10 @@ rosenv = _load_rosenv()
 
 SESSION_DOMAIN_ID = rosenv.unique_domain_id()
 os.environ.update(rosenv.loopback_env(SESSION_DOMAIN_ID))
+# Nodes keep state (checkpoints, learner state) under $ROS_HOME: never the user's ~/.ros in a test.
+import tempfile  # noqa: E402
+
+os.environ["ROS_HOME"] = tempfile.mkdtemp(prefix="fuzzy_irl_ros_test_ros_home_")
 
 
 def pytest_report_header(config):
@@ -71,11 +76,11 @@ def ros_env() -> dict:
 
 
 @pytest.fixture
-def fresh_ros_env():
-    """Environment for subprocesses with a domain id of its own (released after)."""
+def fresh_ros_env(tmp_path):
+    """Environment for subprocesses with a domain id and a ROS_HOME (state files) of its own."""
     domain = rosenv.unique_domain_id()
     try:
-        yield rosenv.loopback_env(domain)
+        yield {**rosenv.loopback_env(domain), "ROS_HOME": str(tmp_path / "ros_home")}
     finally:
         rosenv.release_domain_id(domain)
 

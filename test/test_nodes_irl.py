@@ -11,6 +11,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 EXE = str(Path(sys.prefix) / "bin" / "fuzzy-irl")
@@ -121,23 +122,43 @@ def _status_sub(node):
     return got
 
 
-def _mu_pub(node):
-    from fuzzy_irl_ros_msgs.msg import FeatureExpectation
-
+def _sub(node, msg_type, topic):
     from fuzzy_irl_ros.nodes import interfaces as ifc
 
-    return node.create_publisher(FeatureExpectation, ifc.LEARNER_MU, ifc.LATCHED)
+    got = []
+    node.create_subscription(msg_type, topic, got.append, ifc.LATCHED)
+    return got
 
 
-def _mu(iteration, values, matched=False):
+def _pub(node, msg_type, topic, spin_until):
+    from fuzzy_irl_ros.nodes import interfaces as ifc
+
+    pub = node.create_publisher(msg_type, topic, ifc.LATCHED)
+    assert spin_until(lambda: pub.get_subscription_count() > 0, 20)
+    return pub
+
+
+def _mu(run_id, iteration, values, steps=(10, 10), touched=(True, True), cells=(3, 3), matched=False):
+    """A learner answer; by default its rollouts touch frontally (cell 3 = angle bin 0) within the caps (13)."""
     from fuzzy_irl_ros_msgs.msg import FeatureExpectation
 
     m = FeatureExpectation()
-    m.source = "learner"
-    m.iteration = iteration
+    m.source, m.run_id, m.iteration = "learner", run_id, iteration
     m.mu = [float(v) for v in values]
     m.matched = matched
+    m.rollout_steps, m.rollout_touched, m.rollout_final_cells = list(steps), list(touched), list(cells)
+    m.episodes = len(steps)
     return m
+
+
+def _request(run_id, iteration, weights):
+    from fuzzy_irl_ros_msgs.msg import RewardWeights
+
+    return RewardWeights(run_id=run_id, iteration=iteration, weights=[float(w) for w in weights])
+
+
+def _count(proc, text):
+    return proc.text().count(text)
 
 
 def test_coordinator_waits_for_demonstrations(graph):
@@ -145,122 +166,151 @@ def test_coordinator_waits_for_demonstrations(graph):
     c = start("coordinator", "-p", "demo_episodes:=3", "-p", "status_period_s:=0.2")
     got = _status_sub(node)
     assert spin_until(lambda: len(got) >= 3, 30), c.text()
-    assert all(m.phase == "waiting_for_demonstrations" for m in got)
+    assert all(m.phase == "waiting_for_demonstrations" and m.run_id == "" for m in got)
     assert c.p.poll() is None
     assert "waiting for" in c.text()
 
 
 def test_invalid_parameters_rejected_with_reason(graph):
+    """Bad values are refused with a reason; the learner has no γ / feature map / match parameters at all
+    (they are the coordinator's, sent in the task), so setting them there fails."""
     from rcl_interfaces.srv import SetParameters
     from rclpy.parameter import Parameter
 
     start, node, spin_until, _ = graph
     c = start("coordinator")
     lrn = start("learner")
-    results = {}
-    for target, params in (("coordinator", [Parameter("demo_episodes", value=0)]),
-                           ("coordinator", [Parameter("reward_weights", value=[1.0] * 180)]),
-                           ("learner", [Parameter("alpha", value=1.5)]),
-                           ("learner", [Parameter("gamma", value=1.0)]),
-                           ("learner", [Parameter("tolerance", value=-0.5)]),
-                           ("learner", [Parameter("front_bins", value=-1)]),
-                           ("learner", [Parameter("epsilon", value=0.2)])):
-        cli = node.create_client(SetParameters, f"/{target}/set_parameters")
-        assert spin_until(lambda: cli.service_is_ready(), 20)
-        fut = cli.call_async(SetParameters.Request(parameters=[p.to_parameter_msg() for p in params]))
+    cases = {("coordinator", "demo_episodes", 0): False, ("coordinator", "reward_weights", (1.0,) * 180): False,
+             ("coordinator", "gamma", 1.0): False, ("coordinator", "tolerance", -0.5): False,
+             ("coordinator", "front_bins", -1): False, ("coordinator", "method", "nope"): False,
+             ("coordinator", "reading", "paper"): True,
+             ("learner", "alpha", 1.5): False, ("learner", "gamma", 0.5): False, ("learner", "fuzzy", False): False,
+             ("learner", "worlds", 0): False, ("learner", "epsilon", 0.2): True}
+    clients = {}
+    for (target, name, value), ok in cases.items():
+        if target not in clients:
+            clients[target] = node.create_client(SetParameters, f"/{target}/set_parameters")
+            assert spin_until(lambda: clients[target].service_is_ready(), 20)
+        param = Parameter(name, value=list(value) if isinstance(value, tuple) else value)
+        fut = clients[target].call_async(SetParameters.Request(parameters=[param.to_parameter_msg()]))
         assert spin_until(fut.done, 10)
-        results[(target, params[0].name)] = fut.result().results[0]
-    for key, r in results.items():
-        if key == ("learner", "epsilon"):
-            assert r.successful, r.reason
-        else:
-            assert not r.successful and r.reason, key
-    assert "cannot be set" in results[("coordinator", "reward_weights")].reason
+        r = fut.result().results[0]
+        assert r.successful is ok and (ok or r.reason), (target, name, r.reason)
+        if name == "reward_weights":
+            assert "cannot be set" in r.reason
     assert c.p.poll() is None and lrn.p.poll() is None
 
 
-def test_bad_omega_rejected_by_learner(graph):
-    from std_msgs.msg import Float64MultiArray
+def _task_msg(run_id="a1", k=2):
+    from fuzzy_irl_ros_msgs.msg import IrlTask
+    from geometry_msgs.msg import Point, Pose2D
+
+    from fuzzy_irl_ros.envs.soccer import SoccerConfig
+    from fuzzy_irl_ros.nodes.task_msgs import RunTask, task_message
+    from fuzzy_irl_ros.tasks.soccer import SoccerSettings, SoccerTask, soccer_grid
+
+    cfg = SoccerConfig()
+    starts = [((-0.5, 0.1 * i, 0.0), (0.0, 0.1 * i)) for i in range(k)]
+    task = SoccerTask(cfg, SoccerSettings(n_demos=k), starts, [], [10] * k, soccer_grid(cfg))
+    return task_message(IrlTask, Pose2D, Point, RunTask(run_id, "fuzzy", 0.9, True, task))
+
+
+def test_learner_rejects_foreign_and_malformed_requests(graph):
+    """Another run's ω, iteration 0, wrong length or NaN/inf: one warning each, never learned from; a bad task is
+    rejected too. A valid request of the run is taken (and waits for a simulator)."""
+    from fuzzy_irl_ros_msgs.msg import IrlTask, RewardWeights
 
     from fuzzy_irl_ros.nodes import interfaces as ifc
 
     start, node, spin_until, _ = graph
-    lrn = start("learner")
-    pub = node.create_publisher(Float64MultiArray, ifc.REWARD_WEIGHTS, ifc.LATCHED)
-    assert spin_until(lambda: pub.get_subscription_count() > 0, 20)
-    pub.publish(Float64MultiArray(data=[0.0] * 179))
-    assert spin_until(lambda: "rejected reward weights" in lrn.text(), 10)
-    bad = [0.0] * 180
-    bad[3] = math.nan
-    pub.publish(Float64MultiArray(data=bad))
-    assert spin_until(lambda: lrn.text().count("rejected reward weights") >= 2, 10)
-    bad[3] = math.inf
-    pub.publish(Float64MultiArray(data=bad))
-    assert spin_until(lambda: lrn.text().count("rejected reward weights") >= 3, 10)
-    assert "accepted" not in lrn.text()
-    # malformed demo starts are rejected; a valid ω without demo starts waits for them
-    starts = node.create_publisher(Float64MultiArray, ifc.DEMO_STARTS, ifc.LATCHED)
-    assert spin_until(lambda: starts.get_subscription_count() > 0, 20)
-    starts.publish(Float64MultiArray(data=[0.0] * 5))
-    assert spin_until(lambda: "rejected demonstration starts" in lrn.text(), 10), lrn.text()
-    starts.publish(Float64MultiArray(data=[-0.5, 0.0, 0.0, 0.0, 0.0, 0.5]))  # T_E not a positive integer
-    assert spin_until(lambda: lrn.text().count("rejected demonstration starts") >= 2, 10), lrn.text()
-    pub.publish(Float64MultiArray(data=[0.0] * 180))
-    assert spin_until(lambda: "ω received; waiting for the demonstration starts" in lrn.text(), 10), lrn.text()
-    assert "iteration 1" not in lrn.text()
-    assert lrn.p.poll() is None
+    lrn = start("learner", "-p", "step_timeout_s:=0.3", "-p", "retry_s:=0.2")
+    tasks = _pub(node, IrlTask, ifc.IRL_TASK, spin_until)
+    bad = _task_msg("bad")
+    bad.gamma = 1.0
+    tasks.publish(bad)
+    assert spin_until(lambda: "rejected the task" in lrn.text(), 10), lrn.text()
+    tasks.publish(_task_msg("a1"))
+    assert spin_until(lambda: "run a1:" in lrn.text(), 10), lrn.text()
+    req = _pub(node, RewardWeights, ifc.REWARD_WEIGHTS_FULL, spin_until)
+    nan = [0.0] * 180
+    nan[3] = math.nan
+    for msg, text in ((_request("zz", 1, [0.0] * 180), "for run 'zz'"),
+                      (_request("a1", 0, [0.0] * 180), "iteration 0"),
+                      (_request("a1", 1, [0.0] * 179), "179 values, expected 180"),
+                      (_request("a1", 1, nan), "1 NaN/inf value(s)")):
+        req.publish(msg)
+        assert spin_until(lambda: text in lrn.text(), 10), (text, lrn.text())
+    req.publish(_request("zz", 1, [0.0] * 180))  # the same foreign run again: no second warning
+    req.publish(_request("a1", 1, [0.0] * 180))  # a valid one, published after it, is taken
+    assert spin_until(lambda: "no batched-lockstep session" in lrn.text(), 15), lrn.text()
+    assert _count(lrn, "for run 'zz'") == 1
+    assert "iteration 1 of run a1 not done" in lrn.text() and "rounds (" not in lrn.text() and lrn.p.poll() is None
 
 
-def test_omega_plain_subscribers_parameter_events_bad_mu_and_resume(graph):
-    """IRL starts from fed demos; ω reaches plain subscribers (also late ones) and
-    /parameter_events; bad μ is rejected; SIGKILL + restart resumes at iteration k."""
+def test_coordinator_counts_only_its_runs_answers_and_resumes(graph):
+    """The run: ω to plain subscribers (late ones too) and /parameter_events; answers of another run, iteration 0,
+    a forged iteration, malformed ones and foreign ω are rejected with a warning; the match is the task's; SIGKILL
+    and a default restart resume with ω, the rule's state and μ_E restored, and a latched answer sent while the
+    coordinator was down is counted once."""
+    from fuzzy_irl_ros_msgs.msg import FeatureExpectation, IrlTask, RewardWeights
     from rcl_interfaces.msg import ParameterEvent
     from std_msgs.msg import Float64MultiArray
 
     from fuzzy_irl_ros.nodes import interfaces as ifc
 
     start, node, spin_until, tmp = graph
-    ckpt = tmp / "ckpt.json"
     args = ("-p", "demo_episodes:=2", "-p", "demo_idle_s:=0.5", "-p", "status_period_s:=0.3",
-            "-p", f"checkpoint:={ckpt}", "-p", "method:=fuzzy")
+            "-p", "request_retry_s:=0.5", "-p", "method:=fuzzy")  # default checkpoint under $ROS_HOME
     c = start("coordinator", *args)
     status = _status_sub(node)
-    omegas, events = [], []
-    node.create_subscription(Float64MultiArray, ifc.REWARD_WEIGHTS, omegas.append, ifc.LATCHED)
+    omegas, tasks, requests = (_sub(node, Float64MultiArray, ifc.REWARD_WEIGHTS), _sub(node, IrlTask, ifc.IRL_TASK),
+                               _sub(node, RewardWeights, ifc.REWARD_WEIGHTS_FULL))
+    experts = _sub(node, FeatureExpectation, ifc.EXPERT_MU)
+    events = []
     node.create_subscription(ParameterEvent, "/parameter_events",
                              lambda m: events.append(m) if m.node == "/coordinator" else None, 100)
     _feed_demos(node, spin_until)
-    assert spin_until(lambda: status and status[-1].phase == "learning", 30), c.text()
-    assert spin_until(lambda: omegas, 10)
-    demo_starts = []
-    node.create_subscription(Float64MultiArray, ifc.DEMO_STARTS, demo_starts.append, ifc.LATCHED)
-    assert spin_until(lambda: demo_starts, 10), c.text()
-    ds = demo_starts[-1]
-    assert [(d.label, d.size) for d in ds.layout.dim] == [("start", 2), ("value", 6)]
-    assert list(ds.data) == pytest.approx([-0.6, 0.0, 0.0, 0.0, 0.0, FAKE_TOUCH, -0.6, 0.1, 0.0, 0.0, 0.0, FAKE_TOUCH])
-    assert "first touch (steps [10, 10]" in c.text()
+    assert spin_until(lambda: status and status[-1].phase == "learning" and tasks and requests, 30), c.text()
+    task = tasks[-1]
+    run = task.run_id
+    assert len(run) == 16 and status[-1].run_id == run
+    assert list(task.expert_steps) == [FAKE_TOUCH, FAKE_TOUCH] and task.gamma == pytest.approx(0.9)
+    assert [v for p in task.robot_starts for v in (p.x, p.y)] == pytest.approx([-0.6, 0.0, -0.6, 0.1])
+    assert task.fuzzy_features and task.tolerance == 0.25 and task.front_bins == 1
+    assert (requests[-1].run_id, requests[-1].iteration) == (run, 1)
+    n_requests = len(requests)
+    assert spin_until(lambda: len(requests) > n_requests, 5)  # unanswered: re-sent
     w = omegas[-1]
-    assert len(w.data) == 180 and [d.label for d in w.layout.dim] == ["angle", "distance"]
-    assert [d.size for d in w.layout.dim] == [18, 10]
+    assert len(w.data) == 180 and [(d.label, d.size) for d in w.layout.dim] == [("angle", 18), ("distance", 10)]
 
-    pub = _mu_pub(node)
-    assert spin_until(lambda: pub.get_subscription_count() > 0, 10)
-    pub.publish(_mu(1, [0.0] * 10))
-    assert spin_until(lambda: "rejected learner feature expectations" in c.text(), 10), c.text()
-    nan = [0.1] * 180
+    pub = _pub(node, FeatureExpectation, ifc.LEARNER_MU, spin_until)
+    good = [0.1] * 180
+    nan = list(good)
     nan[0] = math.nan
-    pub.publish(_mu(1, nan))
-    assert spin_until(lambda: c.text().count("rejected learner feature expectations") >= 2, 10), c.text()
-    spin_until(lambda: False, 0.7)
-    assert status[-1].iteration == 0
+    for msg, text in ((_mu("other-run", 1, good, matched=True), "belongs to run 'other-run'"),
+                      (_mu(run, 0, good, matched=True), "iteration 0"),
+                      (_mu(run, 7, good), "iteration 7 was never requested"),
+                      (_mu(run, 1, [0.0] * 10), "10 values, expected 180"),
+                      (_mu(run, 1, nan), "NaN/inf"),
+                      (_mu(run, 1, good, steps=(10,), touched=(True,), cells=(3,)), "rollout outcomes for 1 starts")):
+        pub.publish(msg)
+        assert spin_until(lambda: text in c.text(), 10), (text, c.text())
+    foreign = _pub(node, Float64MultiArray, ifc.REWARD_WEIGHTS, spin_until)
+    foreign.publish(Float64MultiArray(data=[9.0] * 180))
+    assert spin_until(lambda: "a foreign ω on /irl/reward_weights" in c.text(), 10), c.text()
+    assert status[-1].iteration == 0 and status[-1].phase == "learning"
 
     mus = [[0.05 * ((k + i) % 7) for k in range(180)] for i in range(4)]
-    for it in (1, 2):
-        n0 = len(omegas)
-        pub.publish(_mu(it, mus[it]))
-        assert spin_until(lambda: status[-1].iteration == it and len(omegas) > n0, 15), c.text()
-    omega_2 = list(omegas[-1].data)
-    assert spin_until(lambda: any(any(p.name == "reward_weights" for p in e.changed_parameters) for e in events), 10)
+    # iteration 1: the learner claims a match, but its rollouts touch too late (20 > cap 13): not matched
+    pub.publish(_mu(run, 1, mus[1], steps=(20, 10), matched=True))
+    assert spin_until(lambda: status[-1].iteration == 1, 15), c.text()
+    assert status[-1].phase == "learning" and "the task's match test says False" in c.text()
+    pub.publish(_mu(run, 2, mus[2], cells=(3, 9 * 10 + 3)))  # start 2 touched from behind: not matched
+    assert spin_until(lambda: status[-1].iteration == 2 and requests[-1].iteration == 3, 15), c.text()
+    assert status[-1].phase == "learning"
+    omega_2 = list(requests[-1].weights)
+    assert spin_until(lambda: list(omegas[-1].data) == pytest.approx(omega_2), 5)  # the plain ω follows
+    assert spin_until(lambda: any(p.name == "reward_weights" for e in events for p in e.changed_parameters), 10)
     changed = [p for e in events for p in e.changed_parameters if p.name == "reward_weights"]
     assert list(changed[-1].value.double_array_value) == pytest.approx(omega_2)
 
@@ -273,27 +323,46 @@ def test_omega_plain_subscribers_parameter_events_bad_mu_and_resume(graph):
         "q=QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)\n"
         "got=[]; n.create_subscription(Float64MultiArray,'/irl/reward_weights',got.append,q)\n"
         "t=time.time()\n"
-        "while not got and time.time()-t<20: rclpy.spin_once(n,timeout_sec=0.1)\n"
-        "print(len(got[0].data) if got else -1, repr(list(got[0].data)) if got else '')\n"
+        "while not any(len(g.data) == 180 and g.data[0] != 9.0 for g in got) and time.time()-t<20:\n"
+        "    rclpy.spin_once(n,timeout_sec=0.1)\n"
+        "mine=[g for g in got if g.data[0] != 9.0]\n"
+        "print(len(mine[-1].data) if mine else -1, repr(list(mine[-1].data)) if mine else '')\n"
     )
     out = subprocess.run([sys.executable, "-c", code], env=dict(os.environ), capture_output=True, text=True, timeout=60)
     n_values, values = out.stdout.strip().split(" ", 1)
     assert int(n_values) == 180, out.stderr
     assert eval(values) == pytest.approx(omega_2)
 
-    # checkpoint → SIGKILL → restart resumes at iteration 2
-    assert json.loads(ckpt.read_text())["loop"]["iteration"] == 2
+    # default checkpoint → SIGKILL → default restart resumes: state restored, not just the counter
+    ckpt = tmp / "ros_home" / "fuzzy_irl_ros" / "coordinator" / "checkpoint.json"
+    before = json.loads(ckpt.read_text())
+    assert before["loop"]["iteration"] == 2 and before["run_id"] == run
+    assert before["loop"]["rule_state"]["low"] is not None
+    mu_e = list(experts[-1].mu)
     c.p.send_signal(signal.SIGKILL)
     c.p.wait(10)
     status.clear()
-    # the learner's μ for iteration 3 is published while the coordinator is down (latched)
-    pub.publish(_mu(3, mus[3]))
+    experts.clear()
+    pub.publish(_mu(run, 3, mus[3], steps=(20, 10)))  # answered while the coordinator is down (latched); no match
     c2 = start("coordinator", *args)
-    assert spin_until(lambda: "resumed from" in c2.text(), 30), c2.text()
-    assert spin_until(lambda: len(demo_starts) >= 2, 10), c2.text()  # republished on resume
-    assert list(demo_starts[-1].data) == pytest.approx(list(ds.data))
+    assert spin_until(lambda: f"resumed run {run}" in c2.text(), 30), c2.text()
     assert spin_until(lambda: status and status[-1].iteration == 3, 20), c2.text()
-    assert json.loads(ckpt.read_text())["loop"]["iteration"] == 3
-    # a matched μ ends the run
-    pub.publish(_mu(4, mus[0], matched=True))
+    assert spin_until(lambda: experts, 10) and list(experts[-1].mu) == pytest.approx(mu_e)
+    after = json.loads(ckpt.read_text())
+    assert after["run_id"] == run and after["mu_expert"] == before["mu_expert"]
+    assert after["loop"]["history"][:2] == before["loop"]["history"]
+    # the resumed loop took μ_3 from ω_2 and the restored rule state: recompute that update independently
+    from fuzzy_irl_ros.engine.loop import IrlLoop
+
+    replay = IrlLoop.from_state_dict(before["loop"], lambda ev: False)
+    assert replay.omega.tolist() == pytest.approx(omega_2)
+    from fuzzy_irl_ros.engine.loop import PolicyEvaluation
+
+    replay.observe(PolicyEvaluation(np.asarray(mus[3]), [], True, 20))
+    assert after["loop"]["omega"] == pytest.approx(replay.omega.tolist())
+    for key, value in replay.rule.state_dict().items():
+        assert after["loop"]["rule_state"][key] == pytest.approx(value), key
+    assert _count(c2, "iteration 3:") == 1
+    # a valid answer whose rollouts pass the task's match test ends the run, whatever the learner claimed
+    pub.publish(_mu(run, 4, mus[0], matched=False))
     assert spin_until(lambda: status[-1].phase == "matched" and status[-1].iteration == 4, 15), c2.text()

@@ -121,13 +121,21 @@ def test_lockstep_actions_give_exactly_one_pose_pair_each(lockstep_sim, rclpy_co
         for k in range(1, 11):
             c.action.publish(UInt8(data=0))  # forward
             assert c.spin_until(lambda: c.counts() == (k + 1,) * 3), c.counts()
-        # a burst of N actions -> exactly N more pairs, no more
+        # a burst of N actions -> exactly N more pairs, no more: the pair answering one more action (sent
+        # after the burst) has the stamp of step 11 + N and arrives as the (12 + N)-th of each topic
         n = 25
         for _ in range(n):
             c.action.publish(UInt8(data=0))
-        assert c.spin_until(lambda: c.counts() == (11 + n,) * 3, 15.0), c.counts()
-        c.spin_until(lambda: False, 0.5)
-        assert c.counts() == (11 + n,) * 3
+        t0 = ifc.stamp_ns(c.robot[0].header.stamp)
+
+        def sync(k):
+            """Publish one more action; its pose pair must be the k-th of each topic, k - 1 periods after t0."""
+            c.action.publish(UInt8(data=0))
+            assert c.spin_until(lambda: min(c.counts()) >= k, 15.0), c.counts()
+            assert c.counts() == (k,) * 3
+            assert ifc.stamp_ns(c.robot[-1].header.stamp) == t0 + (k - 1) * 100_000_000
+
+        sync(12 + n)
         for r, b in zip(c.robot, c.ball):
             assert r.header.stamp == b.header.stamp and r.header.frame_id == "field"
         stamps = [ifc.stamp_ns(r.header.stamp) for r in c.robot]
@@ -136,10 +144,9 @@ def test_lockstep_actions_give_exactly_one_pose_pair_each(lockstep_sim, rclpy_co
         x, y, yaw = ifc.pose_xy_yaw(c.robot[10])
         assert x - x0 > 0.3 and abs(y) < 0.01 and abs(math.sin(yaw)) < 0.02
         assert not any(c.term)
-        # invalid action: ignored, nothing published
+        # invalid action: ignored, nothing published (the next valid action's pair is the next one)
         c.action.publish(UInt8(data=9))
-        c.spin_until(lambda: False, 0.5)
-        assert c.counts() == (11 + n,) * 3
+        sync(13 + n)
     finally:
         c.destroy()
 
@@ -215,6 +222,23 @@ def test_runtime_invalid_parameter_rejected(lockstep_sim, rclpy_context):
         assert not ro.successful and ro.reason
         ok = set_("marker_rate_hz", ParameterType.PARAMETER_DOUBLE, double_value=4.0)
         assert ok.successful
+        ro = set_("worlds", ParameterType.PARAMETER_INTEGER, integer_value=5)
+        assert not ro.successful and ro.reason
+        bad = set_("cmd_timeout_s", ParameterType.PARAMETER_DOUBLE, double_value=math.nan)
+        assert not bad.successful and "cmd_timeout_s" in bad.reason
+        # the specs are visible to ros2 param describe: range, read-only, when a change applies
+        from rcl_interfaces.srv import DescribeParameters
+
+        dcli = node.create_client(DescribeParameters, "/simulator/describe_parameters")
+        fut = dcli.call_async(DescribeParameters.Request(names=["rate_hz", "worlds", "batch_seed"]))
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and not fut.done():
+            ex.spin_once(timeout_sec=0.05)
+        rate, worlds, seed = fut.result().descriptors
+        assert rate.floating_point_range[0].from_value == 1.0 and not rate.read_only
+        assert "take effect at once" in rate.additional_constraints
+        assert worlds.read_only and worlds.integer_range[0].to_value == ifc.BATCH_MAX_WORLDS
+        assert "configure" in seed.additional_constraints and not seed.read_only
     finally:
         ex.shutdown()
         node.destroy_node()
@@ -224,7 +248,7 @@ def test_runtime_invalid_parameter_rejected(lockstep_sim, rclpy_context):
     (["-p", "rate_hz:=-5.0"], "rate_hz"),
     (["-p", "mode:=warp"], "mode"),
     (["-p", "physics_preset:=turbo"], "physics_preset"),
-    (["-p", "worlds:=0"], "worlds"),
+    (["-p", "worlds:=-1"], "worlds"),
     (["-p", "worlds:=257"], "worlds"),
     (["-p", "worlds:=two"], "worlds"),
 ])
@@ -293,6 +317,68 @@ def test_realtime_rate_clock_and_cmd_vel(own_domain):
     assert proc.returncode == 0, out
 
 
+def test_realtime_non_finite_cmd_vel_rejected(own_domain):
+    """inf / NaN in /cmd_vel: one (throttled) warning, poses stay finite, the previous command stays in force."""
+    from geometry_msgs.msg import Twist
+
+    env, ctx = own_domain
+    proc = start("simulator", "-p", "mode:=realtime", "-p", "rate_hz:=50.0", "-p", "marker_rate_hz:=0.0",
+                 "-p", "cmd_timeout_s:=0.0", env=env)  # no timeout: the last accepted command stays in force
+    node = rclpy.create_node("test_rt_nonfinite", context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    poses = []
+    node.create_subscription(PoseStamped, ifc.ROBOT_POSE, poses.append, ifc.RELIABLE_STREAM)
+    cmd = node.create_publisher(Twist, ifc.CMD_VEL, 10)
+
+    def spin_for(seconds):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.01)
+
+    def yaw_rate(ps):  # rad per sim second over a stretch of poses
+        yaws = [ifc.pose_xy_yaw(m)[2] for m in ps]
+        turned = sum(math.remainder(b - a, 2 * math.pi) for a, b in zip(yaws, yaws[1:]))
+        return turned / ((ifc.stamp_ns(ps[-1].header.stamp) - ifc.stamp_ns(ps[0].header.stamp)) * 1e-9)
+
+    def twist(v, w):
+        tw = Twist()
+        tw.linear.x, tw.angular.z = v, w
+        return tw
+
+    try:
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline and (not poses or cmd.get_subscription_count() == 0):
+            ex.spin_once(timeout_sec=0.05)
+        assert poses, "no poses in realtime mode"
+        spin_for(0.3)
+        cmd.publish(twist(0.0, 1.0))  # anticlockwise
+        spin_for(0.5)
+        k = len(poses)
+        for _ in range(10):
+            cmd.publish(twist(math.inf, 0.0))
+            cmd.publish(twist(0.0, math.nan))
+            cmd.publish(twist(-math.inf, -math.inf))
+            spin_for(0.05)
+        spin_for(0.5)
+        bad_stretch = poses[k:]
+        cmd.publish(twist(0.0, -1.0))  # clockwise: once it shows, every bad message before it was processed
+        assert poses and all(math.isfinite(v) for m in poses for v in ifc.pose_xy_yaw(m))
+        assert len(bad_stretch) > 20 and yaw_rate(bad_stretch) > 0.5  # still turning anticlockwise
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and not (len(poses) > k + 10 and yaw_rate(poses[-5:]) < -0.5):
+            ex.spin_once(timeout_sec=0.02)
+        assert yaw_rate(poses[-5:]) < -0.5
+        assert all(math.isfinite(v) for m in poses for v in ifc.pose_xy_yaw(m))
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        out = stop(proc, signal.SIGTERM)
+    assert proc.returncode == 0, out
+    warnings = [ln for ln in out.splitlines() if "non-finite" in ln]
+    assert len(warnings) == 1 and "[WARN]" in warnings[0] and ifc.CMD_VEL in warnings[0], out
+
+
 def test_expert_lockstep_scores_and_exits(lockstep_sim):
     proc = start("expert", "-p", "episodes:=3", "-p", "seed:=100", "-p", "start_delay_s:=0.5")
     try:
@@ -305,6 +391,7 @@ def test_expert_lockstep_scores_and_exits(lockstep_sim):
     assert goals >= 2, out
 
 
+@pytest.mark.slow
 def test_expert_realtime_drives_episode(fresh_ros_env):
     env = fresh_ros_env  # not the session domain, where the lockstep simulator runs
     sim = start("simulator", "-p", "mode:=realtime", "-p", "marker_rate_hz:=0.0", env=env)
@@ -327,21 +414,23 @@ N_BATCH = 4
 
 @pytest.fixture(scope="module")
 def batch_sim(tmp_path_factory):
-    """A simulator with worlds:=4 in a domain of its own (its /soccer/* names would collide with
-    lockstep_sim's), output to a file the tests read; plus a BatchClient on a spinning executor."""
+    """A simulator with the default worlds (0: no batch worlds until a client configures) in a domain of its own
+    (its /soccer/* names would collide with lockstep_sim's), output to a file the tests read; a node spinning in
+    a thread, a BatchClient of N_BATCH worlds on it and every batch state message as received."""
     import threading
 
     from rclpy.context import Context
 
     from fuzzy_irl_ros import rosenv
     from fuzzy_irl_ros.nodes.batch_client import BatchClient
+    from fuzzy_irl_ros_msgs.msg import BatchState
 
     domain = rosenv.unique_domain_id(salt=4)
     env = rosenv.loopback_env(domain)
     log_path = tmp_path_factory.mktemp("batch_sim") / "simulator.log"
     log = open(log_path, "w")
-    proc = subprocess.Popen([FUZZY_IRL, "simulator", "--ros-args", "-p", f"worlds:={N_BATCH}",
-                             "-p", "marker_rate_hz:=0.0"], env=env, stdout=log, stderr=subprocess.STDOUT, text=True)
+    proc = subprocess.Popen([FUZZY_IRL, "simulator", "--ros-args", "-p", "marker_rate_hz:=0.0"],
+                            env=env, stdout=log, stderr=subprocess.STDOUT, text=True)
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain)
     node = rclpy.create_node("test_batch", context=ctx)
@@ -351,10 +440,9 @@ def batch_sim(tmp_path_factory):
     spinner.start()
     client = BatchClient(node, N_BATCH, timeout=10.0)
     seen = []  # every batch state message, as received
-    node.create_subscription(type(client._Float64MultiArray()), ifc.BATCH_STATE, seen.append, ifc.RELIABLE_STREAM)
+    node.create_subscription(BatchState, ifc.BATCH_STATE, seen.append, ifc.RELIABLE_STREAM)
     try:
         client.wait_for_simulator(timeout=30.0)
-        time.sleep(0.5)
         yield client, proc, log_path, seen
     finally:
         ex.shutdown()
@@ -365,6 +453,15 @@ def batch_sim(tmp_path_factory):
         rosenv.release_domain_id(domain)
 
 
+@pytest.fixture
+def batch(batch_sim):
+    """batch_sim with the client in a new session of N_BATCH worlds (fresh worlds, seq from 1)."""
+    client, _, _, seen = batch_sim
+    _settle(seen, client)  # the previous test's last answer is in (so tests can count from len(seen))
+    assert client.configure() == N_BATCH
+    return batch_sim
+
+
 def _wait(pred, timeout=5.0):
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline and not pred():
@@ -372,30 +469,68 @@ def _wait(pred, timeout=5.0):
     return pred()
 
 
-def test_batch_n_actions_one_state_message_n_rows(batch_sim):
-    client, proc, _, seen = batch_sim
+def _settle(seen, client, timeout=5.0) -> int:
+    """len(seen) once the answer to the client's last request has reached ``seen`` too (``seen`` is another
+    subscription: it may lag the client's by a message or two)."""
+    if client.session is not None and client.last_request is not None:
+        last = (client.session, client.last_request)
+        assert _wait(lambda: any((m.session, m.request) == last for m in reversed(seen)), timeout), "answer not seen"
+    return len(seen)
+
+
+def _answers_since(seen, n0, client, timeout=5.0):
+    """(session, request) of the batch states of the client's session received since ``seen[n0]``, once the
+    answer to the client's last request is among them (all come from the simulator's one writer, in order:
+    anything published before that answer has arrived too). The simulator stamps every answer with its current
+    session, so an answer to a rejected request would show here too; other sessions' answers are a previous
+    test's, late."""
+    last = (client.session, client.last_request)
+    assert _wait(lambda: any((m.session, m.request) == last for m in seen[n0:]), timeout), "answer not seen"
+    return [(m.session, m.request) for m in seen[n0:] if m.session == client.session]
+
+
+def _foreign_session(*taken):
+    import secrets
+
+    s = 0
+    while s == 0 or s in taken:
+        s = secrets.randbits(64)
+    return s
+
+
+def _rejections(log_path, session, at_least=1):
+    """The simulator's warnings rejecting requests of ``session``."""
+    return _log_lines(log_path, "rejecting batch", at_least, also=f"of session {session:#018x} (")
+
+
+def _log_lines(log_path, needle, at_least=1, timeout=5.0, also=""):
+    """The simulator log's lines containing ``needle``, once there are ``at_least`` of them."""
+    def lines():
+        return [ln for ln in log_path.read_text().splitlines() if needle in ln and also in ln]
+    _wait(lambda: len(lines()) >= at_least, timeout)
+    return lines()
+
+
+def test_batch_n_actions_one_state_message_n_rows(batch):
+    client, proc, _, seen = batch
     assert proc.poll() is None
     n0 = len(seen)
     rows = client.hold()
     assert rows.shape == (N_BATCH, len(ifc.BATCH_STATE_FIELDS))
-    seq0 = int(rows[0, ifc.B_SEQ])
-    assert _wait(lambda: len(seen) == n0 + 1)
-    msg = seen[-1]
-    assert [(d.label, d.size, d.stride) for d in msg.layout.dim] == [
-        ("world", N_BATCH, N_BATCH * len(ifc.BATCH_STATE_FIELDS)),
-        ("value", len(ifc.BATCH_STATE_FIELDS), len(ifc.BATCH_STATE_FIELDS))]
-    assert len(msg.data) == N_BATCH * len(ifc.BATCH_STATE_FIELDS)
-    # one message per batch, seq counting up, every row with the same seq
-    for k in range(1, 6):
+    assert (rows[:, ifc.B_SEQ] == 1).all() and (rows[:, ifc.B_EPISODE] == 0).all()  # new session, fresh worlds
+    assert _answers_since(seen, n0, client) == [(client.session, 1)]
+    msg = seen[n0]
+    assert msg.worlds == N_BATCH and len(msg.rows) == N_BATCH * len(ifc.BATCH_STATE_FIELDS)
+    # one message per batch, seq counting up with the request number, every row with the same seq
+    for k in range(2, 7):
         rows = client.step([0, 1, 2, 3])
-        assert (rows[:, ifc.B_SEQ] == seq0 + k).all()
-    assert _wait(lambda: len(seen) == n0 + 6)
-    time.sleep(0.3)
-    assert len(seen) == n0 + 6
+        assert client.last_request == k and (rows[:, ifc.B_SEQ] == k).all()
+    # exactly one answer per request, nothing else
+    assert _answers_since(seen, n0, client) == [(client.session, k) for k in range(1, 7)]
 
 
-def test_batch_forward_moves_each_robot_along_its_heading(batch_sim):
-    client, _, _, _ = batch_sim
+def test_batch_forward_moves_each_robot_along_its_heading(batch):
+    client, _, _, _ = batch
     headings = [0.0, math.pi / 2, 2.5, 4.0]
     ball = (0.9, 0.7)  # far from every robot
     rows = client.reset({i: ((-0.2 + 0.1 * i, -0.1, th), ball) for i, th in enumerate(headings)})
@@ -423,12 +558,12 @@ def test_batch_forward_moves_each_robot_along_its_heading(batch_sim):
     assert rows[1, ifc.B_ROBOT_Y] < before[1, ifc.B_ROBOT_Y] and rows[1, ifc.B_STEP] == 8
 
 
-def test_batch_worlds_independent_resets(batch_sim):
+def test_batch_worlds_independent_resets(batch):
     import numpy as np
 
     from fuzzy_irl_ros.envs.soccer import SoccerConfig, SoccerWorld
 
-    client, _, _, _ = batch_sim
+    client, _, _, _ = batch
     for _ in range(3):
         client.step([0, 2, 3, 1])
     before = client.hold()
@@ -452,8 +587,8 @@ def test_batch_worlds_independent_resets(batch_sim):
     assert (rows[[0, 3], ifc.B_EPISODE] == before[[0, 3], ifc.B_EPISODE]).all()
 
 
-def test_batch_goal_terminal_event_and_touch(batch_sim):
-    client, _, _, _ = batch_sim
+def test_batch_goal_terminal_event_and_touch(batch):
+    client, _, _, _ = batch
     rows = client.reset({0: ((0.75, 0.0, 0.0), (0.92, 0.0)), 3: ((-0.5, 0.0, math.pi), (0.5, 0.0))})
     assert rows[0, ifc.B_TERMINAL] == 0 and rows[0, ifc.B_TOUCHED] == 0
     for _ in range(30):
@@ -469,24 +604,32 @@ def test_batch_goal_terminal_event_and_touch(batch_sim):
     assert rows[0, ifc.B_TERMINAL] == 0 and rows[0, ifc.B_EVENT] == 0 and rows[0, ifc.B_TOUCHED] == 0
 
 
-def test_batch_invalid_requests_logged_and_ignored(batch_sim):
+def test_batch_invalid_requests_logged_and_ignored(batch):
     import array
 
-    from std_msgs.msg import Float64MultiArray, UInt8MultiArray
+    import numpy as np
 
-    client, proc, log_path, seen = batch_sim
-    seq = int(client.hold()[0, ifc.B_SEQ])
-    assert _wait(lambda: seen and int(seen[-1].data[ifc.B_SEQ]) == seq)
-    n0 = len(seen)
-    client.pub_action.publish(UInt8MultiArray(data=bytes([0, 0, 0])))  # wrong length
-    client.pub_action.publish(UInt8MultiArray(data=bytes([0, 7, 0, 0])))  # bad code
-    bad_reset = Float64MultiArray()
-    bad_reset.data = array.array("d", [9, 0, 0, 0, 0, 0, -1])  # no world 9
-    client.pub_reset.publish(bad_reset)
-    time.sleep(1.0)
-    assert len(seen) == n0 and proc.poll() is None
+    from fuzzy_irl_ros_msgs.msg import BatchAction, BatchReset
+
+    client, proc, log_path, seen = batch
+    before = client.hold()
+    n0 = _settle(seen, client)
+    s = client.session
+    # malformed requests of the current session, sent from the client's own publishers (so they reach the
+    # simulator before the legitimate requests that follow them on the same topic)
+    client.pub_action.publish(BatchAction(session=s, request=0, codes=bytes([0, 0, 0])))  # wrong length
+    client.pub_action.publish(BatchAction(session=s, request=0, codes=bytes([0, 7, 0, 0])))  # bad code
+    client.pub_reset.publish(BatchReset(session=s, request=0, rows=array.array("d", [9, 0, 0, 0, 0, 0, -1])))
+    rows = client.hold()  # after both bad actions
     # nothing changed, no seq used up: the next request is answered by seq + 1
-    assert int(client.hold()[0, ifc.B_SEQ]) == seq + 1
+    np.testing.assert_array_equal(rows[:, :ifc.B_SEQ], before[:, :ifc.B_SEQ])
+    assert (rows[:, ifc.B_SEQ] == before[0, ifc.B_SEQ] + 1).all()
+    rows = client.reset({3: 11})  # after the bad reset
+    np.testing.assert_array_equal(rows[:3, :ifc.B_SEQ], before[:3, :ifc.B_SEQ])
+    assert (rows[:, ifc.B_SEQ] == before[0, ifc.B_SEQ] + 2).all()
+    # no answer to any of the bad ones: only the two legitimate answers arrived
+    assert _answers_since(seen, n0, client) == [(s, client.last_request - 1), (s, client.last_request)]
+    assert proc.poll() is None
     # the client helper refuses them before they reach the wire
     with pytest.raises(ValueError):
         client.step([0, 0, 0])
@@ -494,8 +637,124 @@ def test_batch_invalid_requests_logged_and_ignored(batch_sim):
         client.step([0, 7, 0, 0])
     with pytest.raises(ValueError):
         client.reset({9: 1})
-    text = log_path.read_text()
-    assert "ignoring batch action: 3 codes for 4 worlds" in text, text
-    assert "ignoring batch action: invalid code(s) [7]" in text, text
-    assert "ignoring batch reset: world 9.0 not an index in 0..3" in text, text
-    assert "Traceback" not in text
+    assert _log_lines(log_path, "ignoring batch action: 3 codes for 4 worlds")
+    assert _log_lines(log_path, "ignoring batch action: invalid code(s) [7]")
+    assert _log_lines(log_path, "ignoring batch reset: world 9.0 not an index in 0..3")
+    assert "Traceback" not in log_path.read_text()
+
+
+def test_batch_foreign_session_rejected_once(batch):
+    """Requests of another session (here from the client's own publishers, so the legitimate requests that follow
+    them on the same topic prove they were processed) change nothing, get no answer and one warning."""
+    import array
+
+    import numpy as np
+
+    from fuzzy_irl_ros_msgs.msg import BatchAction, BatchReset
+
+    client, proc, log_path, seen = batch
+    before = client.hold()
+    n0 = _settle(seen, client)
+    foreign = _foreign_session(client.session)
+    for codes in ([0, 0, 0, 0], [1, 2, 3, 0], [ifc.BATCH_RESET_CODE] * N_BATCH):  # all valid for 4 worlds
+        client.pub_action.publish(BatchAction(session=foreign, request=client.last_request + 1, codes=bytes(codes)))
+    client.pub_reset.publish(BatchReset(session=foreign, request=1, rows=array.array("d", [1, 0, 0, 0, 0, 0, 5])))
+    rows = client.hold()
+    np.testing.assert_array_equal(rows[:, :ifc.B_SEQ], before[:, :ifc.B_SEQ])  # no world moved
+    assert (rows[:, ifc.B_SEQ] == before[0, ifc.B_SEQ] + 1).all()
+    rows = client.reset({0: ((-0.5, 0.0, 0.0), (0.0, 0.0))})  # after the foreign reset of world 1
+    np.testing.assert_array_equal(rows[1:, :ifc.B_SEQ], before[1:, :ifc.B_SEQ])
+    assert rows[0, ifc.B_EPISODE] == before[0, ifc.B_EPISODE] + 1
+    s = client.session
+    assert _answers_since(seen, n0, client) == [(s, client.last_request - 1), (s, client.last_request)]
+    warned = _rejections(log_path, foreign)
+    assert len(warned) == 1 and "[WARN]" in warned[0], warned  # (action or reset: whichever came first)
+    assert proc.poll() is None
+
+
+def test_batch_configure_negotiates_worlds_and_ends_old_session(batch):
+    import numpy as np
+
+    from fuzzy_irl_ros.envs.soccer import SoccerConfig, SoccerWorld
+    from fuzzy_irl_ros.nodes.batch_client import BatchClient, BatchNotConfigured, BatchTimeout
+    from fuzzy_irl_ros_msgs.msg import BatchAction
+
+    client4, proc, log_path, seen = batch
+    node = client4.node
+    made = []
+
+    def new_client(n, timeout=10.0):
+        c = BatchClient(node, n, timeout=timeout)
+        made.append(c)
+        c.wait_for_simulator(timeout=20.0)
+        return c
+
+    try:
+        c8 = new_client(8, timeout=1.0)
+        assert c8.session is None
+        with pytest.raises(BatchNotConfigured):
+            c8.hold()
+        assert c8.configure(timeout=10.0) == 8 and c8.n == 8 and c8.session not in (None, 0, client4.session)
+        rows = c8.hold()
+        assert rows.shape == (8, len(ifc.BATCH_STATE_FIELDS)) and (rows[:, ifc.B_SEQ] == 1).all()
+        # every world freshly reset once from its own stream default_rng([batch_seed, i])
+        ref = SoccerWorld(SoccerConfig.from_yaml())
+        for i in range(8):
+            ref.reset(rng=np.random.default_rng([0, i]))
+            assert tuple(rows[i, :ifc.B_BALL_Y + 1]) == pytest.approx(ref.robot_pose + ref.ball_position)
+        assert (rows[:, ifc.B_EPISODE] == 0).all() and (rows[:, ifc.B_STEP] == 0).all()
+        # a later client asks for 3: granted 3, a new session; c8's session is over
+        c3 = new_client(3)
+        assert c3.configure() == 3 and c3.session != c8.session
+        before = c3.hold()
+        assert before.shape == (3, len(ifc.BATCH_STATE_FIELDS))
+        np.testing.assert_array_equal(before[:, :ifc.B_SEQ], rows[:3, :ifc.B_SEQ])  # same streams, same starts
+        n0 = _settle(seen, c3)
+        old = c8.session
+        for _ in range(2):  # valid for 3 worlds, but of the old session (sent before c3's next request)
+            c3.pub_action.publish(BatchAction(session=old, request=2, codes=bytes([0, 0, 0])))
+        after = c3.hold()
+        np.testing.assert_array_equal(after[:, :ifc.B_SEQ], before[:, :ifc.B_SEQ])
+        assert _answers_since(seen, n0, c3) == [(c3.session, c3.last_request)]
+        warned = _rejections(log_path, old)
+        assert len(warned) == 1 and "[WARN]" in warned[0], warned
+        # the stale client gets no answer; it is reusable: configure starts a new session (here of 5 worlds)
+        with pytest.raises(BatchTimeout):
+            c8.step([0] * 8)
+        assert c8.configure(timeout=10.0, worlds=5) == 5 and c8.n == 5 and c8.session != old
+        rows = c8.step([0] * 5)
+        assert rows.shape == (5, len(ifc.BATCH_STATE_FIELDS)) and (rows[:, ifc.B_STEP] == 1).all()
+        assert c8.configure(timeout=10.0) == 5  # the last count asked for
+        assert len(_rejections(log_path, old)) == 1  # still only the one warning for that session
+    finally:
+        for c in made:
+            node.destroy_publisher(c.pub_action)
+            node.destroy_publisher(c.pub_reset)
+            node.destroy_subscription(c.sub_state)
+            node.destroy_client(c.cli_configure)
+    assert proc.poll() is None
+
+
+def test_batch_configure_refuses_bad_world_counts(batch):
+    from fuzzy_irl_ros_msgs.srv import ConfigureBatch
+
+    client, _, _, _ = batch
+    node = client.node
+    before = client.hold()
+    cli = node.create_client(ConfigureBatch, ifc.BATCH_CONFIGURE)
+    try:
+        assert _wait(cli.service_is_ready, 10.0)
+        for n in (0, ifc.BATCH_MAX_WORLDS + 1):
+            fut = cli.call_async(ConfigureBatch.Request(worlds=n))
+            assert _wait(fut.done, 10.0)
+            res = fut.result()
+            assert not res.success and res.session == 0 and "worlds must be in 1..256" in res.message, res
+    finally:
+        node.destroy_client(cli)
+    rows = client.hold()  # the session goes on, nothing changed
+    assert (rows[:, :ifc.B_SEQ] == before[:, :ifc.B_SEQ]).all()
+    with pytest.raises(ValueError):
+        type(client)(node, 0)
+    with pytest.raises(ValueError):
+        client.configure(worlds=ifc.BATCH_MAX_WORLDS + 1)  # refused before the call: the session goes on
+    assert client.hold().shape == (N_BATCH, len(ifc.BATCH_STATE_FIELDS))

@@ -1,20 +1,33 @@
-"""Client side of the simulator's batched lockstep (``/soccer/batch/*``, see nodes/simulator.py).
+"""Client side of the simulator's batched lockstep (``/soccer/batch/*``, protocol in nodes/simulator.py).
 
-A plain helper, not a node: give it a node whose executor spins in another thread and call
-:meth:`BatchClient.step` / :meth:`BatchClient.reset` synchronously from a worker thread::
+A plain helper, not a node: give it a node whose executor spins in another thread and call its
+blocking methods (:meth:`~BatchClient.configure`, :meth:`~BatchClient.step`, :meth:`~BatchClient.hold`,
+:meth:`~BatchClient.reset`) synchronously from a worker thread::
 
     client = BatchClient(node, worlds=8)
     client.wait_for_simulator(timeout=20.0)
+    client.configure()                       # a new session of 8 worlds (each reset once from its RNG)
     rows = client.hold()                     # (8, len(BATCH_STATE_FIELDS)) current state
     rows = client.step([0] * 8)              # every world one control period forward
     rows = client.step(codes)                # codes[i] in 0..3, BATCH_HOLD or BATCH_RESET_CODE
     rows = client.reset({3: ((-0.5, 0.0, 0.0), (0.0, 0.0)), 5: 17})   # world 3 posed, world 5 seed 17
 
-Pairing: the simulator answers each accepted request with one state message whose ``seq``
-column numbers the accepted requests 1, 2, ...; the client validates every request before
-sending it (so the simulator never ignores one), learns the seq of the answer to its first
-request and from then on waits for exactly ``first + k`` for its k-th request, dropping
-anything older (e.g. the late answer of a request that timed out). One client per simulator.
+Threads: any thread may call the blocking methods except one the answer needs, i.e. not the
+thread spinning the node's executor (with a SingleThreadedExecutor: not from any callback of
+that node; with a MultiThreadedExecutor: not from a callback in the ``callback_group`` given
+here, nor in a mutually exclusive group shared with it). Calls from several threads are
+serialised (one request in flight).
+
+Pairing: :meth:`configure` calls ``/soccer/batch/configure`` and takes the session it grants;
+each request then carries that session and the next request number (1, 2, ... per session),
+and the answer is the BatchState with that session and request number. Anything else on
+``/soccer/batch/state`` is dropped (answers to other clients, to an older session, or the late
+answer to a request that timed out), so after a :class:`BatchTimeout` the client stays usable:
+the next request simply waits for its own number, and :meth:`configure` (e.g. after the
+simulator restarted, when the old session is unknown to it) starts a new session. A configure
+by another client ends this client's session: the simulator then rejects its requests
+without an answer (they time out) until it configures again. Every request is validated here
+before it is sent, so the simulator never ignores one of ours for being malformed.
 The returned rows are a fresh numpy array (N, K); columns ``interfaces.B_*``.
 """
 
@@ -30,7 +43,7 @@ import numpy as np
 
 from . import interfaces as ifc
 
-__all__ = ["BatchClient", "BatchTimeout"]
+__all__ = ["BatchClient", "BatchTimeout", "BatchConfigureError", "BatchNotConfigured"]
 
 _K = len(ifc.BATCH_STATE_FIELDS)
 _VALID = frozenset((0, 1, 2, 3, ifc.BATCH_HOLD, ifc.BATCH_RESET_CODE))
@@ -40,76 +53,144 @@ class BatchTimeout(TimeoutError):
     """No answer from the simulator in time."""
 
 
-class BatchClient:
-    def __init__(self, node, worlds: int, timeout: float = 10.0, callback_group=None):
-        from std_msgs.msg import Float64MultiArray, MultiArrayDimension, UInt8MultiArray
+class BatchConfigureError(RuntimeError):
+    """The simulator refused the configure request (``success`` false); the message says why."""
 
-        if not 1 <= int(worlds) <= ifc.BATCH_MAX_WORLDS:
+
+class BatchNotConfigured(RuntimeError):
+    """A request before :meth:`BatchClient.configure` succeeded (or after it failed)."""
+
+
+class BatchClient:
+    """``worlds``: the number of worlds :meth:`configure` asks for (unless told otherwise); ``n`` is the
+    number granted (the simulator grants exactly what is asked, or refuses); ``session`` is None until
+    configure succeeds."""
+
+    def __init__(self, node, worlds: int, timeout: float = 10.0, callback_group=None):
+        from fuzzy_irl_ros_msgs.msg import BatchAction, BatchReset, BatchState
+        from fuzzy_irl_ros_msgs.srv import ConfigureBatch
+
+        if isinstance(worlds, bool) or not 1 <= int(worlds) <= ifc.BATCH_MAX_WORLDS:
             raise ValueError(f"worlds must be in 1..{ifc.BATCH_MAX_WORLDS}, got {worlds!r}")
         self.node, self.n, self.timeout = node, int(worlds), float(timeout)
-        self._Float64MultiArray, self._Dim = Float64MultiArray, MultiArrayDimension
-        self.pub_action = node.create_publisher(UInt8MultiArray, ifc.BATCH_ACTION, ifc.RELIABLE_STREAM)
-        self.pub_reset = node.create_publisher(Float64MultiArray, ifc.BATCH_RESET, ifc.RELIABLE_STREAM)
-        self.sub_state = node.create_subscription(Float64MultiArray, ifc.BATCH_STATE, self._on_state,
+        self._worlds = int(worlds)  # asked for at the next configure
+        self._BatchAction, self._BatchReset, self._ConfigureBatch = BatchAction, BatchReset, ConfigureBatch
+        self.pub_action = node.create_publisher(BatchAction, ifc.BATCH_ACTION, ifc.RELIABLE_STREAM)
+        self.pub_reset = node.create_publisher(BatchReset, ifc.BATCH_RESET, ifc.RELIABLE_STREAM)
+        self.sub_state = node.create_subscription(BatchState, ifc.BATCH_STATE, self._on_state,
                                                   ifc.RELIABLE_STREAM, callback_group=callback_group)
+        self.cli_configure = node.create_client(ConfigureBatch, ifc.BATCH_CONFIGURE, callback_group=callback_group)
         self._cond = threading.Condition()
-        self._latest = None  # (seq, rows) of the newest answer
-        self._request_lock = threading.Lock()  # one request in flight
-        self._first_seq = None  # seq of the answer to our first request
-        self._sent = 0  # requests published
-        self._action_msg = UInt8MultiArray()
-        self._action_msg.layout.dim = [MultiArrayDimension(label="world", size=self.n, stride=self.n)]
-        self.last_seq = None
+        self._request_lock = threading.Lock()  # one request (or configure) in flight
+        self._waiting = None  # (session, request) of the answer awaited
+        self._answer = None  # its rows, set by _on_state
+        self._bad_answer = None  # why an answer with our (session, request) was unusable
+        self.session = None  # granted by configure
+        self._request_no = 0  # last request number used in this session
+        self.last_request = None  # request number of the last answer returned in this session
+        self.last_seq = None  # its seq column
 
     # ------------------------------------------------------------ plumbing
     def _on_state(self, msg) -> None:
-        data = msg.data
-        if len(data) != self.n * _K:
-            self.node.get_logger().warning(
-                f"batch state with {len(data)} values, expected {self.n}x{_K} (simulator worlds != {self.n}?)",
-                throttle_duration_sec=5.0)
-            return
-        rows = np.frombuffer(data, dtype=np.float64) if isinstance(data, array.array) else np.asarray(data, float)
-        rows = rows.reshape(self.n, _K).copy()
         with self._cond:
-            self._latest = (int(rows[0, ifc.B_SEQ]), rows)
+            if self._waiting is None or (msg.session, msg.request) != self._waiting:
+                return  # not the answer we wait for: another client's, an older session's or a late one
+            n = self.n
+            if msg.worlds != n or len(msg.rows) != n * _K:
+                self._bad_answer = (f"the answer has worlds={msg.worlds} and {len(msg.rows)} values, "
+                                    f"expected {n} x {_K}")
+                self._cond.notify_all()
+                return
+            data = msg.rows
+            rows = np.frombuffer(data, dtype=np.float64) if isinstance(data, array.array) else np.asarray(data, float)
+            self._answer = rows.reshape(n, _K).copy()
             self._cond.notify_all()
 
     def wait_for_simulator(self, timeout: float = 20.0) -> None:
-        """Until the simulator's batch subscriptions and state publisher are matched (needs a spinning executor
-        only for the graph cache, which rclpy updates on its own)."""
+        """Until the simulator's configure service, batch subscriptions and state publisher are matched (needs a
+        spinning executor only for the graph cache, which rclpy updates on its own). Does not configure."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            if (self.pub_action.get_subscription_count() > 0 and self.pub_reset.get_subscription_count() > 0
+            if (self.cli_configure.service_is_ready() and self.pub_action.get_subscription_count() > 0
+                    and self.pub_reset.get_subscription_count() > 0
                     and self.node.count_publishers(ifc.BATCH_STATE) > 0):
                 time.sleep(0.3)  # let both ends finish matching (reliable: the first message is not lost)
                 return
             time.sleep(0.02)
-        raise BatchTimeout(f"no simulator with batch topics found within {timeout:.1f} s")
+        raise BatchTimeout(f"no simulator with batch topics and {ifc.BATCH_CONFIGURE} found within {timeout:.1f} s")
 
-    def _request(self, publish) -> np.ndarray:
+    def configure(self, timeout: float | None = None, worlds: int | None = None) -> int:
+        """Ask the simulator for a new session of ``worlds`` worlds (default: the constructor's, or the last
+        ``worlds`` given here) -- it re-creates them, each reset once from its RNG stream -- and return the
+        number granted (also ``n``; ``session`` is set). Raises :class:`BatchTimeout` without an answer within
+        ``timeout`` (default: the client's), and :class:`BatchConfigureError` if the simulator refuses. Until it
+        succeeds, requests raise :class:`BatchNotConfigured`. A later configure ends the previous session."""
+        timeout = self.timeout if timeout is None else float(timeout)
+        if worlds is not None:
+            if isinstance(worlds, bool) or not 1 <= int(worlds) <= ifc.BATCH_MAX_WORLDS:
+                raise ValueError(f"worlds must be in 1..{ifc.BATCH_MAX_WORLDS}, got {worlds!r}")
         with self._request_lock:
+            if worlds is not None:
+                self._worlds = int(worlds)
+            self.session = None
+            deadline = time.monotonic() + timeout
+            cli = self.cli_configure
+            while not cli.service_is_ready():
+                if time.monotonic() >= deadline:
+                    raise BatchTimeout(f"{ifc.BATCH_CONFIGURE} not available within {timeout:.1f} s")
+                time.sleep(0.02)
+            done = threading.Event()
+            future = cli.call_async(self._ConfigureBatch.Request(worlds=self._worlds))
+            future.add_done_callback(lambda _f: done.set())
+            while not future.done():  # (polled too: a done-callback may run as an executor task)
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    cli.remove_pending_request(future)
+                    raise BatchTimeout(f"no answer from {ifc.BATCH_CONFIGURE} within {timeout:.1f} s")
+                done.wait(min(left, 0.05))
+            res = future.result()
+            if res is None:  # cancelled (e.g. the node is being destroyed)
+                raise BatchTimeout(f"{ifc.BATCH_CONFIGURE} call cancelled")
+            if not res.success:
+                raise BatchConfigureError(f"the simulator refused {self._worlds} batch worlds: {res.message}")
+            if res.worlds != self._worlds or res.session == 0:
+                raise BatchConfigureError(f"the simulator granted worlds={res.worlds} session={res.session} "
+                                          f"for {self._worlds} worlds")
             with self._cond:
-                seen = self._latest[0] if self._latest is not None else None
-            k = self._sent
-            publish()
-            self._sent += 1
-            deadline = time.monotonic() + self.timeout
+                self.n, self.session, self._request_no = int(res.worlds), int(res.session), 0
+                self.last_request = self.last_seq = None
+            return self.n
+
+    def _request(self, send) -> np.ndarray:
+        """``send(session, request)`` publishes one request; wait for its answer."""
+        with self._request_lock:
+            session = self.session
+            if session is None:
+                raise BatchNotConfigured("batch client not configured: call configure() (after wait_for_simulator) "
+                                         "first, and again after it failed")
+            self._request_no += 1
+            k = self._request_no
             with self._cond:
-                while True:
-                    got = self._latest
-                    if got is not None:
-                        seq, rows = got
-                        if self._first_seq is None:
-                            if seen is None or seq != seen:  # the first answer after our first request
-                                self._first_seq = seq - k
-                        if self._first_seq is not None and seq == self._first_seq + k:
-                            self.last_seq = seq
-                            return rows
-                    left = deadline - time.monotonic()
-                    if left <= 0:
-                        raise BatchTimeout(f"no batch state answering request {k + 1} within {self.timeout:.1f} s")
-                    self._cond.wait(left)
+                self._waiting, self._answer, self._bad_answer = (session, k), None, None
+            try:
+                send(session, k)
+                deadline = time.monotonic() + self.timeout
+                with self._cond:
+                    while self._answer is None:
+                        left = deadline - time.monotonic()
+                        if left <= 0:
+                            why = f" ({self._bad_answer})" if self._bad_answer else (
+                                " (a later configure, by another client or a restarted simulator, ends a session: "
+                                "call configure() again)")
+                            raise BatchTimeout(f"no batch state answering request {k} of session {session:#018x} "
+                                               f"within {self.timeout:.1f} s{why}")
+                        self._cond.wait(left)
+                    rows = self._answer
+            finally:
+                with self._cond:
+                    self._waiting, self._answer = None, None
+            self.last_request, self.last_seq = k, int(rows[0, ifc.B_SEQ])
+            return rows
 
     # ------------------------------------------------------------ API
     def step(self, codes: Sequence[int]) -> np.ndarray:
@@ -122,9 +203,11 @@ class BatchClient:
         bad = set(codes) - _VALID
         if bad:
             raise ValueError(f"invalid batch code(s) {sorted(bad)}")
-        msg = self._action_msg
-        msg.data = bytes(codes)
-        return self._request(lambda: self.pub_action.publish(msg))
+        data = bytes(codes)
+
+        def send(session, request):
+            self.pub_action.publish(self._BatchAction(session=session, request=request, codes=data))
+        return self._request(send)
 
     def hold(self) -> np.ndarray:
         """The current state of all worlds (nothing stepped)."""
@@ -150,9 +233,8 @@ class BatchClient:
                 if not all(math.isfinite(v) for v in vals):
                     raise ValueError(f"world {wi}: non-finite pose")
                 data += [wi, *vals, -1.0]
-        msg = self._Float64MultiArray()
-        m = len(starts)
-        k = len(ifc.BATCH_RESET_FIELDS)
-        msg.layout.dim = [self._Dim(label="world", size=m, stride=m * k), self._Dim(label="value", size=k, stride=k)]
-        msg.data = array.array("d", data)
-        return self._request(lambda: self.pub_reset.publish(msg))
+        rows = array.array("d", data)
+
+        def send(session, request):
+            self.pub_reset.publish(self._BatchReset(session=session, request=request, rows=rows))
+        return self._request(send)

@@ -20,23 +20,27 @@ from __future__ import annotations
 
 import time
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 
 from ..envs.soccer import SoccerConfig
 from ..envs.soccer_expert import SoccerExpert, SoccerVelocityExpert
 from . import interfaces as ifc
 from ._node_main import FinishMixin, NodeStartupError, run_node
+from .params import Param, declare_params
 
-
-def _int_desc(description, lo, hi, read_only=True):
-    return ParameterDescriptor(description=description, read_only=read_only,
-                               integer_range=[IntegerRange(from_value=lo, to_value=hi, step=1)])
-
-
-def _float_desc(description, lo, hi, read_only=True):
-    return ParameterDescriptor(description=description, read_only=read_only,
-                               floating_point_range=[FloatingPointRange(from_value=lo, to_value=hi, step=0.0)])
+PARAMS = (
+    Param("mode", "lockstep", "lockstep: discrete actions on /soccer/action; realtime: /cmd_vel Twist",
+          choices=("lockstep", "realtime"), read_only=True),
+    Param("episodes", 10, "number of episodes to run", low=1, high=1_000_000, read_only=True),
+    Param("seed", 0, "episode i starts from reset seed seed+i", low=0, high=2**31 - 1, read_only=True),
+    Param("max_steps", 0, "episode cap in control periods of the config (0 = config max_steps)", low=0,
+          high=1_000_000, read_only=True),
+    Param("config", "", "soccer world YAML (SoccerConfig); empty = packaged config/soccer.yaml", read_only=True),
+    Param("start_delay_s", 1.0, "wait this long after the simulator is found (lets recorders subscribe)",
+          low=0.0, high=600.0, read_only=True),
+    Param("wait_timeout_s", 30.0, "give up (exit 1) if the simulator's reset service is not found within this time",
+          low=0.1, high=3600.0, read_only=True),
+)
 
 
 class ExpertNode(FinishMixin, Node):
@@ -44,23 +48,7 @@ class ExpertNode(FinishMixin, Node):
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.declare_parameter("mode", "lockstep", ParameterDescriptor(
-            description="lockstep: discrete actions on /soccer/action; realtime: /cmd_vel Twist",
-            read_only=True, additional_constraints="one of: lockstep, realtime"))
-        self.declare_parameter("episodes", 10, _int_desc("number of episodes to run", 1, 1_000_000))
-        self.declare_parameter("seed", 0, _int_desc("episode i starts from reset seed seed+i", 0, 2**31 - 1))
-        self.declare_parameter("max_steps", 0, _int_desc(
-            "episode cap in control periods of the config (0 = config max_steps)", 0, 1_000_000))
-        self.declare_parameter("config", "", ParameterDescriptor(
-            description="soccer world YAML (SoccerConfig); empty = packaged config/soccer.yaml", read_only=True))
-        self.declare_parameter("start_delay_s", 1.0, _float_desc(
-            "wait this long after the simulator is found (lets recorders subscribe)", 0.0, 600.0))
-        self.declare_parameter("wait_timeout_s", 30.0, _float_desc(
-            "give up (exit 1) if the simulator's reset service is not found within this time", 0.1, 3600.0))
-
-        p = {n: self.get_parameter(n).value for n in
-             ("mode", "episodes", "seed", "max_steps", "config", "start_delay_s", "wait_timeout_s")}
+        p = declare_params(self, PARAMS)
         self.mode = p["mode"]
         try:
             self.config = SoccerConfig.from_yaml(p["config"] or None)
@@ -104,12 +92,6 @@ class ExpertNode(FinishMixin, Node):
         self.results = []
         self.create_timer(0.05, self._on_timer)
         self.get_logger().info(f"mode={self.mode} episodes={self.episodes} seed={self.seed} max_steps={self.max_steps}")
-
-    def _on_set_parameters(self, params):
-        for p in params:
-            if p.name == "mode" and p.value not in ("lockstep", "realtime"):
-                return SetParametersResult(successful=False, reason=f"mode must be lockstep or realtime, got {p.value!r}")
-        return SetParametersResult(successful=True)
 
     # ------------------------------------------------------------ episode flow
     def _on_timer(self) -> None:

@@ -33,7 +33,6 @@ from __future__ import annotations
 import time
 
 import yaml
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -41,14 +40,33 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from ..bagio import BagError, BagReader, message_class
 from . import interfaces as ifc
 from ._node_main import FinishMixin, NodeStartupError, run_node
+from .params import Param, declare_params
 
 
-def _ro(description, **kw):
-    return ParameterDescriptor(description=description, read_only=True, **kw)
-
-
-def _frange(lo, hi):
-    return [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+#: what a coordinator subscribes to: by default the player waits for it, so it may be started before it
+DEMONSTRATION_TOPICS = (ifc.ROBOT_POSE, ifc.BALL_POSE, ifc.EPISODE, ifc.EPISODE_START)
+PARAMS = (
+    Param("bag", "", "bag directory or .mcap file", read_only=True),
+    Param("topic_prefix", ifc.DEMO_PREFIX, "prepended to every bag topic ('' = none; else it starts with '/')",
+          read_only=True),
+    Param("rate", 1.0, "speed factor of the recorded timing; 0 = as fast as acknowledged", low=0.0, high=1000.0,
+          read_only=True),
+    Param("loop", False, "replay forever", read_only=True),
+    Param("topics", [], "bag topics to play (empty = all)", array_of=str, read_only=True),
+    Param("expect_types", [], "required bag topics and types: topic=pkg/msg/Type", array_of=str, read_only=True),
+    Param("wait_for_subscribers", 1, "before playing, wait until each publisher of wait_topics has this many matched "
+          "subscribers (0 = play at once)", low=0, high=1000, read_only=True),
+    Param("wait_topics", list(DEMONSTRATION_TOPICS), "bag topics whose subscribers to wait for (those in the bag and "
+          "played; empty = every played topic)", array_of=str, read_only=True),
+    Param("wait_timeout_s", 300.0, "give up waiting for subscribers (exit 1)", low=0.0, high=1e6, read_only=True),
+    Param("start_delay_s", 0.5, "pause after creating the publishers, and again once subscribers matched (discovery)",
+          low=0.0, high=3600.0, read_only=True),
+    Param("burst_pause_s", 0.005, "rate 0: pause after each burst", low=0.0, high=10.0, read_only=True),
+    Param("burst", 20, "rate 0: messages published back to back", low=1, high=100000, read_only=True),
+    Param("queue_depth", 1000, "publisher keep_last depth", low=1, high=100000, read_only=True),
+    Param("ack_timeout_s", 5.0, "at the end, wait this long for acknowledgements", low=0.0, high=3600.0,
+          read_only=True),
+)
 
 
 class ExpertPlayerNode(FinishMixin, Node):
@@ -56,31 +74,8 @@ class ExpertPlayerNode(FinishMixin, Node):
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.declare_parameter("bag", "", _ro("bag directory or .mcap file"))
-        self.declare_parameter("topic_prefix", ifc.DEMO_PREFIX, _ro("prepended to every bag topic ('' = none)"))
-        self.declare_parameter("rate", 1.0, _ro("speed factor of the recorded timing; 0 = as fast as acknowledged",
-                                                floating_point_range=_frange(0.0, 1000.0)))
-        self.declare_parameter("loop", False, _ro("replay forever"))
-        self.declare_parameter("topics", [""], _ro("bag topics to play (empty = all)"))
-        self.declare_parameter("expect_types", [""], _ro("required bag topics and types: topic=pkg/msg/Type"))
-        self.declare_parameter("wait_for_subscribers", 0, _ro(
-            "before playing, wait until every publisher has this many matched subscribers",
-            integer_range=[IntegerRange(from_value=0, to_value=1000, step=1)]))
-        self.declare_parameter("wait_timeout_s", 30.0, _ro("give up waiting for subscribers (exit 1)",
-                                                           floating_point_range=_frange(0.0, 3600.0)))
-        self.declare_parameter("start_delay_s", 0.5, _ro("pause after creating the publishers, and again once subscribers matched (discovery)",
-                                                         floating_point_range=_frange(0.0, 3600.0)))
-        self.declare_parameter("burst_pause_s", 0.005, _ro("rate 0: pause after each burst",
-                                                           floating_point_range=_frange(0.0, 10.0)))
-        self.declare_parameter("burst", 20, _ro("rate 0: messages published back to back",
-                                                integer_range=[IntegerRange(from_value=1, to_value=100000, step=1)]))
-        self.declare_parameter("queue_depth", 1000, _ro("publisher keep_last depth",
-                                                        integer_range=[IntegerRange(from_value=1, to_value=100000, step=1)]))
-        self.declare_parameter("ack_timeout_s", 5.0, _ro("at the end, wait this long for acknowledgements",
-                                                         floating_point_range=_frange(0.0, 3600.0)))
-
-        g = lambda n: self.get_parameter(n).value  # noqa: E731
+        params = declare_params(self, PARAMS, self._check_prefix)
+        g = params.__getitem__
         path = g("bag")
         if not path:
             raise NodeStartupError("expert_player: parameter 'bag' is empty", code=1)
@@ -88,6 +83,7 @@ class ExpertPlayerNode(FinishMixin, Node):
         self.rate, self.loop, self.burst = g("rate"), g("loop"), g("burst")
         self.burst_pause = g("burst_pause_s")
         self.wait_subs, self.wait_timeout = g("wait_for_subscribers"), g("wait_timeout_s")
+        self.wait_topics = [t for t in g("wait_topics") if t]
         self.start_delay, self.ack_timeout = g("start_delay_s"), g("ack_timeout_s")
         wanted = [t for t in g("topics") if t]
         expect = {}
@@ -131,11 +127,11 @@ class ExpertPlayerNode(FinishMixin, Node):
             f"onto prefix {self.prefix or '(none)'} at rate {self.rate}{' (loop)' if self.loop else ''}")
         self._timer = self.create_timer(0.01, self._play_once_timer)
 
-    def _on_set_parameters(self, params):
-        for p in params:
-            if p.name == "topic_prefix" and p.value and not str(p.value).startswith("/"):
-                return SetParametersResult(successful=False, reason=f"topic_prefix must start with '/', got {p.value!r}")
-        return SetParametersResult(successful=True)
+    @staticmethod
+    def _check_prefix(name, value):
+        if name == "topic_prefix" and value and not str(value).startswith("/"):
+            return f"topic_prefix must start with '/', got {value!r}"
+        return None
 
     def _qos(self, topic: str) -> QoSProfile:
         durability = DurabilityPolicy.VOLATILE
@@ -177,9 +173,13 @@ class ExpertPlayerNode(FinishMixin, Node):
             return
         if self.wait_subs > 0:
             deadline = time.monotonic() + self.wait_timeout
-            while self._ok() and any(p.get_subscription_count() < self.wait_subs for p in self.pubs.values()):
+            waited = {t: p for t, p in self.pubs.items() if not self.wait_topics or t in self.wait_topics} or self.pubs
+            if any(p.get_subscription_count() < self.wait_subs for p in waited.values()):
+                self.get_logger().info(f"waiting for {self.wait_subs} subscriber(s) on "
+                                       f"{', '.join(self.prefix + t for t in waited)} before playing")
+            while self._ok() and any(p.get_subscription_count() < self.wait_subs for p in waited.values()):
                 if time.monotonic() > deadline:
-                    short = [self.prefix + t for t, p in self.pubs.items() if p.get_subscription_count() < self.wait_subs]
+                    short = [self.prefix + t for t, p in waited.items() if p.get_subscription_count() < self.wait_subs]
                     self.get_logger().error(
                         f"{self.path}: fewer than {self.wait_subs} subscribers on {', '.join(short)} after {self.wait_timeout} s")
                     self.finish(1)

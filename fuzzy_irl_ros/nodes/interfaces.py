@@ -11,6 +11,8 @@ import math
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from ..envs.soccer import TERMINAL_REASONS  # noqa: F401  (the simulator publishes these on /soccer/event)
+
 FRAME_ID = "field"
 
 # simulator
@@ -26,7 +28,6 @@ TERMINAL = "/soccer/terminal"  # std_msgs/Bool: one per pose pair, after it; Tru
 EVENT = "/soccer/event"  # std_msgs/String: "goal" | "ball_out" | "ball_lodged" | "robot_out", once per episode end
 EPISODE_START = "/soccer/episode_start"  # std_msgs/Header: stamp = sim time of the episode's first pose pair
 CLOCK = "/clock"  # rosgraph_msgs/Clock: simulated time
-TERMINAL_REASONS = ("goal", "ball_out", "ball_lodged", "robot_out")
 
 # demonstrations replayed from a bag land under this prefix (expert_player parameter topic_prefix)
 DEMO_PREFIX = "/demo"
@@ -137,13 +138,12 @@ BATCH_RESET_CODE = 255  # batch action code: reset this world (random start from
 BATCH_MAX_WORLDS = 256
 BATCH_RESET_FIELDS = ("world", "robot_x", "robot_y", "robot_theta", "ball_x", "ball_y", "seed")
 #: robot_theta in [0, 2π); terminal 0/1 (latched until the world's reset); event 0 = none, else
-#: 1 + index into TERMINAL_REASONS (latched too); touched 0/1 = the ball moved more than BATCH_TOUCH_EPS from
+#: 1 + index into TERMINAL_REASONS (latched too); touched 0/1 = envs.soccer.ball_touched since
 #: its position at the reset (latched); step = control steps since the world's reset; episode = resets of that
 #: world (0 = its reset at configure); seq = accepted requests of the session so far, this one included (1, 2, ...,
 #: batch actions and batch resets together; equals the request number of a client that numbers from 1 and whose
 #: requests are all accepted). Pair answers with requests by BatchState.session and .request, not by seq.
 BATCH_STATE_FIELDS = ("robot_x", "robot_y", "robot_theta", "ball_x", "ball_y",
                       "terminal", "event", "touched", "step", "episode", "seq")
-BATCH_TOUCH_EPS = 1e-5  # m, = fuzzy_irl_ros.envs.soccer_model.TOUCH_EPS
 (B_ROBOT_X, B_ROBOT_Y, B_ROBOT_THETA, B_BALL_X, B_BALL_Y,
  B_TERMINAL, B_EVENT, B_TOUCHED, B_STEP, B_EPISODE, B_SEQ) = range(len(BATCH_STATE_FIELDS))

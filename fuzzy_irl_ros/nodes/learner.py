@@ -255,8 +255,8 @@ class LearnerNode(FinishMixin, Node):
                 agent.q[:] = q0
                 agent.rng.bit_generator.state = rng0
                 self._session_ok = False
-                self.get_logger().warning(f"iteration {req[1]}: {exc}; retrying the iteration from its start",
-                                          throttle_duration_sec=10.0)
+                self.get_logger().warning(f"iteration {req[1]} of run {run.run_id} not done: {exc}; retrying it from its "
+                                          f"start every {float(self.params.retry_s):g} s", throttle_duration_sec=10.0)
                 self._sleep(float(self.params.retry_s), run, req)
             except Superseded:
                 agent.q[:] = q0

@@ -92,6 +92,8 @@ def check_value(spec: Param, value) -> str | None:
     """None if ``value`` is valid for ``spec``, else the reason (naming the parameter)."""
     name = spec.name
     if spec.array_of is not None:
+        if value is None:  # a list parameter declared without elements (rclpy: uninitialized)
+            return None
         if not isinstance(value, (list, tuple)) and not hasattr(value, "tolist"):
             return f"{name} must be a list of {spec.array_of.__name__}, got {value!r}"
         return None
@@ -119,14 +121,21 @@ def check_value(spec: Param, value) -> str | None:
 class ParamValues:
     """Current values of a node's declared parameters: ``values.rate_hz`` or ``values["rate_hz"]``."""
 
-    def __init__(self, node, names: Sequence[str]):
+    def __init__(self, node, specs: Sequence[Param]):
         self._node = node
-        self._names = tuple(names)
+        self._specs = {s.name: s for s in specs}
+        self._names = tuple(self._specs)
 
     def __getitem__(self, name: str):
-        if name not in self._names:
+        from rclpy.exceptions import ParameterUninitializedException
+
+        if name not in self._specs:
             raise KeyError(name)
-        return self._node.get_parameter(name).value
+        try:
+            value = self._node.get_parameter(name).value
+        except ParameterUninitializedException:  # a list parameter declared without elements
+            return []
+        return list(value) if self._specs[name].array_of is not None else value
 
     def __getattr__(self, name: str):
         if name.startswith("_"):
@@ -170,4 +179,4 @@ def declare_params(node, specs: Sequence[Param],
             node.declare_parameter(spec.name, Parameter.Type(spec.ptype), spec.descriptor())
         else:
             node.declare_parameter(spec.name, default, spec.descriptor())
-    return ParamValues(node, [s.name for s in specs])
+    return ParamValues(node, specs)

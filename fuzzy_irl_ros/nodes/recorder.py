@@ -26,16 +26,29 @@ from __future__ import annotations
 import datetime
 import time
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from ..bagio import BagError, BagWriter, message_class, normalize_qos, normalize_type_name
 from ._node_main import FinishMixin, NodeStartupError, run_node
+from .params import Param, declare_params
 
 
-def _ro(description, **kw):
-    return ParameterDescriptor(description=description, read_only=True, **kw)
+PARAMS = (
+    Param("output", "", "bag directory to create (empty: rosbag2_<date>_<time>)", read_only=True),
+    Param("topics", [], "topics to record", array_of=str, read_only=True),
+    Param("types", [], "message types for topics, same order (pkg/msg/Type); empty entries or list: discover",
+          array_of=str, read_only=True),
+    Param("max_duration_s", 0.0, "stop after this many seconds (0 = until SIGINT/SIGTERM)", low=0.0, high=1e9,
+          read_only=True),
+    Param("chunk_size", 65536, "MCAP chunk size in bytes", low=512, high=64 << 20, read_only=True),
+    Param("flush_interval_s", 0.5, "close and flush the open chunk at least this often (bounds SIGKILL loss)",
+          low=0.01, high=3600.0, read_only=True),
+    Param("compression", "zstd", "chunk compression", choices=("zstd", "lz4", "none", ""), read_only=True),
+    Param("queue_depth", 1000, "subscription keep_last depth", low=1, high=100000, read_only=True),
+    Param("discovery_period_s", 0.2, "graph polling period for topic types", low=0.01, high=60.0, read_only=True),
+    Param("overwrite", False, "replace an existing bag directory's files", read_only=True),
+)
 
 
 class RecorderNode(FinishMixin, Node):
@@ -44,38 +57,11 @@ class RecorderNode(FinishMixin, Node):
     def __init__(self):
         # no /rosout: the closing summary is logged after the context is shut down by a signal
         super().__init__(self.NODE_NAME, enable_rosout=False)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        from rclpy.parameter import Parameter
-
-        self.declare_parameter("output", "", _ro("bag directory to create (empty: rosbag2_<date>_<time>)"))
-        self.declare_parameter("topics", Parameter.Type.STRING_ARRAY, _ro("topics to record"))
-        self.declare_parameter("types", [""], _ro(
-            "message types for topics, same order (pkg/msg/Type); empty entries or list: discover"))
-        self.declare_parameter("max_duration_s", 0.0, _ro(
-            "stop after this many seconds (0 = until SIGINT/SIGTERM)",
-            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1e9, step=0.0)]))
-        self.declare_parameter("chunk_size", 65536, _ro(
-            "MCAP chunk size in bytes", integer_range=[IntegerRange(from_value=512, to_value=64 << 20, step=1)]))
-        self.declare_parameter("flush_interval_s", 0.5, _ro(
-            "close and flush the open chunk at least this often (bounds SIGKILL loss)",
-            floating_point_range=[FloatingPointRange(from_value=0.01, to_value=3600.0, step=0.0)]))
-        self.declare_parameter("compression", "zstd", _ro("chunk compression: zstd, lz4 or none"))
-        self.declare_parameter("queue_depth", 1000, _ro(
-            "subscription keep_last depth", integer_range=[IntegerRange(from_value=1, to_value=100000, step=1)]))
-        self.declare_parameter("discovery_period_s", 0.2, _ro(
-            "graph polling period for topic types",
-            floating_point_range=[FloatingPointRange(from_value=0.01, to_value=60.0, step=0.0)]))
-        self.declare_parameter("overwrite", False, _ro("replace an existing bag directory's files"))
-
-        from rclpy.exceptions import ParameterUninitializedException
-
-        try:
-            topics = [t for t in (self.get_parameter("topics").value or []) if t]
-        except ParameterUninitializedException:
-            topics = []
+        params = declare_params(self, PARAMS)
+        topics = [t for t in params.topics if t]
         if not topics:
             raise NodeStartupError("recorder: parameter 'topics' is empty (e.g. -p topics:='[/soccer/robot_pose]')")
-        types = [t for t in (self.get_parameter("types").value or [])]
+        types = list(params.types)
         if types == [""] or not types:
             types = [""] * len(topics)
         if len(types) != len(topics):
@@ -109,12 +95,6 @@ class RecorderNode(FinishMixin, Node):
         self.create_timer(self.get_parameter("discovery_period_s").value, self._on_timer)
         self.create_timer(self.get_parameter("flush_interval_s").value, self._on_flush)
         self.get_logger().info(f"recording {', '.join(self.wanted)} to {output}")
-
-    def _on_set_parameters(self, params):
-        for p in params:
-            if p.name == "compression" and str(p.value).lower() not in ("zstd", "lz4", "none", ""):
-                return SetParametersResult(successful=False, reason=f"compression must be zstd, lz4 or none, got {p.value!r}")
-        return SetParametersResult(successful=True)
 
     # ------------------------------------------------------------ discovery
     def _on_timer(self) -> None:

@@ -11,11 +11,15 @@ published
   ``/soccer/episode_start`` std_msgs/Header, stamp = sim time of its first pose pair  LATCHED
   ``/clock``                rosgraph_msgs/Clock (simulated time)             reliable, keep_last 10
   ``/soccer/markers``       visualization_msgs/MarkerArray at ``marker_rate_hz``  LATCHED
+  ``/soccer/batch/state``   fuzzy_irl_ros_msgs/BatchState (batched lockstep, below)   RELIABLE_STREAM
 subscribed
   ``/soccer/action``        std_msgs/UInt8: 0 forward, 1 backward, 2 rotate cw, 3 rotate ccw  RELIABLE_STREAM
   ``/cmd_vel``              geometry_msgs/Twist (realtime mode only: linear.x m/s, angular.z rad/s)
-service
+  ``/soccer/batch/action``  fuzzy_irl_ros_msgs/BatchAction (batched lockstep)     RELIABLE_STREAM
+  ``/soccer/batch/reset``   fuzzy_irl_ros_msgs/BatchReset (batched lockstep)      RELIABLE_STREAM
+services
   ``/soccer/reset``         fuzzy_irl_ros_msgs/srv/ResetWorld
+  ``/soccer/batch/configure``  fuzzy_irl_ros_msgs/srv/ConfigureBatch (batched lockstep)
 
 A *pose pair* is one robot_pose and one ball_pose with the same ``header.stamp`` (the sim
 time), always followed by one ``/soccer/terminal``, published in this order:
@@ -34,7 +38,8 @@ Lockstep protocol (``mode: lockstep``)
    pair + terminal for it. The client waits for the three messages before sending action
    k+1 (pairing: the k-th pose pair/terminal received after the reset belong to action k;
    robot and ball of a pair share the stamp). An action outside 0..3 is logged and
-   ignored (nothing is published for it).
+   ignored (nothing is published for it). One client at a time: actions of any other
+   publisher are stepped too (see "One publisher on /soccer/action" below).
 3. ``terminal`` turns True on the step the episode ends (goal scored, ball out, ball lodged
    in a corner, robot out) and stays True until the next reset; ``/soccer/event`` carries the
    reason once. The world keeps stepping if more actions come. Truncation (step cap) is the
@@ -45,50 +50,91 @@ Realtime mode (``mode: realtime``)
 A wall timer at ``rate_hz`` advances 1/rate_hz of sim time per tick
 (``round(1/(rate_hz*dt))`` physics steps of ``dt``), applying the latest command: a
 ``/cmd_vel`` Twist (``step_velocity``) or a ``/soccer/action`` (``step_discrete``), whichever
-came last; a command older than ``cmd_timeout_s`` means stop. Every tick publishes one pose
-pair + terminal. Reset works as in lockstep.
+came last; a command older than ``cmd_timeout_s`` means stop. A Twist with a non-finite
+component is rejected (below). Every tick publishes one pose pair + terminal. Reset works as
+in lockstep.
 
 
-Batched lockstep (N independent worlds, parameter ``worlds``, both modes)
-------------------------------------------------------------------------
-Vectorised environments: the node also hosts ``worlds`` = N independent SoccerWorld
-instances (world 0..N-1, separate from the single world above, which they never touch: no
-/clock, pose, terminal or episode messages for them). One round trip advances all N.
-Standard message types only; names and field constants in :mod:`~fuzzy_irl_ros.nodes.interfaces`.
+Batched lockstep (N independent worlds, one session at a time, both modes)
+-------------------------------------------------------------------------
+Vectorised environments: the node also hosts N independent SoccerWorld instances (world
+0..N-1, separate from the single world above, which they never touch: no /clock, pose,
+terminal or episode messages for them). One round trip advances all N. Types in
+fuzzy_irl_ros_msgs, names and field constants in :mod:`~fuzzy_irl_ros.nodes.interfaces`,
+client in :mod:`~fuzzy_irl_ros.nodes.batch_client`.
 
-``/soccer/batch/action``  std_msgs/UInt8MultiArray (subscribed, RELIABLE_STREAM)
-  ``data`` = exactly N codes, ``data[i]`` for world i: 0..3 step world i one control period
+``/soccer/batch/configure``  fuzzy_irl_ros_msgs/srv/ConfigureBatch (service)
+  Request ``worlds`` N in 1..256 (BATCH_MAX_WORLDS). The simulator discards its batch worlds,
+  creates N new ones, resets each once from its RNG stream ``np.random.default_rng([batch_seed,
+  i])`` (world i, episode 0: world i starts the same way at every configure with the same
+  batch_seed), draws a new random nonzero 64-bit session id (never the previous one; from
+  ``secrets``) and answers ``success`` true, ``worlds`` N, ``session``. From then on only
+  requests carrying that session are served: the previous session, if any, is over. N outside
+  1..256: ``success`` false with the reason in ``message``, and nothing changes (the current
+  session, if any, stays). Nothing is published.
+``/soccer/batch/action``  fuzzy_irl_ros_msgs/msg/BatchAction (subscribed, RELIABLE_STREAM)
+  ``session``, ``request`` (the client's number, echoed in the answer, not checked),
+  ``codes`` = exactly N codes, ``codes[i]`` for world i: 0..3 step world i one control period
   with that action (0 forward, 1 backward, 2 rotate cw, 3 rotate ccw); 254 (BATCH_HOLD) leave
   it as it is; 255 (BATCH_RESET_CODE) reset it to a random start drawn from world i's own RNG
-  (``np.random.default_rng([batch_seed, i])``, a stream per world), not stepped. ``layout``
-  is ignored.
-``/soccer/batch/reset``   std_msgs/Float64MultiArray (subscribed, RELIABLE_STREAM)
-  M rows of 7 values, row-major (layout ("world", M) x ("value", 7) recommended, not
-  required: ``len(data)`` must be a multiple of 7): world, robot_x, robot_y, robot_theta,
-  ball_x, ball_y, seed. seed >= 0 (an integer < 2**63): random start of
-  ``np.random.default_rng(seed)`` (the same start as ResetWorld randomize with that seed;
-  the poses are ignored and may be NaN); seed -1: exactly the given poses (finite). Each
-  world at most once per message; worlds not listed are untouched.
-``/soccer/batch/state``   std_msgs/Float64MultiArray (published, RELIABLE_STREAM)
-  Exactly one message answering each accepted batch action or batch reset message, in
-  order: layout dims ("world", N, stride N*11) x ("value", 11, stride 11), data row-major,
-  row i = world i: robot_x, robot_y, robot_theta [0, 2π), ball_x, ball_y, terminal (0/1),
-  event (0 none, else 1 + index into goal|ball_out|ball_lodged|robot_out), touched (0/1: the
-  ball moved more than 1e-5 m from where it was at the world's reset), step (control steps
-  since the world's reset), episode (resets of that world, 0 = start-up world), seq.
-  terminal, event and touched are latched until the world's next reset; a terminal world
-  keeps stepping if asked to (the client decides: hold it or reset it with code 255).
-  ``seq`` (same in every row) numbers the accepted requests 1, 2, ... since the node started
-  (batch actions and resets together); the k-th accepted request is answered by seq k.
+  stream (continuing it), not stepped.
+``/soccer/batch/reset``   fuzzy_irl_ros_msgs/msg/BatchReset (subscribed, RELIABLE_STREAM)
+  ``session``, ``request``, ``rows`` = M >= 1 rows of 7 values, row-major: world, robot_x,
+  robot_y, robot_theta, ball_x, ball_y, seed. seed >= 0 (an integer < 2**63): random start of
+  ``np.random.default_rng(seed)`` (the same start as ResetWorld randomize with that seed; the
+  poses are ignored and may be NaN); seed -1: exactly the given poses (finite). Each world at
+  most once per message; worlds not listed are untouched.
+``/soccer/batch/state``   fuzzy_irl_ros_msgs/msg/BatchState (published, RELIABLE_STREAM)
+  Exactly one message answering each accepted request, in the order the requests were
+  accepted, with the request's ``session`` and ``request``, ``worlds`` = N and ``rows`` = N rows
+  of 11 values (BATCH_STATE_FIELDS), row-major, row i = world i: robot_x, robot_y,
+  robot_theta [0, 2π), ball_x, ball_y, terminal (0/1), event (0 none, else 1 + index into
+  goal|ball_out|ball_lodged|robot_out), touched (0/1: the ball moved more than 1e-5 m from
+  where it was at the world's reset), step (control steps since the world's reset), episode
+  (resets of that world since configure), seq (accepted requests of the session, this one
+  included: 1, 2, ...; the same in every row). terminal, event and touched are latched until
+  the world's next reset; a terminal world keeps stepping if asked to (the client decides:
+  hold it or reset it with code 255).
 
-A malformed request (wrong number of codes, a code other than 0..3/254/255, a bad reset row:
-world index out of range or repeated, non-integer or out-of-range seed, non-finite pose with
-seed -1) is logged as a warning and ignored: nothing changes, nothing is published, seq is
-not used up. At start-up every world is reset once from its RNG (episode 0) and nothing is
-published (send an all-254 batch to read the current state). One client at a time: a
-client pairs its k-th request with the k-th answer (``fuzzy_irl_ros.nodes.batch_client``).
+Rejection (no world changes, nothing is published, seq is not used up):
 
-Parameters: see ``config/simulator.yaml``.
+* a request whose ``session`` is not the current one (a stale client whose session a later
+  configure ended, a foreign publisher, a request before any configure): one warning per
+  distinct foreign session value (remembered in a bounded set of 1024; beyond that, further
+  new values are warned about at most every 5 s), then silence for that value;
+* a malformed request of the current session (wrong number of codes, a code other than
+  0..3/254/255, a bad reset row: world index out of range or repeated, non-integer or
+  out-of-range seed, non-finite pose with seed -1): a warning (throttled, 1 s per kind).
+
+Pairing (what :class:`~fuzzy_irl_ros.nodes.batch_client.BatchClient` does): configure, then
+number the requests 1, 2, ... and take as the answer to request k the BatchState whose session
+and request are (session, k); drop anything else (answers of an older session, or of a request
+that timed out). Send request k+1 only after the answer to k (one request in flight).
+Requests of one session sent from one publisher are served in the order sent; there is no
+order between /soccer/batch/action and /soccer/batch/reset messages in flight together.
+
+Parameter ``worlds`` only sets how many batch worlds exist at start-up (default 0: none);
+they serve nobody until a client configures, which replaces them with the count it asks for.
+
+Non-finite input is never applied: a /cmd_vel Twist with a NaN or infinite component is
+rejected with a warning (throttled, 5 s) and the previous command stays in force (with its
+age for ``cmd_timeout_s``); reset poses (ResetWorld, batch reset rows with seed -1) must be
+finite; parameters must be finite numbers.
+
+One publisher on /soccer/action
+-------------------------------
+In single-world lockstep the simulator steps every valid action on ``/soccer/action``, from
+whichever publisher: a second publisher's actions interleave with the client's and are
+answered like them. It cannot tell publishers apart: rclpy here gives a subscription the
+message info ``source_timestamp``, ``received_timestamp``, ``publication_sequence_number``
+(filled by rmw_fastrtps: 1, 2, 3, ... per publisher) and ``reception_sequence_number``
+(None), but no publisher GID, and every publisher's sequence numbers count 1, 2, 3, ...
+independently, so a foreign action can carry exactly the number the client's next one will
+(chain-following would accept it and disown the client). Clients that need protection use
+the batched protocol, whose session ties every answer to its configure (N = 1 is fine).
+
+Parameters: ``PARAMS`` below (each with its range and when a run-time change takes effect;
+``ros2 param describe /simulator <name>``); ``config/simulator.yaml`` lists the defaults.
 """
 
 from __future__ import annotations
@@ -97,17 +143,17 @@ import array
 import dataclasses
 import itertools
 import math
+import secrets
 import time
 
 import numpy as np
-import rclpy
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from ..envs.soccer import SoccerConfig, SoccerWorld
+from ..envs.soccer import SoccerConfig, SoccerWorld, ball_touched
 from . import interfaces as ifc
 from ._node_main import FinishMixin, NodeStartupError, run_node
+from .params import Param, declare_params
 
 MODES = ("lockstep", "realtime")
 #: physics presets: overrides of SoccerConfig (same 0.1 s control period).
@@ -119,25 +165,35 @@ PHYSICS_PRESETS = {
 }
 CLOCK_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
-
-def _descriptor(description, *, read_only=False, fmin=None, fmax=None, additional="", imin=None, imax=None):
-    d = ParameterDescriptor(description=description, read_only=read_only, additional_constraints=additional)
-    if fmin is not None:
-        d.floating_point_range = [FloatingPointRange(from_value=float(fmin), to_value=float(fmax), step=0.0)]
-    if imin is not None:
-        d.integer_range = [IntegerRange(from_value=int(imin), to_value=int(imax), step=1)]
-    return d
+#: the simulator's parameters (config/simulator.yaml lists the same defaults)
+PARAMS = (
+    Param("mode", "lockstep", "lockstep: one control period per /soccer/action; realtime: wall timer at rate_hz",
+          choices=MODES, read_only=True),
+    Param("rate_hz", 50.0, "realtime mode: steps per second of wall time (each advances 1/rate_hz of sim time)",
+          low=1.0, high=1000.0, applies="at once (the tick timer restarts; the next tick is 1/rate_hz later)"),
+    Param("marker_rate_hz", 2.0, "MarkerArray publication rate (0 = never)", low=0.0, high=60.0,
+          applies="at once (the marker timer restarts)"),
+    Param("cmd_timeout_s", 0.5, "realtime mode: a command older than this means stop (0 = never)",
+          low=0.0, high=60.0, applies="at the next tick"),
+    Param("config", "", "soccer world YAML (SoccerConfig); empty = the packaged config/soccer.yaml", read_only=True),
+    Param("physics_preset", "config",
+          "physics step: config (dt/substeps of the YAML), fast (dt 0.02 x5), accurate (dt 0.005 x20)",
+          choices=tuple(PHYSICS_PRESETS), read_only=True),
+    Param("worlds", 0, "batched lockstep: batch worlds created at start-up (0 = none); they serve no one until a "
+          "client calls /soccer/batch/configure, which replaces them with the number it asks for",
+          low=0, high=ifc.BATCH_MAX_WORLDS, read_only=True),
+    Param("batch_seed", 0, "batched lockstep: world i draws its random starts (at configure and for code 255) "
+          "from default_rng([batch_seed, i])", low=0, high=2**31 - 1,
+          applies="at the next /soccer/batch/configure (the current worlds keep their RNG streams)"),
+)
+#: foreign batch sessions remembered (warned about once each); beyond that, new ones are warned about throttled
+FOREIGN_SESSIONS_MAX = 1024
 
 
 _N_FIELDS = len(ifc.BATCH_STATE_FIELDS)
 _N_RESET = len(ifc.BATCH_RESET_FIELDS)
 _EVENT_CODE = {r: i + 1 for i, r in enumerate(ifc.TERMINAL_REASONS)}
 _VALID_CODES = frozenset((0, 1, 2, 3, ifc.BATCH_HOLD, ifc.BATCH_RESET_CODE))
-
-
-def _terminal_reason(w: SoccerWorld):
-    return ("goal" if w.goal_scored else "ball_out" if w.ball_out else
-            "ball_lodged" if w.ball_lodged else "robot_out" if w.robot_out else None)
 
 
 class _BatchWorlds:
@@ -165,7 +221,7 @@ class _BatchWorlds:
 
     def step(self, codes) -> None:
         """Apply one validated batch of codes."""
-        hold, reset, eps = ifc.BATCH_HOLD, ifc.BATCH_RESET_CODE, ifc.BATCH_TOUCH_EPS
+        hold, reset = ifc.BATCH_HOLD, ifc.BATCH_RESET_CODE
         worlds, rows, ball0 = self.worlds, self.rows, self.ball0
         for i, a in enumerate(codes):
             if a == hold:
@@ -181,10 +237,10 @@ class _BatchWorlds:
             r[ifc.B_STEP] += 1.0
             if not r[ifc.B_TOUCHED]:
                 b0 = ball0[i]
-                if math.hypot(bx - b0[0], by - b0[1]) > eps:
+                if ball_touched(b0, (bx, by)):
                     r[ifc.B_TOUCHED] = 1.0
             if not r[ifc.B_TERMINAL]:
-                reason = _terminal_reason(w)
+                reason = w.terminal_reason
                 if reason is not None:
                     r[ifc.B_TERMINAL], r[ifc.B_EVENT] = 1.0, float(_EVENT_CODE[reason])
 
@@ -222,7 +278,7 @@ class _BatchWorlds:
             self._reset_row(wi)
 
     def next_rows(self) -> array.array:
-        """The next answer: seq + 1 in every row, all rows flattened (row-major float64)."""
+        """The next answer's rows: seq + 1 in every row, flattened (row-major float64)."""
         self.seq += 1
         seq = float(self.seq)
         for r in self.rows:
@@ -239,51 +295,32 @@ class SimulatorNode(FinishMixin, Node):
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.declare_parameter("mode", "lockstep", _descriptor(
-            "lockstep: one control period per /soccer/action; realtime: wall timer at rate_hz",
-            read_only=True, additional="one of: lockstep, realtime"))
-        self.declare_parameter("rate_hz", 50.0, _descriptor(
-            "realtime mode: steps per second of wall time", fmin=1.0, fmax=1000.0))
-        self.declare_parameter("marker_rate_hz", 2.0, _descriptor(
-            "MarkerArray publication rate (0 = never)", fmin=0.0, fmax=60.0))
-        self.declare_parameter("cmd_timeout_s", 0.5, _descriptor(
-            "realtime mode: a command older than this means stop", fmin=0.0, fmax=60.0))
-        self.declare_parameter("config", "", _descriptor(
-            "soccer world YAML (SoccerConfig); empty = the packaged config/soccer.yaml", read_only=True))
-        self.declare_parameter("physics_preset", "config", _descriptor(
-            "physics step: config (dt/substeps of the YAML), fast (dt 0.02 x5), accurate (dt 0.005 x20)",
-            read_only=True, additional="one of: " + ", ".join(PHYSICS_PRESETS)))
-        self.declare_parameter("worlds", 1, _descriptor(
-            "batched lockstep: number of independent worlds on /soccer/batch/*",
-            read_only=True, imin=1, imax=ifc.BATCH_MAX_WORLDS))
-        self.declare_parameter("batch_seed", 0, _descriptor(
-            "batched lockstep: world i draws its random starts (code 255) from default_rng([batch_seed, i])",
-            read_only=True, imin=0, imax=2**31 - 1))
-
-        self.mode = self.get_parameter("mode").value
-        path = self.get_parameter("config").value or None
+        self.params = declare_params(self, PARAMS)
+        self.mode = self.params.mode
+        path = self.params.config or None
         try:
             base = SoccerConfig.from_yaml(path)
         except (OSError, ValueError, TypeError) as exc:
             raise NodeStartupError(f"simulator: bad soccer config: {exc}") from None
-        self.config = dataclasses.replace(base, **PHYSICS_PRESETS[self.get_parameter("physics_preset").value])
+        self.config = dataclasses.replace(base, **PHYSICS_PRESETS[self.params.physics_preset])
         self.world = SoccerWorld(self.config)
         self.sim_ns = 0
         self.episode = 0
         self.reason = None  # terminal reason of the current episode
         self.last_cmd = None  # ("vel", v, w, t) | ("act", a, t)
-        self.batch = _BatchWorlds(self.config, int(self.get_parameter("worlds").value),
-                                  int(self.get_parameter("batch_seed").value))
+        n0 = int(self.params.worlds)
+        self.batch = _BatchWorlds(self.config, n0, int(self.params.batch_seed)) if n0 else None
+        self.session = 0  # current batch session (0: none configured yet)
+        self._foreign_sessions = set()  # foreign session values already warned about
 
         from geometry_msgs.msg import PoseStamped, Twist
         from rosgraph_msgs.msg import Clock
-        from std_msgs.msg import (Bool, Float64MultiArray, Header, MultiArrayDimension, String, UInt8,
-                                  UInt8MultiArray, UInt32)
+        from std_msgs.msg import Bool, Header, String, UInt8, UInt32
         from visualization_msgs.msg import MarkerArray
 
         from builtin_interfaces.msg import Time
-        from fuzzy_irl_ros_msgs.srv import ResetWorld
+        from fuzzy_irl_ros_msgs.msg import BatchAction, BatchReset, BatchState
+        from fuzzy_irl_ros_msgs.srv import ConfigureBatch, ResetWorld
 
         self._PoseStamped, self._Time, self._Clock = PoseStamped, Time, Clock
         self._Bool, self._String, self._UInt32, self._Header = Bool, String, UInt32, Header
@@ -297,52 +334,34 @@ class SimulatorNode(FinishMixin, Node):
         self.pub_markers = self.create_publisher(MarkerArray, ifc.MARKERS, ifc.LATCHED)
         self.create_subscription(UInt8, ifc.ACTION, self._on_action, ifc.RELIABLE_STREAM)
         self.create_service(ResetWorld, ifc.RESET_SERVICE, self._on_reset)
-        n = self.batch.n
-        self._batch_msg = Float64MultiArray()
-        self._batch_msg.layout.dim = [
-            MultiArrayDimension(label="world", size=n, stride=n * _N_FIELDS),
-            MultiArrayDimension(label="value", size=_N_FIELDS, stride=_N_FIELDS)]
-        self.pub_batch = self.create_publisher(Float64MultiArray, ifc.BATCH_STATE, ifc.RELIABLE_STREAM)
-        self.create_subscription(UInt8MultiArray, ifc.BATCH_ACTION, self._on_batch_action, ifc.RELIABLE_STREAM)
-        self.create_subscription(Float64MultiArray, ifc.BATCH_RESET, self._on_batch_reset, ifc.RELIABLE_STREAM)
+        self._batch_msg = BatchState()
+        self.pub_batch = self.create_publisher(BatchState, ifc.BATCH_STATE, ifc.RELIABLE_STREAM)
+        self.create_subscription(BatchAction, ifc.BATCH_ACTION, self._on_batch_action, ifc.RELIABLE_STREAM)
+        self.create_subscription(BatchReset, ifc.BATCH_RESET, self._on_batch_reset, ifc.RELIABLE_STREAM)
+        self.create_service(ConfigureBatch, ifc.BATCH_CONFIGURE, self._on_configure)
         if self.mode == "realtime":
             self.create_subscription(Twist, ifc.CMD_VEL, self._on_cmd_vel, 10)
         self._tick_timer = None
         self._marker_timer = None
-        self._apply_rate(self.get_parameter("rate_hz").value)
-        self._apply_marker_rate(self.get_parameter("marker_rate_hz").value)
+        self._apply_rate(self.params.rate_hz)
+        self._apply_marker_rate(self.params.marker_rate_hz)
+        self.add_post_set_parameters_callback(self._on_parameters_set)  # validated by declare_params
         # lockstep: pose pairs only ever answer a reset or an action (none at start-up)
         self._start_episode(publish_state=self.mode == "realtime")
         self.get_logger().info(
             f"mode={self.mode} control period {self._period_s():.3f} s "
-            f"(dt={self.config.dt}, substeps={self.world.config.substeps}), batch worlds={self.batch.n}")
+            f"(dt={self.config.dt}, substeps={self.world.config.substeps}), "
+            f"batch worlds={n0} (no batch session until {ifc.BATCH_CONFIGURE})")
 
     # ------------------------------------------------------------ parameters
-    def _on_set_parameters(self, params):
+    def _on_parameters_set(self, params) -> None:
+        """Apply the run-time changeable parameters once set (declare_params validated them)."""
         for p in params:
-            if p.name == "mode" and p.value not in MODES:
-                return SetParametersResult(successful=False, reason=f"mode must be one of {MODES}, got {p.value!r}")
-            if p.name == "physics_preset" and p.value not in PHYSICS_PRESETS:
-                return SetParametersResult(
-                    successful=False, reason=f"physics_preset must be one of {tuple(PHYSICS_PRESETS)}, got {p.value!r}")
-            if p.name in ("worlds", "batch_seed"):
-                lo, hi = (1, ifc.BATCH_MAX_WORLDS) if p.name == "worlds" else (0, 2**31 - 1)
-                if isinstance(p.value, bool) or not isinstance(p.value, int) or not lo <= p.value <= hi:
-                    return SetParametersResult(
-                        successful=False, reason=f"{p.name} must be an integer in {lo}..{hi}, got {p.value!r}")
-            if p.name in ("rate_hz", "marker_rate_hz", "cmd_timeout_s"):
-                lo = 1.0 if p.name == "rate_hz" else 0.0
-                v = p.value
-                if not isinstance(v, (int, float)) or not math.isfinite(v) or v < lo:
-                    return SetParametersResult(successful=False, reason=f"{p.name} must be a number >= {lo}, got {v!r}")
-        # valid: apply the runtime-changeable ones (after construction)
-        if hasattr(self, "world"):
-            for p in params:
-                if p.name == "rate_hz":
-                    self._apply_rate(p.value)
-                elif p.name == "marker_rate_hz":
-                    self._apply_marker_rate(p.value)
-        return SetParametersResult(successful=True)
+            if p.name == "rate_hz":
+                self._apply_rate(p.value)
+            elif p.name == "marker_rate_hz":
+                self._apply_marker_rate(p.value)
+        # cmd_timeout_s is read at every tick, batch_seed at every configure
 
     def _apply_rate(self, rate_hz: float) -> None:
         if self.mode != "realtime":
@@ -382,8 +401,7 @@ class SimulatorNode(FinishMixin, Node):
         self.sim_ns += int(round(self._period_s() * 1e9))
         if self.reason is None:
             w = self.world
-            reason = ("goal" if w.goal_scored else "ball_out" if w.ball_out else
-                      "ball_lodged" if w.ball_lodged else "robot_out" if w.robot_out else None)
+            reason = w.terminal_reason
             if reason is not None:
                 self.reason = reason
                 self.pub_event.publish(self._String(data=reason))
@@ -413,11 +431,18 @@ class SimulatorNode(FinishMixin, Node):
             self.last_cmd = ("act", a, time.monotonic())
 
     def _on_cmd_vel(self, msg) -> None:
-        self.last_cmd = ("vel", float(msg.linear.x), float(msg.angular.z), time.monotonic())
+        lin, ang = msg.linear, msg.angular
+        vals = (lin.x, lin.y, lin.z, ang.x, ang.y, ang.z)
+        if not all(math.isfinite(v) for v in vals):
+            self.get_logger().warning(
+                f"ignoring {ifc.CMD_VEL} with non-finite values (linear {lin.x}, {lin.y}, {lin.z}; angular "
+                f"{ang.x}, {ang.y}, {ang.z}): the previous command stays in force", throttle_duration_sec=5.0)
+            return
+        self.last_cmd = ("vel", float(lin.x), float(ang.z), time.monotonic())
 
     def _on_tick(self) -> None:
         cmd = self.last_cmd
-        timeout = self.get_parameter("cmd_timeout_s").value
+        timeout = self.params.cmd_timeout_s
         if cmd is None or (timeout > 0 and time.monotonic() - cmd[-1] > timeout):
             self.world.step_velocity(0.0, 0.0)
         elif cmd[0] == "vel":
@@ -451,12 +476,54 @@ class SimulatorNode(FinishMixin, Node):
         return response
 
     # ------------------------------------------------------------ batched lockstep
-    def _publish_batch(self) -> None:
-        self._batch_msg.data = self.batch.next_rows()
-        self.pub_batch.publish(self._batch_msg)
+    def _on_configure(self, request, response):
+        n = int(request.worlds)
+        if not 1 <= n <= ifc.BATCH_MAX_WORLDS:
+            response.success = False
+            response.message = f"worlds must be in 1..{ifc.BATCH_MAX_WORLDS}, got {n}"
+            response.worlds = self.batch.n if self.batch is not None else 0
+            response.session = 0
+            return response
+        self.batch = _BatchWorlds(self.config, n, int(self.params.batch_seed))
+        session = self.session
+        while session in (0, self.session):
+            session = secrets.randbits(64)
+        self.session = session
+        self._foreign_sessions.discard(session)
+        response.success, response.worlds, response.session = True, n, session
+        response.message = f"session {session:#018x}: {n} batch worlds"
+        self.get_logger().info(f"batch {response.message}")
+        return response
+
+    def _is_current(self, session: int, kind: str) -> bool:
+        """True if ``session`` is the current batch session; else warn once for that value and return False."""
+        if session == self.session and session != 0:
+            return True
+        seen = self._foreign_sessions
+        if session in seen:
+            return False
+        why = ("no batch session configured yet" if self.session == 0
+               else f"the current session is {self.session:#018x}")
+        text = (f"rejecting batch {kind} of session {session:#018x} ({why}; call {ifc.BATCH_CONFIGURE}); "
+                f"further requests of that session are rejected without a warning")
+        if len(seen) < FOREIGN_SESSIONS_MAX:
+            seen.add(session)
+            self.get_logger().warning(text)
+        else:
+            self.get_logger().warning(text + f" (more than {FOREIGN_SESSIONS_MAX} foreign sessions seen: "
+                                      "such warnings are throttled)", throttle_duration_sec=5.0)
+        return False
+
+    def _publish_batch(self, request: int) -> None:
+        msg = self._batch_msg
+        msg.session, msg.request, msg.worlds = self.session, request, self.batch.n
+        msg.rows = self.batch.next_rows()
+        self.pub_batch.publish(msg)
 
     def _on_batch_action(self, msg) -> None:
-        codes = bytes(msg.data)
+        if not self._is_current(msg.session, "action"):
+            return
+        codes = bytes(msg.codes)
         if len(codes) != self.batch.n:
             self.get_logger().warning(
                 f"ignoring batch action: {len(codes)} codes for {self.batch.n} worlds", throttle_duration_sec=1.0)
@@ -468,16 +535,18 @@ class SimulatorNode(FinishMixin, Node):
                 f"{ifc.BATCH_HOLD} hold, {ifc.BATCH_RESET_CODE} reset)", throttle_duration_sec=1.0)
             return
         self.batch.step(codes)
-        self._publish_batch()
+        self._publish_batch(msg.request)
 
     def _on_batch_reset(self, msg) -> None:
+        if not self._is_current(msg.session, "reset"):
+            return
         try:
-            resets = self.batch.parse_resets(msg.data)
+            resets = self.batch.parse_resets(msg.rows)
         except ValueError as exc:
             self.get_logger().warning(f"ignoring batch reset: {exc}", throttle_duration_sec=1.0)
             return
         self.batch.reset(resets)
-        self._publish_batch()
+        self._publish_batch(msg.request)
 
     # ------------------------------------------------------------ markers
     def _publish_markers(self) -> None:

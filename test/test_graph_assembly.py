@@ -1,0 +1,203 @@
+"""The node graph as a user assembles it: the four `ros2 run` commands with default parameters, in any start
+order, reach `matched`; a `kill -9` and restart of the simulator, the learner or the coordinator mid-run heals
+by itself, and the run counts every iteration exactly once.
+
+Each test runs its own loopback domain and ROS_HOME. The lockstep run is deterministic for the seeds (the
+world count is negotiated, the learner restores Q and its RNG after a fault, the coordinator resumes from its
+checkpoint), so a disturbed run must match at the same iteration as an undisturbed one.
+"""
+
+from __future__ import annotations
+
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from fuzzy_irl_ros.resources import data_path
+
+EXE = str(Path(sys.prefix) / "bin" / "fuzzy-irl")
+BAG = data_path("bags", "soccer_expert_demo")
+#: the README's "assemble the graph yourself" commands, as `fuzzy-irl <node> --ros-args ...`
+COMMANDS = {
+    "simulator": [],
+    "learner": [],
+    "coordinator": [],
+    "expert_player": ["-p", f"bag:={BAG}"],
+}
+pytestmark = pytest.mark.skipif(not BAG.exists(), reason="bundled demo bag missing")
+
+
+class Graph:
+    """Processes of one graph, and a monitor node that follows /irl/status."""
+
+    def __init__(self, env: dict, folder: Path):
+        import rclpy
+        from fuzzy_irl_ros_msgs.msg import IrlStatus
+        from rclpy.context import Context
+
+        from fuzzy_irl_ros.nodes import interfaces as ifc
+
+        self.env, self.folder = env, folder
+        self.procs: dict[str, subprocess.Popen] = {}
+        self.logs: dict[str, list[Path]] = {}
+        self.ctx = Context()
+        rclpy.init(context=self.ctx, domain_id=int(env["ROS_DOMAIN_ID"]))
+        self.node = rclpy.create_node("graph_test", context=self.ctx)
+        self.status = []
+        self.counted_at: dict[int, float] = {}  # iteration -> monotonic time it was first reported
+        self.node.create_subscription(IrlStatus, ifc.STATUS, self._on_status, ifc.LATCHED)
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.ex = SingleThreadedExecutor(context=self.ctx)
+        self.ex.add_node(self.node)
+
+    def _on_status(self, m) -> None:
+        self.status.append(m)
+        if m.iteration and m.iteration not in self.counted_at:
+            self.counted_at[m.iteration] = time.monotonic()
+
+    def start(self, name: str) -> float:
+        log = self.folder / f"{name}_{len(self.logs.get(name, []))}.log"
+        self.logs.setdefault(name, []).append(log)
+        with open(log, "w") as f:
+            self.procs[name] = subprocess.Popen([EXE, name, "--ros-args", *COMMANDS[name]], env=self.env,
+                                                stdout=f, stderr=subprocess.STDOUT)
+        return time.monotonic()
+
+    def kill(self, name: str) -> None:
+        p = self.procs[name]
+        p.send_signal(signal.SIGKILL)
+        p.wait(10)
+
+    def text(self, name: str) -> str:
+        return "".join(log.read_text() for log in self.logs.get(name, []))
+
+    def spin_until(self, cond, timeout: float) -> bool:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            self.ex.spin_once(timeout_sec=0.1)
+            if cond():
+                return True
+            dead = [n for n, p in self.procs.items() if n != "expert_player" and p.poll() is not None]
+            assert not dead, f"{dead} exited: {[self.text(n)[-2000:] for n in dead]}"
+        return False
+
+    @property
+    def phase(self):
+        return self.status[-1].phase if self.status else None
+
+    @property
+    def iteration(self) -> int:
+        return self.status[-1].iteration if self.status else 0
+
+    def close(self) -> None:
+        for p in self.procs.values():
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        for p in self.procs.values():
+            try:
+                p.wait(10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait(5)
+        self.ex.shutdown()
+        self.node.destroy_node()
+        self.ctx.try_shutdown()
+
+
+@pytest.fixture
+def graph(fresh_ros_env, tmp_path):
+    g = Graph(fresh_ros_env, tmp_path)
+    try:
+        yield g
+    finally:
+        g.close()
+
+
+def _iterations_counted_once(g: Graph) -> list[int]:
+    """The iterations in the coordinator's logs ("iteration i: ..."), in order, over every process it ran as."""
+    import re
+
+    return [int(m) for m in re.findall(r"\]: iteration (\d+): ‖", g.text("coordinator"))]
+
+
+#: measured: the default graph matches at this iteration (deterministic); the bound leaves room for none
+MATCH_BOUND_S = 240.0
+
+
+def _run_to_match(g: Graph) -> int:
+    assert g.spin_until(lambda: g.phase in ("matched", "failed"), MATCH_BOUND_S), (
+        f"phase {g.phase} at iteration {g.iteration}\n{g.text('learner')[-3000:]}")
+    assert g.phase == "matched", g.text("coordinator")[-3000:]
+    g.spin_until(lambda: g.iteration in _iterations_counted_once(g), 5)  # its log line follows the status
+    counted = _iterations_counted_once(g)
+    assert counted == list(range(1, g.iteration + 1)), counted  # none lost, none twice
+    return g.iteration
+
+
+def _start_all(g: Graph, order=tuple(COMMANDS)) -> None:
+    for name in order:
+        g.start(name)
+        time.sleep(0.5)
+
+
+@pytest.fixture(scope="module")
+def undisturbed(tmp_path_factory):
+    """The iteration at which the default graph, started in the README's order and left alone, matches."""
+    from fuzzy_irl_ros.rosenv import loopback_env, release_domain_id, unique_domain_id
+
+    folder = tmp_path_factory.mktemp("undisturbed")
+    domain = unique_domain_id()
+    g = Graph({**loopback_env(domain), "ROS_HOME": str(folder / "ros_home")}, folder)
+    try:
+        _start_all(g)
+        return _run_to_match(g)
+    finally:
+        g.close()
+        release_domain_id(domain)
+
+
+@pytest.mark.slow
+def test_default_commands_in_any_order_reach_matched(graph, undisturbed):
+    order = list(COMMANDS)
+    seed = random.randrange(1000)
+    random.Random(seed).shuffle(order)
+    print(f"start order (shuffle seed {seed}): {order}")
+    _start_all(graph, order)
+    it = _run_to_match(graph)
+    assert "session" in graph.text("learner") and "worlds" in graph.text("learner")
+    assert it == undisturbed, f"order {order} matched at {it}, the README order at {undisturbed}"
+
+
+#: a restarted node is up and the run counts its next iteration within this (the issue's 10 s, plus the one
+#: iteration that must then run from its start: < 2 s here)
+RECOVERY_S = 12.0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("victim", ["simulator", "learner", "coordinator"])
+def test_kill_9_and_restart_heals_without_losing_or_repeating_an_iteration(graph, undisturbed, victim):
+    _start_all(graph)
+    assert graph.spin_until(lambda: graph.iteration >= 3, 120), graph.text("coordinator")[-2000:]
+    graph.kill(victim)
+    killed_at_iteration = graph.iteration
+    time.sleep(1.0)
+    up = graph.start(victim)
+    assert graph.spin_until(lambda: graph.iteration > killed_at_iteration + 1 or graph.phase == "matched", 60), (
+        f"no progress after restarting the {victim}\n{graph.text('learner')[-3000:]}")
+    nxt = min(t for i, t in graph.counted_at.items() if i > killed_at_iteration)
+    recovery = nxt - up
+    print(f"{victim}: killed at iteration {killed_at_iteration}, next iteration counted {recovery:.1f} s after "
+          "the restart")
+    assert recovery <= RECOVERY_S, f"{victim}: {recovery:.1f} s from restart to the next counted iteration"
+    it = _run_to_match(graph)
+    assert it == undisturbed, f"a {victim} restart changed the run: matched at {it}, undisturbed at {undisturbed}"
+    if victim == "coordinator":
+        assert "resumed run" in graph.text("coordinator")
+    if victim == "learner":
+        assert "continuing from the state after iteration" in graph.text("learner")
