@@ -201,3 +201,49 @@ def test_kill_9_and_restart_heals_without_losing_or_repeating_an_iteration(graph
         assert "resumed run" in graph.text("coordinator")
     if victim == "learner":
         assert "continuing from the state after iteration" in graph.text("learner")
+
+
+@pytest.mark.slow
+def test_foreign_publishers_change_nothing(graph, undisturbed):
+    """While the default graph runs, another participant publishes valid-looking messages on every input:
+    actions on /soccer/action, batched actions of a made-up session, a plain ω, a request and an answer of another
+    run, and answers of this run with iteration 0 or from the future. The run matches at the undisturbed
+    iteration, and each kind is warned about once."""
+    from fuzzy_irl_ros_msgs.msg import BatchAction, FeatureExpectation, RewardWeights
+    from std_msgs.msg import Float64MultiArray, UInt8
+
+    from fuzzy_irl_ros.nodes import interfaces as ifc
+
+    _start_all(graph)
+    assert graph.spin_until(lambda: graph.iteration >= 1, 120)
+    node = graph.node
+    pubs = {"action": node.create_publisher(UInt8, ifc.ACTION, ifc.RELIABLE_STREAM),
+            "batch": node.create_publisher(BatchAction, ifc.BATCH_ACTION, ifc.RELIABLE_STREAM),
+            "omega": node.create_publisher(Float64MultiArray, ifc.REWARD_WEIGHTS, ifc.LATCHED),
+            "request": node.create_publisher(RewardWeights, ifc.REWARD_WEIGHTS_FULL, ifc.LATCHED),
+            "mu": node.create_publisher(FeatureExpectation, ifc.LEARNER_MU, ifc.LATCHED)}
+    run = graph.status[-1].run_id
+
+    def answer(run_id, iteration):
+        return FeatureExpectation(source="learner", run_id=run_id, iteration=iteration, mu=[1.0] * 180,
+                                  matched=True, rollout_steps=[1, 1, 1], rollout_touched=[True] * 3,
+                                  rollout_final_cells=[0, 0, 0])
+
+    for k in range(20):
+        pubs["action"].publish(UInt8(data=k % 4))
+        pubs["batch"].publish(BatchAction(session=12345, request=k + 1, codes=[0] * 8))
+        graph.ex.spin_once(timeout_sec=0.05)
+    pubs["omega"].publish(Float64MultiArray(data=[5.0] * 180))
+    pubs["request"].publish(RewardWeights(run_id="f" * 16, iteration=graph.iteration + 1, weights=[5.0] * 180))
+    for msg in (answer("f" * 16, graph.iteration + 1), answer(run, 0), answer(run, graph.iteration + 5)):
+        pubs["mu"].publish(msg)
+        graph.ex.spin_once(timeout_sec=0.05)
+    it = _run_to_match(graph)
+    assert it == undisturbed, f"matched at {it} with foreign publishers, undisturbed at {undisturbed}"
+    sim, lrn, crd = graph.text("simulator"), graph.text("learner"), graph.text("coordinator")
+    assert sim.count("of session 0x0000000000003039") == 1  # 20 foreign batch actions, one warning
+    assert crd.count("a foreign ω on /irl/reward_weights") == 1
+    assert lrn.count(f"rejected reward weights for run '{'f' * 16}'") == 1
+    assert crd.count(f"another publisher sends requests for run '{'f' * 16}'") == 1
+    assert crd.count(f"belongs to run '{'f' * 16}'") == 1 and crd.count("iteration 0 (iterations count from 1)") == 1
+    assert crd.count("was never requested") == 1

@@ -12,6 +12,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 
 rclpy = pytest.importorskip("rclpy")
@@ -758,3 +759,39 @@ def test_batch_configure_refuses_bad_world_counts(batch):
     with pytest.raises(ValueError):
         client.configure(worlds=ifc.BATCH_MAX_WORLDS + 1)  # refused before the call: the session goes on
     assert client.hold().shape == (N_BATCH, len(ifc.BATCH_STATE_FIELDS))
+
+
+@pytest.mark.parametrize("n_worlds", [1, N_BATCH])
+def test_lockstep_training_is_the_in_process_training(batch_sim, n_worlds):
+    """Q-learning over DDS (nodes.lockstep.LockstepWorlds on the batched lockstep) gives exactly the Q of the same
+    loop on in-process pymunk worlds (tasks.soccer.PymunkWorlds) for a seed and world count: the transport changes
+    nothing. With one world that is the plain sequential loop; the greedy rollouts agree too."""
+    client, _, _, _ = batch_sim
+    assert client.configure(worlds=n_worlds) == n_worlds
+    try:
+        (q_dds, s_dds, e_dds), (q_local, s_local, e_local) = _train_over_dds_and_in_process(client, n_worlds)
+    finally:
+        client.configure(worlds=N_BATCH)  # the module's other tests expect N_BATCH worlds
+    assert s_dds.steps == s_local.steps > 0 and s_dds.absorbed == s_local.absorbed
+    assert np.array_equal(q_dds, q_local)
+    assert np.array_equal(e_dds.mu, e_local.mu) and e_dds.info["touch_steps"] == e_local.info["touch_steps"]
+
+
+def _train_over_dds_and_in_process(client, n_worlds):
+    from fuzzy_irl_ros.engine.qlearning import QLearningConfig
+    from fuzzy_irl_ros.envs.soccer import SoccerConfig
+    from fuzzy_irl_ros.nodes.lockstep import LockstepWorlds
+    from fuzzy_irl_ros.tasks.soccer import (PymunkWorlds, SoccerSettings, SoccerTask, evaluate_policy, learn_policy,
+                                            soccer_agent, soccer_grid)
+
+    config = SoccerConfig()
+    starts = [((-0.5, 0.1, 0.3), (0.1, 0.0)), ((0.4, -0.3, 2.0), (0.0, 0.2)), ((-0.2, 0.5, 4.0), (0.3, 0.4))]
+    task = SoccerTask(config, SoccerSettings(), starts, [], [20, 20, 20], soccer_grid(config))
+    omega = np.random.default_rng(7).normal(size=180)
+    cfg = QLearningConfig(alpha=0.7, gamma=0.9, epsilon=0.1)
+    results = []
+    for worlds in (LockstepWorlds(client), PymunkWorlds(config, n_worlds)):
+        agent = soccer_agent(config, task.grid, cfg, fuzzy=True, seed=5)
+        stats = learn_policy(agent, worlds, task, omega, rounds=6, max_steps=25)
+        results.append((agent.q.copy(), stats, evaluate_policy(agent, worlds, task)))
+    return results

@@ -135,21 +135,21 @@ def test_dissimilarity_rule_range_bookkeeping_and_eq_12():
     rule = DissimilarityRule(scale="per_feature")
     # first μ_0: range from μ_E and μ_0 → low [1, 0, 0], high [1, 0.9, 0.9]
     omega, stats = rule.update(np.zeros(3), mu_e, A([1.0, 0.0, 0.9]))
-    np.testing.assert_allclose(rule.low, [1.0, 0.0, 0.0])
-    np.testing.assert_allclose(rule.high, [1.0, 0.9, 0.9])
+    np.testing.assert_allclose(rule.range.low, [1.0, 0.0, 0.0])
+    np.testing.assert_allclose(rule.range.high, [1.0, 0.9, 0.9])
     # Δμ = [0, 0.9, −0.9], S = [0, 1, 1] → ω_1 = [0, 0.9, −0.9]
     np.testing.assert_allclose(omega, [0.0, 0.9, -0.9])
     assert stats["dissimilarity"] == pytest.approx(math.sqrt(2 / 3))
     # μ_1 = [1.5, 0.45, 0]: high[0] grows to 1.5 → range [0.5, 0.9, 0.9]
     # Δμ = [−0.5, 0.45, 0], S = [1, 0.5, 0] → ω_2 = ω_1 + [−0.5, 0.225, 0]
     omega, _ = rule.update(omega, mu_e, A([1.5, 0.45, 0.0]))
-    np.testing.assert_allclose(rule.low, [1.0, 0.0, 0.0])
-    np.testing.assert_allclose(rule.high, [1.5, 0.9, 0.9])
+    np.testing.assert_allclose(rule.range.low, [1.0, 0.0, 0.0])
+    np.testing.assert_allclose(rule.range.high, [1.5, 0.9, 0.9])
     np.testing.assert_allclose(omega, [-0.5, 1.125, -0.9])
     # a μ below the old low extends the low end
     rule.update(omega, mu_e, A([0.2, 0.45, 0.0]))
-    np.testing.assert_allclose(rule.low, [0.2, 0.0, 0.0])
-    np.testing.assert_allclose(rule.high, [1.5, 0.9, 0.9])
+    np.testing.assert_allclose(rule.range.low, [0.2, 0.0, 0.0])
+    np.testing.assert_allclose(rule.range.high, [1.5, 0.9, 0.9])
 
 
 def test_dissimilarity_rule_scalar_reading():

@@ -56,8 +56,8 @@ PARAMS = (
     Param("expect_types", [], "required bag topics and types: topic=pkg/msg/Type", array_of=str, read_only=True),
     Param("wait_for_subscribers", 1, "before playing, wait until each publisher of wait_topics has this many matched "
           "subscribers (0 = play at once)", low=0, high=1000, read_only=True),
-    Param("wait_topics", list(DEMONSTRATION_TOPICS), "bag topics whose subscribers to wait for (those in the bag and "
-          "played; empty = every played topic)", array_of=str, read_only=True),
+    Param("wait_topics", list(DEMONSTRATION_TOPICS), "bag topics whose subscribers to wait for, among those played "
+          "(a bag without any of them plays at once); empty = every played topic", array_of=str, read_only=True),
     Param("wait_timeout_s", 300.0, "give up waiting for subscribers (exit 1)", low=0.0, high=1e6, read_only=True),
     Param("start_delay_s", 0.5, "pause after creating the publishers, and again once subscribers matched (discovery)",
           low=0.0, high=3600.0, read_only=True),
@@ -173,7 +173,7 @@ class ExpertPlayerNode(FinishMixin, Node):
             return
         if self.wait_subs > 0:
             deadline = time.monotonic() + self.wait_timeout
-            waited = {t: p for t, p in self.pubs.items() if not self.wait_topics or t in self.wait_topics} or self.pubs
+            waited = {t: p for t, p in self.pubs.items() if not self.wait_topics or t in self.wait_topics}
             if any(p.get_subscription_count() < self.wait_subs for p in waited.values()):
                 self.get_logger().info(f"waiting for {self.wait_subs} subscriber(s) on "
                                        f"{', '.join(self.prefix + t for t in waited)} before playing")
