@@ -10,6 +10,7 @@ checkpoint), so a disturbed run must match at the same iteration as an undisturb
 from __future__ import annotations
 
 import random
+import shlex
 import signal
 import subprocess
 import sys
@@ -20,16 +21,32 @@ import pytest
 
 from fuzzy_irl_ros.resources import data_path
 
-EXE = str(Path(sys.prefix) / "bin" / "fuzzy-irl")
+ROOT = Path(__file__).resolve().parents[1]
 BAG = data_path("bags", "soccer_expert_demo")
-#: the README's "assemble the graph yourself" commands, as `fuzzy-irl <node> --ros-args ...`
-COMMANDS = {
-    "simulator": [],
-    "learner": [],
-    "coordinator": [],
-    "expert_player": ["-p", f"bag:={BAG}"],
-}
+
+
+def readme_commands() -> dict[str, list[str]]:
+    """The README's "Assemble the graph yourself" commands, exactly as printed: node name → argv."""
+    text = (ROOT / "README.md").read_text()
+    block = text.split("### Assemble the graph yourself", 1)[1].split("```bash", 1)[1].split("```", 1)[0]
+    commands = {}
+    for line in block.splitlines():
+        if line.startswith(".venv/bin/"):
+            argv = shlex.split(line)
+            argv[0] = str(Path(sys.prefix) / "bin" / Path(argv[0]).name)  # the venv running the tests
+            commands[Path(argv[0]).name] = argv
+        else:
+            assert not line.strip() or line.startswith("export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST "), line
+    return commands
+
+
+COMMANDS = readme_commands()
 pytestmark = pytest.mark.skipif(not BAG.exists(), reason="bundled demo bag missing")
+
+
+def test_readme_lists_the_four_nodes_with_defaults():
+    assert list(COMMANDS) == ["simulator", "learner", "coordinator", "expert_player"]
+    assert [len(argv) for argv in COMMANDS.values()] == [1, 1, 1, 4]  # no parameters but the bag
 
 
 class Graph:
@@ -65,7 +82,7 @@ class Graph:
         log = self.folder / f"{name}_{len(self.logs.get(name, []))}.log"
         self.logs.setdefault(name, []).append(log)
         with open(log, "w") as f:
-            self.procs[name] = subprocess.Popen([EXE, name, "--ros-args", *COMMANDS[name]], env=self.env,
+            self.procs[name] = subprocess.Popen(COMMANDS[name], env=self.env, cwd=ROOT,
                                                 stdout=f, stderr=subprocess.STDOUT)
         return time.monotonic()
 
