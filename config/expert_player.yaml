@@ -2,7 +2,7 @@
 expert_player:
   ros__parameters:
     bag: bags/soccer_expert_demo   # bag directory or .mcap file
-    topic_prefix: /demo            # replayed topics: /demo/soccer/robot_pose, ...
+    topic_prefix: demo             # replayed topics: demo/soccer/robot_pose, ... (relative: under the namespace)
     rate: 1.0                      # x recorded timing; 0 = as fast as possible (bursts)
     loop: false
     topics: [""]                   # bag topics to play ("" = all)

@@ -6,6 +6,7 @@ find_package(rosidl_default_generators REQUIRED)
 find_package(builtin_interfaces REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)
+find_package(action_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/RewardWeights.msg"
@@ -17,7 +18,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/BatchState.msg"
   "srv/ResetWorld.srv"
   "srv/ConfigureBatch.srv"
-  DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
+  "action/RunIrl.action"
+  DEPENDENCIES builtin_interfaces std_msgs geometry_msgs action_msgs
 )
 
 # --- Workaround for ROS wheels from PyPI -------------------------------------

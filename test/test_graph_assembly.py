@@ -52,26 +52,32 @@ def test_readme_lists_the_four_nodes_with_defaults():
 class Graph:
     """Processes of one graph, and a monitor node that follows /irl/status."""
 
-    def __init__(self, env: dict, folder: Path):
+    def __init__(self, env: dict, folder: Path, namespace: str = "", extra: tuple = (), ctx_node=None):
         import rclpy
         from fuzzy_irl_ros_msgs.msg import IrlStatus
         from rclpy.context import Context
 
         from fuzzy_irl_ros.nodes import interfaces as ifc
 
-        self.env, self.folder = env, folder
+        self.env, self.folder, self.namespace = env, folder, namespace
+        self.ros_args = (["-r", f"__ns:={namespace}"] if namespace else []) + list(extra)
         self.procs: dict[str, subprocess.Popen] = {}
         self.logs: dict[str, list[Path]] = {}
-        self.ctx = Context()
-        rclpy.init(context=self.ctx, domain_id=int(env["ROS_DOMAIN_ID"]))
-        self.node = rclpy.create_node("graph_test", context=self.ctx)
         self.status = []
         self.counted_at: dict[int, float] = {}  # iteration -> monotonic time it was first reported
-        self.node.create_subscription(IrlStatus, ifc.STATUS, self._on_status, ifc.LATCHED)
-        from rclpy.executors import SingleThreadedExecutor
+        self.owns_node = ctx_node is None
+        if self.owns_node:
+            from rclpy.executors import SingleThreadedExecutor
 
-        self.ex = SingleThreadedExecutor(context=self.ctx)
-        self.ex.add_node(self.node)
+            self.ctx = Context()
+            rclpy.init(context=self.ctx, domain_id=int(env["ROS_DOMAIN_ID"]))
+            self.node = rclpy.create_node("graph_test", context=self.ctx)
+            self.ex = SingleThreadedExecutor(context=self.ctx)
+            self.ex.add_node(self.node)
+        else:
+            self.ctx, self.node, self.ex = ctx_node
+        topic = f"{namespace}/{ifc.STATUS}" if namespace else ifc.STATUS
+        self.node.create_subscription(IrlStatus, topic, self._on_status, ifc.LATCHED)
 
     def _on_status(self, m) -> None:
         self.status.append(m)
@@ -79,11 +85,13 @@ class Graph:
             self.counted_at[m.iteration] = time.monotonic()
 
     def start(self, name: str) -> float:
-        log = self.folder / f"{name}_{len(self.logs.get(name, []))}.log"
+        log = self.folder / f"{self.namespace.strip('/') or 'root'}_{name}_{len(self.logs.get(name, []))}.log"
         self.logs.setdefault(name, []).append(log)
+        argv = list(COMMANDS[name])
+        if self.ros_args:
+            argv += ([] if "--ros-args" in argv else ["--ros-args"]) + self.ros_args
         with open(log, "w") as f:
-            self.procs[name] = subprocess.Popen(COMMANDS[name], env=self.env, cwd=ROOT,
-                                                stdout=f, stderr=subprocess.STDOUT)
+            self.procs[name] = subprocess.Popen(argv, env=self.env, cwd=ROOT, stdout=f, stderr=subprocess.STDOUT)
         return time.monotonic()
 
     def kill(self, name: str) -> None:
@@ -122,9 +130,10 @@ class Graph:
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait(5)
-        self.ex.shutdown()
-        self.node.destroy_node()
-        self.ctx.try_shutdown()
+        if self.owns_node:
+            self.ex.shutdown()
+            self.node.destroy_node()
+            self.ctx.try_shutdown()
 
 
 @pytest.fixture
@@ -264,3 +273,40 @@ def test_foreign_publishers_change_nothing(graph, undisturbed):
     assert crd.count(f"another publisher sends requests for run '{'f' * 16}'") == 1
     assert crd.count(f"belongs to run '{'f' * 16}'") == 1 and crd.count("iteration 0 (iterations count from 1)") == 1
     assert crd.count("was never requested") == 1
+
+
+@pytest.mark.slow
+def test_two_graphs_share_a_domain_under_namespaces(graph, undisturbed):
+    """`-r __ns:=/robot1` moves a node's whole interface: two complete graphs run side by side in one domain and
+    each matches at the undisturbed iteration (their runs, checkpoints and lockstep sessions never mix)."""
+    g2 = Graph(graph.env, graph.folder, "/robot2", ctx_node=(graph.ctx, graph.node, graph.ex))
+    g1 = Graph(graph.env, graph.folder, "/robot1", ctx_node=(graph.ctx, graph.node, graph.ex))
+    try:
+        for name in COMMANDS:
+            g1.start(name)
+            g2.start(name)
+            time.sleep(0.5)
+        assert graph.spin_until(lambda: g1.phase == "matched" and g2.phase == "matched", 2 * MATCH_BOUND_S), (
+            g1.phase, g1.iteration, g2.phase, g2.iteration)
+        assert (g1.iteration, g2.iteration) == (undisturbed, undisturbed)
+        assert g1.status[-1].run_id != g2.status[-1].run_id
+        assert not graph.status  # nothing on the root namespace's /irl/status
+        home = Path(graph.env["ROS_HOME"]) / "fuzzy_irl_ros"
+        assert (home / "robot1" / "coordinator" / "checkpoint.json").exists()
+        assert (home / "robot2" / "learner" / "learner_state.json").exists()
+    finally:
+        g1.close()
+        g2.close()
+
+
+@pytest.mark.slow
+def test_use_sim_time_on_every_node(fresh_ros_env, tmp_path, undisturbed):
+    """Every node with `-p use_sim_time:=true` (the lockstep simulator publishes /clock only when its single world
+    steps, so sim time stands still here): the timers run on the wall clock and the run matches as usual."""
+    g = Graph(fresh_ros_env, tmp_path, extra=("-p", "use_sim_time:=true"))
+    try:
+        _start_all(g)
+        assert _run_to_match(g) == undisturbed
+        assert "use_sim_time" not in g.text("coordinator")  # no complaint about the parameter
+    finally:
+        g.close()

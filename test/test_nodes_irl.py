@@ -94,7 +94,7 @@ def _feed_demos(node, spin_until, episodes=2, steps=15):
     pb = node.create_publisher(PoseStamped, "/demo/soccer/ball_pose", q)
     pe = node.create_publisher(UInt32, "/demo/soccer/episode", ifc.LATCHED)
     ps = node.create_publisher(Header, "/demo/soccer/episode_start", ifc.LATCHED)
-    assert spin_until(lambda: pr.get_subscription_count() > 0 and pb.get_subscription_count() > 0, 20)
+    assert spin_until(lambda: all(p.get_subscription_count() > 0 for p in (pr, pb, pe, ps)), 20)
     ns = 0
     for e in range(episodes):
         ns += 100_000_000
@@ -338,6 +338,7 @@ def test_coordinator_counts_only_its_runs_answers_and_resumes(graph):
     before = json.loads(ckpt.read_text())
     assert before["loop"]["iteration"] == 2 and before["run_id"] == run
     assert before["loop"]["rule_state"]["low"] is not None
+    assert before["loop"]["rule_options"] == {"scale": "per_feature", "omega_init": "zero"}  # reading ours
     mu_e = list(experts[-1].mu)
     c.p.send_signal(signal.SIGKILL)
     c.p.wait(10)
@@ -366,3 +367,65 @@ def test_coordinator_counts_only_its_runs_answers_and_resumes(graph):
     # a valid answer whose rollouts pass the task's match test ends the run, whatever the learner claimed
     pub.publish(_mu(run, 4, mus[0], matched=False))
     assert spin_until(lambda: status[-1].phase == "matched" and status[-1].iteration == 4, 15), c2.text()
+
+
+def test_run_action_starts_follows_cancels_and_preempts_runs(graph):
+    """irl/run: a goal starts a run with its options (the rest from the parameters), feedback per iteration,
+    a result at the end; cancel ends the run (phase canceled, the learner idles); a new goal preempts a run."""
+    from action_msgs.msg import GoalStatus
+    from fuzzy_irl_ros_msgs.action import RunIrl
+    from fuzzy_irl_ros_msgs.msg import FeatureExpectation, IrlTask
+    from rclpy.action import ActionClient
+
+    from fuzzy_irl_ros.nodes import interfaces as ifc
+
+    start, node, spin_until, _ = graph
+    c = start("coordinator", "-p", "demo_episodes:=2", "-p", "demo_idle_s:=0.5", "-p", "status_period_s:=0.3",
+              "-p", "autostart:=false")
+    status, tasks = _status_sub(node), _sub(node, IrlTask, ifc.IRL_TASK)
+    client = ActionClient(node, RunIrl, ifc.RUN_ACTION)
+    assert spin_until(client.server_is_ready, 20)
+    bad = client.send_goal_async(RunIrl.Goal(method="nope"))
+    assert spin_until(bad.done, 10) and not bad.result().accepted
+    assert spin_until(lambda: "rejected an /irl/run goal: method must be one of" in c.text(), 5)
+
+    feedback = []
+    first = client.send_goal_async(RunIrl.Goal(method="projection", max_iterations=2, fuzzy_features=0),
+                                   feedback_callback=lambda m: feedback.append(m.feedback))
+    assert spin_until(first.done, 10) and first.result().accepted
+    assert spin_until(lambda: feedback and feedback[-1].phase == "waiting_for_demonstrations", 10)
+    assert not tasks  # autostart false: nothing ran before the goal
+    _feed_demos(node, spin_until)
+    assert spin_until(lambda: tasks and status and status[-1].phase == "learning", 30), c.text()
+    run = tasks[-1].run_id
+    assert tasks[-1].fuzzy_features is False and status[-1].method == "projection"
+    pub = _pub(node, FeatureExpectation, ifc.LEARNER_MU, spin_until)
+    result_1 = first.result().get_result_async()
+    for it in (1, 2):
+        pub.publish(_mu(run, it, [0.05 * it] * 180, steps=(20, 10)))  # never a match
+        assert spin_until(lambda: feedback[-1].iteration == it, 10), c.text()
+    assert spin_until(result_1.done, 10)
+    r = result_1.result()
+    assert r.status == GoalStatus.STATUS_ABORTED and (r.result.phase, r.result.iterations) == ("failed", 2)
+    assert r.result.run_id == run and not r.result.matched
+
+    second = client.send_goal_async(RunIrl.Goal())  # every option from the parameters: fuzzy, max 100
+    assert spin_until(second.done, 10) and second.result().accepted
+    assert spin_until(lambda: tasks[-1].run_id != run, 10)
+    run_2 = tasks[-1].run_id
+    assert tasks[-1].fuzzy_features is True
+    cancel = second.result().cancel_goal_async()
+    assert spin_until(cancel.done, 10)
+    result_2 = second.result().get_result_async()
+    assert spin_until(result_2.done, 10)
+    assert result_2.result().status == GoalStatus.STATUS_CANCELED and result_2.result().result.phase == "canceled"
+    assert spin_until(lambda: status[-1].phase == "canceled" and status[-1].run_id == run_2, 10)
+    pub.publish(_mu(run_2, 1, [0.1] * 180))  # an answer for a canceled run changes nothing
+    third = client.send_goal_async(RunIrl.Goal(method="ensemble"))
+    assert spin_until(third.done, 10) and third.result().accepted
+    assert spin_until(lambda: status[-1].run_id not in ("", run, run_2) and status[-1].phase == "learning", 10)
+    fourth = client.send_goal_async(RunIrl.Goal(method="fuzzy"))  # preempts the third
+    assert spin_until(fourth.done, 10) and fourth.result().accepted
+    result_3 = third.result().get_result_async()
+    assert spin_until(result_3.done, 10) and result_3.result().result.phase == "preempted"
+    assert spin_until(lambda: status[-1].method == "fuzzy" and status[-1].phase == "learning", 10)

@@ -152,8 +152,8 @@ def test_episode_collector_by_stamp_and_by_arrival():
     c.mark_episode_start(400)
     c.add_ball(400, (0, 0))  # ball before robot: stamps pair them anyway
     c.add_robot(400, (400, 0, 0))
-    assert [len(r) for r, _b in c.episodes(complete_last=False)] == [3]
-    assert [len(r) for r, _b in c.episodes(complete_last=True)] == [3, 1]
+    assert [len(e.robots) for e in c.episodes(complete_last=False)] == [3]
+    assert [len(e.robots) for e in c.episodes(complete_last=True)] == [3, 1]
     assert len(c.episodes(complete_last=True, min_poses=2)) == 1
     c2 = EpisodeCollector()
     for s in (1, 2):
@@ -162,4 +162,49 @@ def test_episode_collector_by_stamp_and_by_arrival():
     c2.mark_episode()
     c2.add_robot(3, (3, 0, 0))
     c2.add_ball(3, (0, 0))
-    assert [r[0][0] for r, _b in c2.episodes(complete_last=True)] == [1.0, 3.0]
+    assert [e.robots[0][0] for e in c2.episodes(complete_last=True)] == [1.0, 3.0]
+
+
+def _stream(period_ns, n, t0=1_000_000_000):
+    """A robot turning on the spot while driving, the ball still: pose k at t0 + k·period."""
+    from fuzzy_irl_ros.tasks.recordings import Episode
+
+    stamps = [t0 + k * period_ns for k in range(n)]
+    robots = [(0.01 * k, -0.002 * k, (0.3 * k) % (2 * math.pi)) for k in range(n)]
+    return Episode(stamps, robots, [(0.5, 0.0)] * n)
+
+
+def test_resample_at_the_control_period_is_the_identity():
+    from fuzzy_irl_ros.tasks.recordings import resample
+
+    ep = _stream(100_000_000, 30)
+    assert resample(ep, 100_000_000) == ep
+
+
+def test_resample_50_hz_to_10_hz_is_every_fifth_pose():
+    from fuzzy_irl_ros.tasks.recordings import resample
+
+    ep = _stream(20_000_000, 136)
+    out = resample(ep, 100_000_000)
+    assert out.stamps == ep.stamps[::5] and out.robots == ep.robots[::5] and out.balls == ep.balls[::5]
+    assert ep.period_ns == 20_000_000
+
+
+def test_resample_interpolates_between_poses_and_the_heading_along_the_short_arc():
+    from fuzzy_irl_ros.tasks.recordings import Episode, resample
+
+    ep = Episode([0, 300_000_000], [(0.0, 0.0, 6.2), (0.3, -0.3, 0.1)], [(1.0, 0.0), (1.0, 0.3)])
+    out = resample(ep, 100_000_000)
+    assert out.stamps == [0, 100_000_000, 200_000_000, 300_000_000]
+    assert out.robots[1][:2] == pytest.approx((0.1, -0.1)) and out.balls[2] == pytest.approx((1.0, 0.2))
+    step = ((0.1 - 6.2 + math.pi) % (2 * math.pi) - math.pi) / 3  # +0.061: across 0, not back round 2π
+    assert out.robots[1][2] == pytest.approx(6.2 + step) and step > 0
+
+
+def test_episodes_split_by_stamp_gaps_without_markers():
+    c = EpisodeCollector()
+    for s in (0, 100, 200, 5_000, 5_100):
+        c.add_robot(s, (s, 0, 0))
+        c.add_ball(s, (0, 0))
+    assert [e.stamps for e in c.episodes(complete_last=True, gap_ns=1_000)] == [[0, 100, 200], [5_000, 5_100]]
+    assert [e.stamps for e in c.episodes(complete_last=False, gap_ns=1_000)] == [[0, 100, 200]]

@@ -33,8 +33,9 @@ from pathlib import Path
 import numpy as np
 
 NODES_ORDER = ("simulator", "learner", "coordinator", "recorder", "expert_player")
-RUN_TOPICS = ("/demo/soccer/robot_pose", "/demo/soccer/ball_pose", "/demo/soccer/episode", "/irl/task", "/irl/reward_weights", "/irl/reward_weights_full", "/irl/status",
-              "/irl/learner_feature_expectations", "/irl/expert_feature_expectations")
+RUN_TOPICS = ("demo/soccer/robot_pose", "demo/soccer/ball_pose", "demo/soccer/episode", "irl/task",
+              "irl/reward_weights", "irl/reward_weights_full", "irl/status", "irl/learner_feature_expectations",
+              "irl/expert_feature_expectations")
 
 
 def _exe() -> str:

@@ -26,7 +26,16 @@ import sys
 
 from ..rosenv import ensure_loopback
 
-__all__ = ["NodeStartupError", "FinishMixin", "run_node", "make_executor"]
+__all__ = ["NodeStartupError", "FinishMixin", "run_node", "make_executor", "wall_timer"]
+
+
+def wall_timer(node, period_s: float, callback):
+    """A timer on the steady (wall) clock, whatever ``use_sim_time`` says: the nodes' timers pace I/O
+    (ticks, status, retries, discovery), and sim time stands still while no simulator steps, so a timer on
+    it would never fire (the lockstep simulator publishes /clock only when it steps)."""
+    from rclpy.clock import Clock, ClockType
+
+    return node.create_timer(period_s, callback, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
 
 class NodeStartupError(Exception):

@@ -56,17 +56,16 @@ import secrets
 import time
 
 import numpy as np
-from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from ..engine.loop import IrlLoop, PolicyEvaluation
 from ..engine.readings import READINGS, get_reading
 from ..envs.soccer import SoccerConfig
-from ..tasks.recordings import EpisodeCollector
+from ..tasks.recordings import EpisodeCollector, resample
 from ..tasks.soccer import DIMENSION_NAMES, SoccerSettings, SoccerTask, soccer_grid, task_from_episodes
 from . import interfaces as ifc
-from ._node_main import FinishMixin, NodeStartupError, run_node
+from ._node_main import FinishMixin, NodeStartupError, run_node, wall_timer
 from .params import Param, declare_params
 from .state_files import atomic_write, node_state_path
 from .task_msgs import RunTask, task_message
@@ -91,6 +90,8 @@ PARAMS = (
           low=1, high=100000, applies=RUN),
     Param("min_episode_poses", 2, "pose pairs an episode needs to count (drops the simulator's start-up episode 0)",
           low=1, high=100000, applies=RUN),
+    Param("episode_gap_s", 1.0, "without episode markers in the recording, a gap of more than this between pose "
+          "stamps starts a new episode", low=0.0, high=1e6, low_open=True, applies=RUN),
     Param("max_iterations", 100, "IRL iterations without a match before phase failed", low=1, high=1000000,
           applies=RUN),
     Param("epsilon", 1e-3, "‖Δμ‖ threshold recorded as epsilon_at (informative)", low=0.0, high=1e9, applies=RUN),
@@ -103,6 +104,8 @@ PARAMS = (
     Param("checkpoint", "", "checkpoint JSON (empty: $ROS_HOME/fuzzy_irl_ros/<node>/checkpoint.json)",
           read_only=True),
     Param("resume", True, "resume the checkpoint's run if it is unfinished and has these settings", read_only=True),
+    Param("autostart", True, "start a run with these parameters once the demonstrations are complete (false: only "
+          "an irl/run action goal starts one)", applies="at the next check"),
     Param("config", "", "soccer world YAML (the grid); empty = packaged config/soccer.yaml", read_only=True),
     Param("reward_weights", [0.0] * 180, "current ω (angle-major 18 x 10); written by the coordinator",
           array_of=float, applies="never: it is the coordinator's output"),
@@ -137,11 +140,11 @@ class CoordinatorNode(FinishMixin, Node):
         self.pub_omega = self.create_publisher(Float64MultiArray, ifc.REWARD_WEIGHTS, ifc.LATCHED)
         self.pub_status = self.create_publisher(IrlStatus, ifc.STATUS, ifc.LATCHED)
         self.pub_expert_mu = self.create_publisher(FeatureExpectation, ifc.EXPERT_MU, ifc.LATCHED)
-        d = ifc.DEMO_PREFIX
-        self.create_subscription(PoseStamped, d + ifc.ROBOT_POSE, self._on_demo_robot, ifc.RELIABLE_STREAM)
-        self.create_subscription(PoseStamped, d + ifc.BALL_POSE, self._on_demo_ball, ifc.RELIABLE_STREAM)
-        self.create_subscription(UInt32, d + ifc.EPISODE, self._on_demo_episode, ifc.LATCHED)
-        self.create_subscription(Header, d + ifc.EPISODE_START, self._on_demo_episode_start, ifc.LATCHED)
+        d = ifc.demo_topic
+        self.create_subscription(PoseStamped, d(ifc.ROBOT_POSE), self._on_demo_robot, ifc.RELIABLE_STREAM)
+        self.create_subscription(PoseStamped, d(ifc.BALL_POSE), self._on_demo_ball, ifc.RELIABLE_STREAM)
+        self.create_subscription(UInt32, d(ifc.EPISODE), self._on_demo_episode, ifc.LATCHED)
+        self.create_subscription(Header, d(ifc.EPISODE_START), self._on_demo_episode_start, ifc.LATCHED)
         self.create_subscription(Float64MultiArray, ifc.REWARD_WEIGHTS, self._watch_plain_omega, ifc.LATCHED)
         self.create_subscription(RewardWeights, ifc.REWARD_WEIGHTS_FULL, self._watch_requests, ifc.LATCHED)
         self.create_subscription(IrlTask, ifc.IRL_TASK, self._watch_tasks, ifc.LATCHED)
@@ -158,15 +161,27 @@ class CoordinatorNode(FinishMixin, Node):
         self.rejected_mu = 0
         self._request_sent = 0.0
         self._retries_logged = 0
+        self.canceled = False
+        self.origin = "parameters"  # what started the run: the parameters (autostart) or an irl/run goal
+        self.episodes = None  # the resampled demonstration episodes the task came from
+        self._goal = None  # (ServerGoalHandle, Future resolved with the run's final phase) of the irl/run goal
+        self._goal_settings = None  # run settings of a goal that waits for the demonstrations
         self._resume()
         self.create_subscription(FeatureExpectation, ifc.LEARNER_MU, self._on_learner_mu, ifc.LATCHED)
-        wall = Clock(clock_type=ClockType.STEADY_TIME)  # not sim time: /clock may stand still between runs
-        self.create_timer(float(self.params.status_period_s), self._on_timer, clock=wall)
-        self.create_timer(float(self.params.request_retry_s) / 2.0, self._on_retry_timer, clock=wall)
+        from fuzzy_irl_ros_msgs.action import RunIrl
+        from rclpy.action import ActionServer
+
+        self._RunIrl = RunIrl
+        self.action_server = ActionServer(self, RunIrl, ifc.RUN_ACTION, execute_callback=self._execute_goal,
+                                          goal_callback=self._on_goal_request,
+                                          handle_accepted_callback=self._on_goal_accepted,
+                                          cancel_callback=self._on_cancel_request)
+        wall_timer(self, float(self.params.status_period_s), self._on_timer)
+        wall_timer(self, float(self.params.request_retry_s) / 2.0, self._on_retry_timer)
         if self.loop is None:
             self.get_logger().info(
                 f"method={self.params.method}: waiting for {self.params.demo_episodes} demonstration episodes on "
-                f"{d}{ifc.ROBOT_POSE}, {d}{ifc.BALL_POSE}, {d}{ifc.EPISODE}")
+                f"{', '.join(self._name(d(t)) for t in (ifc.ROBOT_POSE, ifc.BALL_POSE, ifc.EPISODE))}")
         self._publish_status()
 
     # ------------------------------------------------------------------ parameters
@@ -174,6 +189,9 @@ class CoordinatorNode(FinishMixin, Node):
         if name == "reward_weights" and not self._writing_omega:
             return "reward_weights is the coordinator's output (ω); it cannot be set"
         return None
+
+    def _name(self, topic: str) -> str:
+        return self.resolve_topic_name(topic)
 
     def _warn_once(self, kind: str, value, text: str) -> None:
         if (kind, value) not in self._warned:
@@ -211,34 +229,65 @@ class CoordinatorNode(FinishMixin, Node):
 
     def _try_start(self) -> None:
         idle = self._last_demo is not None and time.monotonic() - self._last_demo >= float(self.params.demo_idle_s)
-        if not idle:
+        if not idle or (self._goal_settings is None and not self.params.autostart):
             return
-        episodes = self.demos.episodes(complete_last=True, min_poses=int(self.params.min_episode_poses))
         p = self.params
+        period_ns = int(round(self.soccer.control_period * 1e9))
+        recorded = self.demos.episodes(complete_last=True, min_poses=int(p.min_episode_poses),
+                                       gap_ns=int(float(p.episode_gap_s) * 1e9))
+        episodes = [resample(e, period_ns) for e in recorded]
         settings = SoccerSettings(n_demos=int(p.demo_episodes), tolerance=float(p.tolerance),
                                   front_bins=int(p.front_bins))
         try:
-            task = task_from_episodes(self.soccer, settings, episodes)
+            task = task_from_episodes(self.soccer, settings, [(e.robots, e.balls) for e in episodes])
         except ValueError as exc:
             now = time.monotonic()
             if now - self._waiting_logged > 5.0:
                 self._waiting_logged = now
                 self.get_logger().info(f"waiting for demonstrations: {exc}")
             return
-        self._start_run(task)
+        self._log_recording_rate(recorded, period_ns)
+        self.episodes = episodes
+        origin = "parameters" if self._goal_settings is None else "goal"
+        self._start_run(task, self._goal_settings or self._run_settings(), origin)
+        self._goal_settings = None
 
-    def _start_run(self, task: SoccerTask) -> None:
+    def _task_of(self, episodes) -> SoccerTask:
         p = self.params
-        self.settings = self._run_settings()
-        self.run = RunTask(secrets.token_hex(8), p.method, float(p.gamma), bool(p.fuzzy_features), task)
+        settings = SoccerSettings(n_demos=int(p.demo_episodes), tolerance=float(p.tolerance),
+                                  front_bins=int(p.front_bins))
+        return task_from_episodes(self.soccer, settings, [(e.robots, e.balls) for e in episodes])
+
+    def _log_recording_rate(self, recorded, period_ns: int) -> None:
+        periods = [e.period_ns for e in recorded if e.period_ns]
+        if not periods:
+            return
+        period = sorted(periods)[len(periods) // 2]
+        hz, control_hz = 1e9 / period, 1e9 / period_ns
+        if abs(period - period_ns) <= 1e-6 * period_ns:
+            self.get_logger().info(f"demonstrations recorded at the control rate ({control_hz:g} Hz): used as recorded")
+            return
+        how = "every step interpolated between recorded poses" if period > period_ns else "resampled by stamp"
+        log = self.get_logger().warning if period > period_ns else self.get_logger().info
+        log(f"demonstrations recorded at {hz:.3g} Hz (median pose period over {len(periods)} episodes), the learner "
+            f"steps at {control_hz:g} Hz: {how}; T_E and μ_E are counted in control steps")
+
+    def _start_run(self, task: SoccerTask, settings: dict, origin: str = "parameters") -> None:
+        """A new run: a new identity, μ_E, the loop; published, checkpointed."""
+        st = self.settings = dict(settings)
+        self.origin = origin
+        self.canceled = False
+        self.last = None
+        self.run = RunTask(secrets.token_hex(8), st["method"], float(st["gamma"]), bool(st["fuzzy_features"]), task)
         self.mu_expert = task.expert_mu(self.run.gamma, self.run.fuzzy)
-        reading = get_reading(p.reading)
-        self.loop = IrlLoop(p.method, self.mu_expert, task.matches, rule_options=reading.rule_options(p.method),
-                            max_iterations=int(p.max_iterations), epsilon=float(p.epsilon), seed=int(p.seed))
+        reading = get_reading(st["reading"])
+        self.loop = IrlLoop(st["method"], self.mu_expert, task.matches,
+                            rule_options=reading.rule_options(st["method"]), max_iterations=int(st["max_iterations"]),
+                            epsilon=float(st["epsilon"]), seed=int(st["seed"]))
         self.get_logger().info(
             f"run {self.run.run_id}: μ_E from {len(task.starts)} demonstration episodes, each up to the expert's "
             f"first touch (steps {task.expert_touch_steps}, absorbing touch, γ={self.run.gamma}, "
-            f"{'fuzzy' if self.run.fuzzy else 'one-hot'} features); method {p.method}, reading {p.reading}")
+            f"{'fuzzy' if self.run.fuzzy else 'one-hot'} features); method {st['method']}, reading {st['reading']}")
         self._save()
         self._publish_run()
 
@@ -247,8 +296,8 @@ class CoordinatorNode(FinishMixin, Node):
         run, loop = self.run, self.loop
         if msg.source != self._FE.SOURCE_LEARNER:
             return self._reject(msg, f"source {msg.source!r}, expected {self._FE.SOURCE_LEARNER!r}")
-        if run is None:
-            return  # no run yet: a latched answer of an earlier run
+        if run is None or self.canceled:
+            return  # no run (yet, or any more): a latched answer of an earlier run
         if msg.run_id != run.run_id:
             return self._reject(msg, f"it belongs to run {msg.run_id!r}, not this run {run.run_id}", ("run", msg.run_id))
         if msg.iteration == 0:
@@ -285,11 +334,14 @@ class CoordinatorNode(FinishMixin, Node):
         self.get_logger().info(
             f"iteration {rec.iteration}: ‖Δμ‖={rec.delta_mu_norm:.4f} dissimilarity={rec.dissimilarity:.4f} "
             f"matched={rec.matched} phase={self._phase()}")
+        self._goal_feedback()
+        if loop.done:
+            self._end_goal(self._phase())
 
     def _reject(self, msg, reason: str, once_key=None) -> None:
         self.rejected_mu += 1
         text = (f"rejected learner feature expectations (run {msg.run_id!r}, iteration {msg.iteration}) on "
-                f"{ifc.LEARNER_MU}: {reason}; not counted")
+                f"{self._name(ifc.LEARNER_MU)}: {reason}; not counted")
         if once_key is None:
             self.get_logger().warning(text)
         else:
@@ -299,19 +351,19 @@ class CoordinatorNode(FinishMixin, Node):
     def _watch_plain_omega(self, msg) -> None:
         if self.loop is not None and list(msg.data) != [float(w) for w in self.loop.omega]:
             self._warn_once("omega", tuple(msg.data[:4]),
-                            f"a foreign ω on {ifc.REWARD_WEIGHTS} (not this run's): ignored — learners train only "
-                            f"on {ifc.REWARD_WEIGHTS_FULL} requests of run {self.run.run_id}; re-publishing this run's ω")
+                            f"a foreign ω on {self._name(ifc.REWARD_WEIGHTS)} (not this run's): ignored — learners train only "
+                            f"on {self._name(ifc.REWARD_WEIGHTS_FULL)} requests of run {self.run.run_id}; re-publishing this run's ω")
             self.pub_omega.publish(ifc.reward_weights_array(self._F64, self._Dim, self.loop.omega, self._dims()))
 
     def _watch_requests(self, msg) -> None:
         if self.run is not None and msg.run_id != self.run.run_id:
             self._warn_once("request", msg.run_id, f"another publisher sends requests for run {msg.run_id!r} on "
-                            f"{ifc.REWARD_WEIGHTS_FULL}; this coordinator's run is {self.run.run_id}")
+                            f"{self._name(ifc.REWARD_WEIGHTS_FULL)}; this coordinator's run is {self.run.run_id}")
 
     def _watch_tasks(self, msg) -> None:
         if self.run is not None and msg.run_id != self.run.run_id:
             self._warn_once("task", msg.run_id, f"another publisher sends a task for run {msg.run_id!r} on "
-                            f"{ifc.IRL_TASK}; this coordinator's run is {self.run.run_id} (two coordinators?)")
+                            f"{self._name(ifc.IRL_TASK)}; this coordinator's run is {self.run.run_id} (two coordinators?)")
 
     # ------------------------------------------------------------------ publishing
     def _dims(self):
@@ -322,6 +374,8 @@ class CoordinatorNode(FinishMixin, Node):
         S = self._Status
         if self.loop is None:
             return S.PHASE_WAITING_FOR_DEMONSTRATIONS
+        if self.canceled:
+            return S.PHASE_CANCELED
         if self.loop.matched_at is not None:
             return S.PHASE_MATCHED
         if self.loop.done:
@@ -346,7 +400,7 @@ class CoordinatorNode(FinishMixin, Node):
         self.pub_task.publish(task_message(self._Task, self._Pose2D, self._Point, self.run,
                                            self.get_clock().now().to_msg()))
         self._set_omega_param()
-        if not self.loop.done:
+        if not self.loop.done and not self.canceled:
             self._publish_request()
         self._publish_status()
 
@@ -396,7 +450,7 @@ class CoordinatorNode(FinishMixin, Node):
 
     def _on_retry_timer(self) -> None:
         """One IRL iteration is a request that is re-sent until its answer comes (a learner may have restarted)."""
-        if self.loop is None or self.loop.done:
+        if self.loop is None or self.loop.done or self.canceled:
             return
         waited = time.monotonic() - self._request_sent
         if waited < float(self.params.request_retry_s):
@@ -411,6 +465,106 @@ class CoordinatorNode(FinishMixin, Node):
         self._publish_request()
         self._retries_logged = retries
 
+    # ------------------------------------------------------------------ the irl/run action
+    def _goal_settings_of(self, goal) -> dict:
+        """The run settings of a goal: its fields where set, the parameters elsewhere; ValueError if invalid."""
+        st = self._run_settings()
+        if goal.method:
+            st["method"] = goal.method
+        if goal.reading:
+            st["reading"] = goal.reading
+        if goal.fuzzy_features >= 0:
+            st["fuzzy_features"] = bool(goal.fuzzy_features)
+        if goal.gamma >= 0:
+            st["gamma"] = float(goal.gamma)
+        if goal.max_iterations > 0:
+            st["max_iterations"] = int(goal.max_iterations)
+        if goal.seed >= 0:
+            st["seed"] = int(goal.seed)
+        for spec in PARAMS:
+            if spec.name in st:
+                from .params import check_value
+
+                problem = check_value(spec, st[spec.name])
+                if problem is not None:
+                    raise ValueError(problem)
+        return st
+
+    def _on_goal_request(self, goal):
+        from rclpy.action import GoalResponse
+
+        try:
+            self._goal_settings_of(goal)
+        except ValueError as exc:
+            self.get_logger().warning(f"rejected an {self._name(ifc.RUN_ACTION)} goal: {exc}")
+            return GoalResponse.REJECT
+        return GoalResponse.ACCEPT
+
+    def _on_goal_accepted(self, goal_handle) -> None:
+        if self._goal is not None:
+            self._end_goal("preempted")  # the run in progress gives way to the new goal
+        goal_handle.execute()
+
+    async def _execute_goal(self, goal_handle):
+        from rclpy.task import Future
+
+        done = Future()
+        self._goal = (goal_handle, done)
+        settings = self._goal_settings_of(goal_handle.request)
+        if self.run is not None:
+            self._end_run("preempted")
+            task = self._task_of(self.episodes) if self.episodes is not None else self.run.task
+            self._start_run(task, settings, "goal")
+        else:
+            self._goal_settings = settings  # starts when the demonstrations are complete
+            self.get_logger().info(f"{self._name(ifc.RUN_ACTION)} goal accepted; it starts once the demonstrations "
+                                   "are complete")
+        self._goal_feedback()
+        phase = await done
+        result = self._RunIrl.Result(run_id=self.run.run_id if self.run else "",
+                                     iterations=int(self.loop.iteration) if self.loop else 0,
+                                     matched=phase == "matched", phase=phase)
+        if phase == "canceled" and goal_handle.is_cancel_requested:
+            goal_handle.canceled()
+        elif phase == "matched":
+            goal_handle.succeed()
+        else:
+            goal_handle.abort()
+        return result
+
+    def _on_cancel_request(self, goal_handle):
+        from rclpy.action import CancelResponse
+
+        if self._goal is not None and self._goal[0] is goal_handle:
+            self._end_run("canceled")
+            self._end_goal("canceled")
+        return CancelResponse.ACCEPT
+
+    def _end_run(self, why: str) -> None:
+        """Stop the run in progress (canceled or preempted): its learners idle, it is not resumed."""
+        if self.loop is None or self.loop.done or self.canceled:
+            return
+        self.canceled = True
+        self.get_logger().info(f"run {self.run.run_id} {why} at iteration {self.loop.iteration}")
+        self._save()
+        self._publish_status()
+
+    def _end_goal(self, phase: str) -> None:
+        if self._goal is not None:
+            _handle, done = self._goal
+            self._goal = None
+            if not done.done():
+                done.set_result(phase)
+
+    def _goal_feedback(self) -> None:
+        if self._goal is None:
+            return
+        fb = self._RunIrl.Feedback(run_id=self.run.run_id if self.run else "", phase=self._phase(),
+                                   iteration=int(self.loop.iteration) if self.loop else 0)
+        if self.last is not None:
+            fb.delta_mu_norm, fb.dissimilarity = float(self.last.delta_mu_norm), float(self.last.dissimilarity)
+        self._goal[0].publish_feedback(fb)
+
     # ------------------------------------------------------------------ checkpoint
     def _save(self) -> None:
         task = self.run.task
@@ -424,7 +578,9 @@ class CoordinatorNode(FinishMixin, Node):
                      "expert_poses": [[list(p) for p in poses] for poses in task.expert_poses]},
             "mu_expert": [float(v) for v in self.mu_expert],
             "loop": self.loop.state_dict(),
-            "finished": bool(self.loop.done),
+            "finished": bool(self.loop.done or self.canceled),
+            "origin": self.origin,
+            "phase": self._phase(),
         }
         try:
             atomic_write(self.checkpoint_path, lambda f: json.dump(state, f, allow_nan=True))
@@ -443,14 +599,14 @@ class CoordinatorNode(FinishMixin, Node):
                 raise ValueError(f"version {state.get('version')!r}, this coordinator writes {CHECKPOINT_VERSION} "
                                  "(delete the file to start over)")
             settings = state["settings"]
-            if state["finished"] or settings != self._run_settings():
+            origin = state.get("origin", "parameters")
+            if state["finished"] or (origin == "parameters" and settings != self._run_settings()):
                 why = "it finished" if state["finished"] else "its settings differ from the parameters"
                 self.get_logger().info(f"not resuming run {state['run_id']} from {path}: {why}; a new run starts")
                 return
-            p = self.params
             t = state["task"]
-            task_settings = SoccerSettings(n_demos=len(t["starts"]), tolerance=float(p.tolerance),
-                                           front_bins=int(p.front_bins))
+            task_settings = SoccerSettings(n_demos=len(t["starts"]), tolerance=float(settings["tolerance"]),
+                                           front_bins=int(settings["front_bins"]))
             task = SoccerTask(self.soccer, task_settings, [(tuple(r), tuple(b)) for r, b in t["starts"]],
                               [np.asarray(s, dtype=np.float64) for s in t["expert_states"]],
                               [int(v) for v in t["expert_touch_steps"]], soccer_grid(self.soccer),
@@ -459,7 +615,7 @@ class CoordinatorNode(FinishMixin, Node):
             mu_e = np.asarray(state["mu_expert"], dtype=np.float64)
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise NodeStartupError(f"coordinator: cannot resume checkpoint {path}: {exc}") from None
-        self.settings = settings
+        self.settings, self.origin = settings, origin
         self.run = RunTask(str(state["run_id"]), loop.method, float(settings["gamma"]),
                            bool(settings["fuzzy_features"]), task)
         self.loop, self.mu_expert = loop, mu_e

@@ -25,7 +25,7 @@ from rclpy.node import Node
 from ..envs.soccer import SoccerConfig
 from ..envs.soccer_expert import SoccerExpert, SoccerVelocityExpert
 from . import interfaces as ifc
-from ._node_main import FinishMixin, NodeStartupError, run_node
+from ._node_main import FinishMixin, NodeStartupError, run_node, wall_timer
 from .params import Param, declare_params
 
 PARAMS = (
@@ -90,7 +90,7 @@ class ExpertNode(FinishMixin, Node):
         self.reset_floor_ns = 0
         self.end_wait_since = None
         self.results = []
-        self.create_timer(0.05, self._on_timer)
+        wall_timer(self, 0.05, self._on_timer)
         self.get_logger().info(f"mode={self.mode} episodes={self.episodes} seed={self.seed} max_steps={self.max_steps}")
 
     # ------------------------------------------------------------ episode flow

@@ -1,9 +1,9 @@
 """expert_player: replay a bag (fuzzy_irl_ros.bagio.BagReader) onto ``topic_prefix`` + its topics.
 
 Publishes the recorded CDR bytes as they are (``publisher.publish(bytes)``), in log-time
-order. ``/soccer/robot_pose`` in the bag is published on ``/demo/soccer/robot_pose`` with the
-default ``topic_prefix: /demo`` (interfaces.DEMO_PREFIX), so demos never collide with a live
-simulator.
+order. ``/soccer/robot_pose`` in the bag is published on ``demo/soccer/robot_pose`` (relative: under
+the node's namespace) with the default ``topic_prefix: demo`` (interfaces.DEMO_PREFIX), so demos never
+collide with a live simulator.
 
 Timing: ``rate > 0`` keeps the recorded gaps divided by ``rate`` (1 = recorded speed);
 ``rate: 0`` publishes as fast as possible with reliable QoS: ``burst`` messages, then a
@@ -39,16 +39,20 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from ..bagio import BagError, BagReader, message_class
 from . import interfaces as ifc
-from ._node_main import FinishMixin, NodeStartupError, run_node
+from ._node_main import FinishMixin, NodeStartupError, run_node, wall_timer
 from .params import Param, declare_params
+
+
+def _bare(topic: str) -> str:
+    return topic.lstrip("/")
 
 
 #: what a coordinator subscribes to: by default the player waits for it, so it may be started before it
 DEMONSTRATION_TOPICS = (ifc.ROBOT_POSE, ifc.BALL_POSE, ifc.EPISODE, ifc.EPISODE_START)
 PARAMS = (
     Param("bag", "", "bag directory or .mcap file", read_only=True),
-    Param("topic_prefix", ifc.DEMO_PREFIX, "prepended to every bag topic ('' = none; else it starts with '/')",
-          read_only=True),
+    Param("topic_prefix", ifc.DEMO_PREFIX, "prepended to every bag topic: relative (default: under the node's "
+          "namespace), absolute ('/demo'), or '' (the bag's own names, made relative)", read_only=True),
     Param("rate", 1.0, "speed factor of the recorded timing; 0 = as fast as acknowledged", low=0.0, high=1000.0,
           read_only=True),
     Param("loop", False, "replay forever", read_only=True),
@@ -83,7 +87,7 @@ class ExpertPlayerNode(FinishMixin, Node):
         self.rate, self.loop, self.burst = g("rate"), g("loop"), g("burst")
         self.burst_pause = g("burst_pause_s")
         self.wait_subs, self.wait_timeout = g("wait_for_subscribers"), g("wait_timeout_s")
-        self.wait_topics = [t for t in g("wait_topics") if t]
+        self.wait_topics = {_bare(t) for t in g("wait_topics") if t}
         self.start_delay, self.ack_timeout = g("start_delay_s"), g("ack_timeout_s")
         wanted = [t for t in g("topics") if t]
         expect = {}
@@ -99,6 +103,8 @@ class ExpertPlayerNode(FinishMixin, Node):
             topics = self.reader.topics()
             if self.reader.corrupt_chunks:
                 raise NodeStartupError(f"{self.reader.files[0]}: corrupt bag ({self.reader.corrupt_chunks} corrupt chunks)", 1)
+            by_bare = {_bare(t): t for t in topics}
+            wanted = [by_bare.get(_bare(t), t) for t in wanted]  # '/soccer/x' or 'soccer/x' name the same topic
             missing = [t for t in wanted if t not in topics]
             if missing:
                 raise NodeStartupError(f"{path}: topics not in bag: {', '.join(missing)}", 1)
@@ -115,7 +121,7 @@ class ExpertPlayerNode(FinishMixin, Node):
             self.pubs = {}
             for t in self.topics:
                 cls = message_class(topics[t][0])
-                self.pubs[t] = self.create_publisher(cls, self.prefix + t, self._qos(t))
+                self.pubs[t] = self.create_publisher(cls, self._out(t), self._qos(t))
         except BagError as exc:
             raise NodeStartupError(str(exc), code=1) from None
         if self.reader.recovered:
@@ -124,14 +130,18 @@ class ExpertPlayerNode(FinishMixin, Node):
         self.played = 0
         self.get_logger().info(
             f"playing {path} ({', '.join(f'{t} {topics[t][1]}' for t in self.topics)}) "
-            f"onto prefix {self.prefix or '(none)'} at rate {self.rate}{' (loop)' if self.loop else ''}")
-        self._timer = self.create_timer(0.01, self._play_once_timer)
+            f"onto {self.resolve_topic_name(self._out('x'))[:-2] or '(no prefix)'} at rate {self.rate}{' (loop)' if self.loop else ''}")
+        self._timer = wall_timer(self, 0.01, self._play_once_timer)
 
     @staticmethod
     def _check_prefix(name, value):
-        if name == "topic_prefix" and value and not str(value).startswith("/"):
-            return f"topic_prefix must start with '/', got {value!r}"
+        if name == "topic_prefix" and value and (value.strip("/") == "" or "//" in value or " " in value):
+            return f"topic_prefix must be a topic name prefix such as 'demo' or '/demo', got {value!r}"
         return None
+
+    def _out(self, bag_topic: str) -> str:
+        """The name a bag topic is played on: the prefix, then the bag's name (relative without a prefix)."""
+        return f"{self.prefix}/{_bare(bag_topic)}" if self.prefix else _bare(bag_topic)
 
     def _qos(self, topic: str) -> QoSProfile:
         durability = DurabilityPolicy.VOLATILE
@@ -173,13 +183,14 @@ class ExpertPlayerNode(FinishMixin, Node):
             return
         if self.wait_subs > 0:
             deadline = time.monotonic() + self.wait_timeout
-            waited = {t: p for t, p in self.pubs.items() if not self.wait_topics or t in self.wait_topics}
+            waited = {t: p for t, p in self.pubs.items() if not self.wait_topics or _bare(t) in self.wait_topics}
             if any(p.get_subscription_count() < self.wait_subs for p in waited.values()):
                 self.get_logger().info(f"waiting for {self.wait_subs} subscriber(s) on "
-                                       f"{', '.join(self.prefix + t for t in waited)} before playing")
+                                       f"{', '.join(self.resolve_topic_name(self._out(t)) for t in waited)} before playing")
             while self._ok() and any(p.get_subscription_count() < self.wait_subs for p in waited.values()):
                 if time.monotonic() > deadline:
-                    short = [self.prefix + t for t, p in waited.items() if p.get_subscription_count() < self.wait_subs]
+                    short = [self.resolve_topic_name(self._out(t)) for t, p in waited.items()
+                             if p.get_subscription_count() < self.wait_subs]
                     self.get_logger().error(
                         f"{self.path}: fewer than {self.wait_subs} subscribers on {', '.join(short)} after {self.wait_timeout} s")
                     self.finish(1)

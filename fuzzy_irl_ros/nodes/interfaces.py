@@ -1,5 +1,10 @@
 """Topic names, QoS profiles and message conversions shared by the nodes.
 
+Every name is relative (no leading ``/``), so ``--ros-args -r __ns:=/robot1`` moves a node's whole
+interface (``/robot1/soccer/robot_pose``, ``/robot1/irl/task``, ...) and two graphs can share a
+domain. The exception is ``/clock``, global by ROS convention (remap it per graph with
+``-r /clock:=/robot1/clock`` when two graphs run on sim time).
+
 Standard message types wherever they fit, so any ROS tool can listen without our package:
 poses are geometry_msgs/PoseStamped in frame ``field``, commands geometry_msgs/Twist,
 ω std_msgs/Float64MultiArray. The richer project messages live in fuzzy_irl_ros_msgs.
@@ -16,30 +21,37 @@ from ..envs.soccer import TERMINAL_REASONS  # noqa: F401  (the simulator publish
 FRAME_ID = "field"
 
 # simulator
-ROBOT_POSE = "/soccer/robot_pose"  # geometry_msgs/PoseStamped
-BALL_POSE = "/soccer/ball_pose"  # geometry_msgs/PoseStamped
-CMD_VEL = "/cmd_vel"  # geometry_msgs/Twist: continuous command (real-time mode)
-ACTION = "/soccer/action"  # std_msgs/UInt8: discrete action 0..3 (lockstep: one control period each)
-EPISODE = "/soccer/episode"  # std_msgs/UInt32: id of the episode that starts now (published on reset)
-MARKERS = "/soccer/markers"  # visualization_msgs/MarkerArray
-RESET_SERVICE = "/soccer/reset"  # fuzzy_irl_ros_msgs/srv/ResetWorld
+ROBOT_POSE = "soccer/robot_pose"  # geometry_msgs/PoseStamped
+BALL_POSE = "soccer/ball_pose"  # geometry_msgs/PoseStamped
+CMD_VEL = "cmd_vel"  # geometry_msgs/Twist: continuous command (real-time mode)
+ACTION = "soccer/action"  # std_msgs/UInt8: discrete action 0..3 (lockstep: one control period each)
+EPISODE = "soccer/episode"  # std_msgs/UInt32: id of the episode that starts now (published on reset)
+MARKERS = "soccer/markers"  # visualization_msgs/MarkerArray
+RESET_SERVICE = "soccer/reset"  # fuzzy_irl_ros_msgs/srv/ResetWorld
 # added by the simulator (see fuzzy_irl_ros/nodes/simulator.py for the lockstep protocol)
-TERMINAL = "/soccer/terminal"  # std_msgs/Bool: one per pose pair, after it; True once the episode ended (latched until reset)
-EVENT = "/soccer/event"  # std_msgs/String: "goal" | "ball_out" | "ball_lodged" | "robot_out", once per episode end
-EPISODE_START = "/soccer/episode_start"  # std_msgs/Header: stamp = sim time of the episode's first pose pair
+TERMINAL = "soccer/terminal"  # std_msgs/Bool: one per pose pair, after it; True once the episode ended (latched until reset)
+EVENT = "soccer/event"  # std_msgs/String: "goal" | "ball_out" | "ball_lodged" | "robot_out", once per episode end
+EPISODE_START = "soccer/episode_start"  # std_msgs/Header: stamp = sim time of the episode's first pose pair
 CLOCK = "/clock"  # rosgraph_msgs/Clock: simulated time
 
 # demonstrations replayed from a bag land under this prefix (expert_player parameter topic_prefix)
-DEMO_PREFIX = "/demo"
+DEMO_PREFIX = "demo"
+
+
+def demo_topic(name: str) -> str:
+    """Where a replayed demonstration topic lands: ``demo/soccer/robot_pose`` for ``soccer/robot_pose``."""
+    return f"{DEMO_PREFIX}/{name.lstrip('/')}"
 
 # IRL
-REWARD_WEIGHTS = "/irl/reward_weights"  # std_msgs/Float64MultiArray, the plain ω
-REWARD_WEIGHTS_FULL = "/irl/reward_weights_full"  # fuzzy_irl_ros_msgs/RewardWeights
-STATUS = "/irl/status"  # fuzzy_irl_ros_msgs/IrlStatus
-LEARNER_MU = "/irl/learner_feature_expectations"  # fuzzy_irl_ros_msgs/FeatureExpectation
-EXPERT_MU = "/irl/expert_feature_expectations"  # fuzzy_irl_ros_msgs/FeatureExpectation (coordinator's μ_E)
+REWARD_WEIGHTS = "irl/reward_weights"  # std_msgs/Float64MultiArray, the plain ω
+REWARD_WEIGHTS_FULL = "irl/reward_weights_full"  # fuzzy_irl_ros_msgs/RewardWeights
+STATUS = "irl/status"  # fuzzy_irl_ros_msgs/IrlStatus
+LEARNER_MU = "irl/learner_feature_expectations"  # fuzzy_irl_ros_msgs/FeatureExpectation
+EXPERT_MU = "irl/expert_feature_expectations"  # fuzzy_irl_ros_msgs/FeatureExpectation (coordinator's μ_E)
 # fuzzy_irl_ros_msgs/IrlTask (LATCHED): the run's task, owned by the coordinator (coordinator → learners)
-IRL_TASK = "/irl/task"
+IRL_TASK = "irl/task"
+# fuzzy_irl_ros_msgs/action/RunIrl: start (with options), follow and cancel a run on the coordinator
+RUN_ACTION = "irl/run"
 
 # A late joiner still gets the latest ω.
 LATCHED = QoSProfile(
@@ -121,18 +133,18 @@ def stamp_ns(stamp) -> int:
 # fuzzy_irl_ros_msgs/srv/ConfigureBatch: worlds (1..BATCH_MAX_WORLDS) -> success, message, worlds, session. The
 # simulator re-creates that many worlds and draws a new random nonzero 64-bit session; from then on only requests
 # carrying that session are served (any other session: rejected, one warning per distinct value, no answer).
-BATCH_CONFIGURE = "/soccer/batch/configure"
+BATCH_CONFIGURE = "soccer/batch/configure"
 # fuzzy_irl_ros_msgs/msg/BatchAction: session, request, codes = exactly N codes (index = world): 0..3 step that
 # world one control period with that action, BATCH_HOLD leave it as it is, BATCH_RESET_CODE reset it to a random
 # start drawn from the world's own RNG stream. Answered by exactly one BATCH_STATE message.
-BATCH_ACTION = "/soccer/batch/action"
+BATCH_ACTION = "soccer/batch/action"
 # fuzzy_irl_ros_msgs/msg/BatchReset: session, request, rows = M rows of len(BATCH_RESET_FIELDS) values, row-major:
 # reset the listed worlds (seed >= 0: random start of np.random.default_rng(seed), as ResetWorld randomize;
 # seed -1: the given poses). Answered by exactly one BATCH_STATE message.
-BATCH_RESET = "/soccer/batch/reset"
+BATCH_RESET = "soccer/batch/reset"
 # fuzzy_irl_ros_msgs/msg/BatchState: session and request of the request it answers, worlds = N, rows = N rows of
 # len(BATCH_STATE_FIELDS) values, row-major: exactly one message answering each accepted request, all N worlds.
-BATCH_STATE = "/soccer/batch/state"
+BATCH_STATE = "soccer/batch/state"
 BATCH_HOLD = 254  # batch action code: world not stepped (its row is reported unchanged)
 BATCH_RESET_CODE = 255  # batch action code: reset this world (random start from its RNG), not stepped
 BATCH_MAX_WORLDS = 256

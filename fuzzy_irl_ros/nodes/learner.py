@@ -133,7 +133,7 @@ class LearnerNode(FinishMixin, Node):
         p = self.params
         self.get_logger().info(
             f"learner ready: {p.rounds_per_iteration} rounds x {p.max_steps} steps per iteration on {p.worlds} "
-            f"batched-lockstep worlds; waiting for the task on {ifc.IRL_TASK} and requests on {ifc.REWARD_WEIGHTS_FULL}")
+            f"batched-lockstep worlds; waiting for the task on {self.resolve_topic_name(ifc.IRL_TASK)} and requests on {self.resolve_topic_name(ifc.REWARD_WEIGHTS_FULL)}")
 
     # ------------------------------------------------------------------ messages
     def _warn_once(self, kind: str, value, text: str) -> None:
@@ -148,7 +148,7 @@ class LearnerNode(FinishMixin, Node):
         try:
             run = task_from_message(msg)
         except ValueError as exc:
-            self._warn_once("task", msg.run_id, f"rejected the task on {ifc.IRL_TASK} (run {msg.run_id!r}): {exc}")
+            self._warn_once("task", msg.run_id, f"rejected the task on {self.resolve_topic_name(ifc.IRL_TASK)} (run {msg.run_id!r}): {exc}")
             return
         with self._cv:
             if self._run is not None and self._run.run_id == run.run_id:
@@ -165,18 +165,18 @@ class LearnerNode(FinishMixin, Node):
             run = self._run
         if run is not None and msg.run_id != run.run_id:
             self._warn_once("run", msg.run_id, f"rejected reward weights for run {msg.run_id!r} on "
-                            f"{ifc.REWARD_WEIGHTS_FULL}: this learner serves run {run.run_id}; not learned from")
+                            f"{self.resolve_topic_name(ifc.REWARD_WEIGHTS_FULL)}: this learner serves run {run.run_id}; not learned from")
             return
         if msg.iteration == 0:
             self._warn_once("iteration0", msg.run_id, f"rejected reward weights with iteration 0 on "
-                            f"{ifc.REWARD_WEIGHTS_FULL} (iterations count from 1); not learned from")
+                            f"{self.resolve_topic_name(ifc.REWARD_WEIGHTS_FULL)} (iterations count from 1); not learned from")
             return
         n = run.n_features if run is not None else len(msg.weights)
         problem = ifc.vector_problem(list(msg.weights), n)
         if problem is not None:
             self._warn_once("weights", (msg.run_id, msg.iteration, problem),
                             f"rejected reward weights (run {msg.run_id!r}, iteration {msg.iteration}) on "
-                            f"{ifc.REWARD_WEIGHTS_FULL}: {problem}; not learned from")
+                            f"{self.resolve_topic_name(ifc.REWARD_WEIGHTS_FULL)}: {problem}; not learned from")
             return
         key = (str(msg.run_id), int(msg.iteration))
         with self._cv:

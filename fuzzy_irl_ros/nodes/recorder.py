@@ -30,7 +30,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from ..bagio import BagError, BagWriter, message_class, normalize_qos, normalize_type_name
-from ._node_main import FinishMixin, NodeStartupError, run_node
+from ._node_main import FinishMixin, NodeStartupError, run_node, wall_timer
 from .params import Param, declare_params
 
 
@@ -92,8 +92,8 @@ class RecorderNode(FinishMixin, Node):
         self.t_start = time.monotonic()
         self.max_duration = self.get_parameter("max_duration_s").value
         self._discover()
-        self.create_timer(self.get_parameter("discovery_period_s").value, self._on_timer)
-        self.create_timer(self.get_parameter("flush_interval_s").value, self._on_flush)
+        wall_timer(self, self.get_parameter("discovery_period_s").value, self._on_timer)
+        wall_timer(self, self.get_parameter("flush_interval_s").value, self._on_flush)
         self.get_logger().info(f"recording {', '.join(self.wanted)} to {output}")
 
     # ------------------------------------------------------------ discovery

@@ -152,7 +152,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from ..envs.soccer import SoccerConfig, SoccerWorld, ball_touched
 from . import interfaces as ifc
-from ._node_main import FinishMixin, NodeStartupError, run_node
+from ._node_main import FinishMixin, NodeStartupError, run_node, wall_timer
 from .params import Param, declare_params
 
 MODES = ("lockstep", "realtime")
@@ -370,14 +370,14 @@ class SimulatorNode(FinishMixin, Node):
         self.world.config = dataclasses.replace(self.world.config, substeps=n)  # dt unchanged
         if self._tick_timer is not None:
             self.destroy_timer(self._tick_timer)
-        self._tick_timer = self.create_timer(1.0 / float(rate_hz), self._on_tick)
+        self._tick_timer = wall_timer(self, 1.0 / float(rate_hz), self._on_tick)
 
     def _apply_marker_rate(self, hz: float) -> None:
         if self._marker_timer is not None:
             self.destroy_timer(self._marker_timer)
             self._marker_timer = None
         if hz > 0:
-            self._marker_timer = self.create_timer(1.0 / float(hz), self._publish_markers)
+            self._marker_timer = wall_timer(self, 1.0 / float(hz), self._publish_markers)
 
     def _period_s(self) -> float:
         return self.world.config.dt * self.world.config.substeps
