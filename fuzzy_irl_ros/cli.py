@@ -29,7 +29,17 @@ def build_parser() -> argparse.ArgumentParser:
                 raise
     importlib.import_module(".experiments.render_cli", __package__).add_parser(sub)
     _add_demo_parser(sub)
+    _add_run_parser(sub)
     return parser
+
+
+def _add_run_parser(sub) -> None:
+    from .graph import run_client
+
+    p = sub.add_parser("run", help="start an IRL run on a running coordinator (its irl/run action), follow it, "
+                                   "Ctrl-C cancels")
+    run_client.add_arguments(p)
+    p.set_defaults(run=run_client.run)
 
 
 def _add_demo_parser(sub) -> None:

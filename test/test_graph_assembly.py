@@ -25,10 +25,14 @@ ROOT = Path(__file__).resolve().parents[1]
 BAG = data_path("bags", "soccer_expert_demo")
 
 
+def readme_block(heading: str) -> str:
+    text = (ROOT / "README.md").read_text()
+    return text.split(heading, 1)[1].split("```bash", 1)[1].split("```", 1)[0]
+
+
 def readme_commands() -> dict[str, list[str]]:
     """The README's "Assemble the graph yourself" commands, exactly as printed: node name → argv."""
-    text = (ROOT / "README.md").read_text()
-    block = text.split("### Assemble the graph yourself", 1)[1].split("```bash", 1)[1].split("```", 1)[0]
+    block = readme_block("### Assemble the graph yourself")
     commands = {}
     for line in block.splitlines():
         if line.startswith(".venv/bin/"):
@@ -198,6 +202,16 @@ def test_default_commands_in_any_order_reach_matched(graph, undisturbed):
     it = _run_to_match(graph)
     assert "session" in graph.text("learner") and "worlds" in graph.text("learner")
     assert it == undisturbed, f"order {order} matched at {it}, the README order at {undisturbed}"
+    # then the README's "start, follow and stop runs" commands against the same graph
+    for line in readme_block("### Start, follow and stop runs").splitlines():
+        if not line.startswith(".venv/bin/"):
+            continue
+        argv = shlex.split(line)
+        argv[0] = str(Path(sys.prefix) / "bin" / Path(argv[0]).name)
+        out = subprocess.run(argv, env=graph.env, cwd=ROOT, capture_output=True, text=True, timeout=300)
+        print(out.stdout[-2000:])
+        assert "iteration   1" in out.stdout and " after " in out.stdout, (line, out.stdout, out.stderr)
+        assert out.returncode in (0, 1), (line, out.returncode, out.stderr)
 
 
 #: a restarted node is up and the run counts its next iteration within this (the issue's 10 s, plus the one

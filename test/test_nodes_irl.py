@@ -429,3 +429,36 @@ def test_run_action_starts_follows_cancels_and_preempts_runs(graph):
     result_3 = third.result().get_result_async()
     assert spin_until(result_3.done, 10) and result_3.result().result.phase == "preempted"
     assert spin_until(lambda: status[-1].method == "fuzzy" and status[-1].phase == "learning", 10)
+
+
+def test_learner_answers_requests_and_a_parameter_change_applies_at_the_next_iteration(graph):
+    """Against a simulator, the learner answers a request with μ_i for that run and iteration (a re-sent request is
+    answered again, not recomputed); rounds_per_iteration set at run time applies from the next iteration."""
+    from fuzzy_irl_ros_msgs.msg import FeatureExpectation, IrlTask, RewardWeights
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+
+    from fuzzy_irl_ros.nodes import interfaces as ifc
+
+    start, node, spin_until, _ = graph
+    start("simulator", "-p", "physics_preset:=fast")
+    lrn = start("learner", "-p", "rounds_per_iteration:=4", "-p", "max_steps:=20", "-p", "worlds:=2")
+    answers = _sub(node, FeatureExpectation, ifc.LEARNER_MU)
+    tasks = _pub(node, IrlTask, ifc.IRL_TASK, spin_until)
+    tasks.publish(_task_msg("r1", k=2))
+    req = _pub(node, RewardWeights, ifc.REWARD_WEIGHTS_FULL, spin_until)
+    req.publish(_request("r1", 1, [0.01] * 180))
+    assert spin_until(lambda: answers, 60), lrn.text()
+    a = answers[-1]
+    assert (a.run_id, a.iteration, len(a.mu), len(a.rollout_steps)) == ("r1", 1, 180, 2)
+    assert "iteration 1: 4 rounds" in lrn.text() and "session" in lrn.text()
+    req.publish(_request("r1", 1, [0.01] * 180))  # re-sent: the same answer again
+    assert spin_until(lambda: len(answers) >= 2, 10) and list(answers[-1].mu) == list(a.mu)
+    assert _count(lrn, "iteration 1: 4 rounds") == 1
+    cli = node.create_client(SetParameters, "/learner/set_parameters")
+    assert spin_until(cli.service_is_ready, 10)
+    fut = cli.call_async(SetParameters.Request(parameters=[Parameter("rounds_per_iteration", value=2).to_parameter_msg()]))
+    assert spin_until(fut.done, 10) and fut.result().results[0].successful
+    req.publish(_request("r1", 2, [0.02] * 180))
+    assert spin_until(lambda: answers[-1].iteration == 2, 60), lrn.text()
+    assert "iteration 2: 2 rounds" in lrn.text()
