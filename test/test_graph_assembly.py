@@ -91,7 +91,7 @@ class Graph:
     def start(self, name: str) -> float:
         log = self.folder / f"{self.namespace.strip('/') or 'root'}_{name}_{len(self.logs.get(name, []))}.log"
         self.logs.setdefault(name, []).append(log)
-        argv = list(COMMANDS[name])
+        argv = list(getattr(self, "commands", COMMANDS)[name])
         if self.ros_args:
             argv += ([] if "--ros-args" in argv else ["--ros-args"]) + self.ros_args
         with open(log, "w") as f:
@@ -324,3 +324,18 @@ def test_use_sim_time_on_every_node(fresh_ros_env, tmp_path, undisturbed):
         assert "use_sim_time" not in g.text("coordinator")  # no complaint about the parameter
     finally:
         g.close()
+
+
+@pytest.mark.slow
+def test_real_time_recording_reaches_matched(graph):
+    """The README's commands with the shipped real-time demonstration (poses every 20 ms, recorded with our recorder):
+    the coordinator finds the rate, resamples to the 0.1 s control period, and the run matches."""
+    realtime = data_path("bags", "soccer_expert_realtime")
+    COMMANDS_RT = dict(COMMANDS, expert_player=[a.replace("bags/soccer_expert_demo", str(realtime))
+                                                for a in COMMANDS["expert_player"]])
+    graph.commands = COMMANDS_RT
+    _start_all(graph)
+    it = _run_to_match(graph)
+    log = graph.text("coordinator")
+    assert "demonstrations recorded at 50 Hz" in log and "steps [27, 17, 44]" in log, log[-2000:]
+    print(f"real-time demonstration: matched at iteration {it}")

@@ -62,7 +62,7 @@ from rclpy.parameter import Parameter
 from ..engine.loop import IrlLoop, PolicyEvaluation
 from ..engine.readings import READINGS, get_reading
 from ..envs.soccer import SoccerConfig
-from ..tasks.recordings import EpisodeCollector, resample
+from ..tasks.recordings import EpisodeCollector, control_step_episodes
 from ..tasks.soccer import DIMENSION_NAMES, SoccerSettings, SoccerTask, soccer_grid, task_from_episodes
 from . import interfaces as ifc
 from ._node_main import FinishMixin, NodeStartupError, run_node, wall_timer
@@ -96,8 +96,8 @@ PARAMS = (
           applies=RUN),
     Param("epsilon", 1e-3, "‖Δμ‖ threshold recorded as epsilon_at (informative)", low=0.0, high=1e9, applies=RUN),
     Param("seed", 0, "seed of ω₀ (random-init readings)", low=0, high=2**31 - 1, applies=RUN),
-    Param("demo_idle_s", 1.5, "no demonstration message for this long: the recording is complete",
-          low=0.01, high=3600.0, applies="at the next check"),
+    Param("demo_idle_s", 1.5, "an episode is complete once the next one started this long ago, or no demonstration "
+          "message came for this long", low=0.01, high=3600.0, applies="at the next check"),
     Param("status_period_s", 1.0, "IrlStatus period (wall clock)", low=0.01, high=3600.0, read_only=True),
     Param("request_retry_s", 2.0, "re-send the iteration request when no answer came for this long (wall clock)",
           low=0.1, high=3600.0, read_only=True),
@@ -216,32 +216,34 @@ class CoordinatorNode(FinishMixin, Node):
 
     def _on_demo_episode(self, _msg) -> None:
         if self.loop is None:
-            self.demos.mark_episode()
+            self.demos.mark_episode(time.monotonic())
             self._heard_demo()
 
     def _on_demo_episode_start(self, msg) -> None:
         if self.loop is None:
-            self.demos.mark_episode_start(ifc.stamp_ns(msg.stamp))
+            self.demos.mark_episode_start(ifc.stamp_ns(msg.stamp), time.monotonic())
             self._heard_demo()
 
     def _run_settings(self) -> dict:
         return {name: self.params[name] for name in RUN_SETTINGS}
 
     def _try_start(self) -> None:
-        idle = self._last_demo is not None and time.monotonic() - self._last_demo >= float(self.params.demo_idle_s)
-        if not idle or (self._goal_settings is None and not self.params.autostart):
-            return
+        """A run starts once ``demo_episodes`` episodes with a touch are complete: followed by the next episode's
+        start for ``demo_idle_s`` (a recording still playing), or the stream quiet for that long."""
         p = self.params
+        if self._last_demo is None or (self._goal_settings is None and not p.autostart):
+            return
+        now, wait = time.monotonic(), float(p.demo_idle_s)
+        idle = now - self._last_demo >= wait
         period_ns = int(round(self.soccer.control_period * 1e9))
-        recorded = self.demos.episodes(complete_last=True, min_poses=int(p.min_episode_poses),
-                                       gap_ns=int(float(p.episode_gap_s) * 1e9))
-        episodes = [resample(e, period_ns) for e in recorded]
+        recorded, episodes = control_step_episodes(self.demos, period_ns, int(p.min_episode_poses),
+                                                   int(float(p.episode_gap_s) * 1e9), complete_last=idle,
+                                                   settled_at=None if idle else now - wait)
         settings = SoccerSettings(n_demos=int(p.demo_episodes), tolerance=float(p.tolerance),
                                   front_bins=int(p.front_bins))
         try:
             task = task_from_episodes(self.soccer, settings, [(e.robots, e.balls) for e in episodes])
         except ValueError as exc:
-            now = time.monotonic()
             if now - self._waiting_logged > 5.0:
                 self._waiting_logged = now
                 self.get_logger().info(f"waiting for demonstrations: {exc}")

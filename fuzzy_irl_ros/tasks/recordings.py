@@ -78,7 +78,9 @@ class EpisodeCollector:
         self._robot: dict[int, tuple] = {}
         self._ball: dict[int, tuple] = {}
         self._arrival: list[list[int]] = [[]]  # robot stamps per episode, by arrival order
+        self._marked_at: list[float] = []  # when each arrival-order marker after the first group came
         self._starts: list[int] = []  # episode-start stamps, sorted
+        self._start_seen: dict[int, float] = {}  # episode-start stamp -> when it came
 
     def add_robot(self, stamp_ns: int, pose) -> None:
         self._robot[int(stamp_ns)] = tuple(float(v) for v in pose)
@@ -87,21 +89,26 @@ class EpisodeCollector:
     def add_ball(self, stamp_ns: int, xy) -> None:
         self._ball[int(stamp_ns)] = (float(xy[0]), float(xy[1]))
 
-    def mark_episode(self) -> None:
-        """An episode starts now (in arrival order)."""
+    def mark_episode(self, received_at: float = 0.0) -> None:
+        """An episode starts now (in arrival order); ``received_at``: when (any clock, for ``settled_at``)."""
         if self._arrival[-1]:
             self._arrival.append([])
+            self._marked_at.append(float(received_at))
 
-    def mark_episode_start(self, stamp_ns: int) -> None:
+    def mark_episode_start(self, stamp_ns: int, received_at: float = 0.0) -> None:
         """An episode starts at this stamp."""
         s = int(stamp_ns)
         if s not in self._starts:
             self._starts.append(s)
             self._starts.sort()
+            self._start_seen[s] = float(received_at)
 
-    def episodes(self, complete_last: bool, min_poses: int = 1, gap_ns: int | None = None) -> list[Episode]:
+    def episodes(self, complete_last: bool, min_poses: int = 1, gap_ns: int | None = None,
+                 settled_at: float | None = None) -> list[Episode]:
         """Complete episodes with at least ``min_poses`` pose pairs, in stamp order. The last episode counts as
-        complete only with ``complete_last`` (the stream went quiet)."""
+        complete only with ``complete_last`` (the stream went quiet); with ``settled_at``, an earlier one only once
+        the boundary after it was received at or before that time (its last poses may arrive just after the next
+        episode's marker)."""
         stamps = sorted(s for s in self._robot if s in self._ball)
         if not self._starts and len(self._arrival) == 1 and gap_ns is not None:
             groups = [[]]
@@ -118,10 +125,23 @@ class EpisodeCollector:
                 hi = bounds[k + 1]
                 if hi is None and not complete_last:
                     break
+                if hi is not None and settled_at is not None and self._start_seen[hi] > settled_at:
+                    break
                 groups.append([s for s in stamps if s >= lo and (hi is None or s < hi)])
         else:
             have = set(stamps)
             groups = self._arrival if complete_last else self._arrival[:-1]
+            if settled_at is not None and not complete_last:
+                groups = [g for g, at in zip(groups, self._marked_at) if at <= settled_at]
             groups = [sorted(s for s in g if s in have) for g in groups]
         return [Episode(g, [self._robot[s] for s in g], [self._ball[s] for s in g]) for g in groups
                 if len(g) >= min_poses]
+
+
+def control_step_episodes(collector: EpisodeCollector, period_ns: int, min_poses: int = 1,
+                          gap_ns: int | None = None, complete_last: bool = True,
+                          settled_at: float | None = None) -> tuple[list[Episode], list[Episode]]:
+    """The collected episodes as recorded, and resampled to one pose pair per control period (``resample``)."""
+    recorded = collector.episodes(complete_last=complete_last, min_poses=min_poses, gap_ns=gap_ns,
+                                  settled_at=settled_at)
+    return recorded, [resample(e, period_ns) for e in recorded]
