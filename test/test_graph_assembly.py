@@ -210,8 +210,8 @@ def test_default_commands_in_any_order_reach_matched(graph, undisturbed):
         argv[0] = str(Path(sys.prefix) / "bin" / Path(argv[0]).name)
         out = subprocess.run(argv, env=graph.env, cwd=ROOT, capture_output=True, text=True, timeout=300)
         print(out.stdout[-2000:])
-        assert "iteration   1" in out.stdout and " after " in out.stdout, (line, out.stdout, out.stderr)
-        assert out.returncode in (0, 1), (line, out.returncode, out.stderr)
+        assert "iteration   1" in out.stdout, (line, out.stdout, out.stderr)
+        assert f"matched after {undisturbed} iterations" in out.stdout and out.returncode == 0, (line, out.stdout)
 
 
 #: a restarted node is up and the run counts its next iteration within this (the issue's 10 s, plus the one

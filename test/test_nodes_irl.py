@@ -296,6 +296,7 @@ def test_coordinator_counts_only_its_runs_answers_and_resumes(graph):
         pub.publish(msg)
         assert spin_until(lambda: text in c.text(), 10), (text, c.text())
     foreign = _pub(node, Float64MultiArray, ifc.REWARD_WEIGHTS, spin_until)
+    assert spin_until(lambda: foreign.get_subscription_count() >= 2, 10)  # ours and the coordinator's
     foreign.publish(Float64MultiArray(data=[9.0] * 180))
     assert spin_until(lambda: "a foreign ω on /irl/reward_weights" in c.text(), 10), c.text()
     assert status[-1].iteration == 0 and status[-1].phase == "learning"
