@@ -227,8 +227,8 @@ class LearnerNode(FinishMixin, Node):
             except Superseded:
                 continue
             except Exception as exc:  # keep the node alive; one line
-                if self._closing:
-                    return
+                if self._closing or not self.context.ok():
+                    return  # shutting down (SIGINT/SIGTERM): the iteration is dropped, answered after a restart
                 self.get_logger().error(f"iteration failed: {type(exc).__name__}: {exc}")
                 time.sleep(1.0)
 
