@@ -23,18 +23,19 @@ How each runs (one parametrized case per command, id ``<readme>::<section>::<com
   inline spans say ``fuzzy-irl``, the blocks ``.venv/bin/fuzzy-irl``).
 * A fixed ``ROS_DOMAIN_ID=<n>`` in the text is replaced by the case's own id (the READMEs say "any free id").
 * Output paths are redirected into a temporary folder by replacing the path text wherever it appears in
-  either README, so no test writes into the repository. Output paths: the value of ``output:=``, ``--out``,
-  ``--json``, and any relative path under one of the repository's top-level folders (or ``out/``) that git
-  does not track (``bags/my_demo`` of ``record_demo.sh lockstep bags/my_demo 10``). The command with the
-  output option writes it, else the first command that names it; it must exist afterwards. A later command
-  naming it (``Check a bag``) depends on that one: it runs first (once per session) and the dependent case
-  fails naming it if it failed.
+  either README, so no test writes into the repository. Output paths: the (relative) value of ``output:=``,
+  ``--out``, ``--json``, and a positional argument naming a path under ``bags/``, ``out/`` or ``runs/`` that
+  git does not track (``bags/my_demo`` of ``record_demo.sh lockstep bags/my_demo 10``). The command with the
+  option (else the first with the argument) writes it, and it must exist afterwards; any other command naming
+  it (``Check a bag``: ``BagReader('bags/my_demo')``) depends on that one, which then runs first (once per
+  session), and fails naming it if it failed. Paths git tracks (``bags/soccer_expert_demo``) are read in place.
 * ``fuzzy-irl experiment …`` runs exactly as printed with small overrides appended (argparse: a later option
-  wins): ``--seeds 1 --max-iterations 2 --jobs 1 --no-progress --out <tmp> --json <tmp>``, so every printed
-  option is still parsed and validated; the JSON file must be written.
-* ``fuzzy-irl run …`` ("on a running graph") runs while the graph of README.md's "Assemble the graph
-  yourself" commands (extracted from that block, default parameters) runs in the same domain. The README says
-  it exits 0 if the run matched and 1 otherwise: both pass if it printed the run's result line.
+  wins; a trailing ``# comment`` is dropped first): ``--seeds 1 --max-iterations 2 --jobs 1 --no-progress
+  --out <tmp> --json <tmp>``, so every printed option is still parsed and validated; the JSON must be written.
+* ``fuzzy-irl run …`` ("on a running graph"), unless test/test_graph_assembly.py runs its block (below), runs
+  while the graph of README.md's "Assemble the graph yourself" commands (extracted from that block, default
+  parameters) runs in the same domain. The README says it exits 0 if the run matched and 1 otherwise: both
+  pass if it printed the run's result line.
 * A single command starting ``expert_player`` that waits for subscribers (``wait_for_subscribers`` 1 by
   default) gets them from the test: a node on the player's wait topics under ``/demo``, which must receive
   every message of those topics in the bag.
@@ -50,6 +51,8 @@ Skipped, with the reason shown
 * ``bash scripts/reproduce.sh``: re-measures every table (minutes to hours).
 * ``make bench`` (minutes) and ``make venv`` (the suite runs inside the venv it makes).
 * README.md's "Assemble the graph yourself" block: test/test_graph_assembly.py runs exactly those lines.
+* Any other README.md block whose section heading (``### <section>``) test/test_graph_assembly.py reads: it runs
+  that block's commands against its assembled graph (today "Start, follow and stop runs": ``fuzzy-irl run``).
 
 Every case that runs is marked ``slow`` (each starts ROS nodes, a script or an experiment).
 """
@@ -220,26 +223,28 @@ def _git_tracked() -> set[str]:
 
 
 TRACKED = _git_tracked()
-TOP_DIRS = {p.name for p in ROOT.iterdir() if p.is_dir() and not p.name.startswith(".")} | {"out"}
+OUTPUT_FOLDERS = ("bags", "out", "runs")  # where commands write: recordings, demo/render output, experiment runs
 _OUTPUT_OPT = re.compile(r"""(?:output:=|--out[ =]|--json[ =])["']?([^\s"';&|)]+)""")
-_PATH_TOKEN = re.compile(r"(?<![\w./:$~-])([A-Za-z_][\w-]*(?:/[\w.-]+)+)")
 
 
 def _explicit_outputs(text: str) -> list[str]:
     return [p.rstrip("/") for p in _OUTPUT_OPT.findall(text) if not p.startswith(("/", "$", "~"))]
 
 
-def _untracked_paths(text: str) -> list[str]:
-    return [p for p in _PATH_TOKEN.findall(text) if p.split("/")[0] in TOP_DIRS and p not in TRACKED]
+def _positional_outputs(text: str) -> list[str]:
+    """Arguments (not options, not the program) naming an untracked path under OUTPUT_FOLDERS."""
+    words = [w.rstrip("/") for line in text.splitlines() for w in _argv(line.rstrip("\\"))[1:]]
+    return [w for w in words if not w.startswith("-") and "/" in w and w.split("/")[0] in OUTPUT_FOLDERS
+            and w not in TRACKED and re.fullmatch(r"[\w./-]+", w)]
 
 
-#: output path -> key of the command that writes it (explicit output option, else the first to name it)
+#: output path -> key of the command that writes it (an output option, else the first positional argument)
 WRITER: dict[str, str] = {}
 for _c in COMMANDS:
     for _p in _explicit_outputs(_c.text):
         WRITER.setdefault(_p, _c.key)
 for _c in COMMANDS:
-    for _p in _untracked_paths(_c.text):
+    for _p in _positional_outputs(_c.text):
         WRITER.setdefault(_p, _c.key)
 
 
@@ -252,10 +257,24 @@ def _prog(argv: list[str]) -> tuple[str, list[str]]:
     return (os.path.basename(argv[0]), argv[1:]) if argv else ("", [])
 
 
+ASSEMBLY_TEST = ROOT / "test" / "test_graph_assembly.py"
+
+
+def _read_by_assembly_test(section: str) -> bool:
+    """test/test_graph_assembly.py extracts this README section's block and runs it (it names the heading)."""
+    try:
+        return f"### {section}" in ASSEMBLY_TEST.read_text()
+    except OSError:
+        return False
+
+
 def skip_reason(c: Command) -> str | None:
     if ASSEMBLY_SECTION.lower() in c.section.lower():
         return (f'README.md\'s "{ASSEMBLY_SECTION}" block is run by test/test_graph_assembly.py '
                 "(exactly those lines, shuffled)")
+    if c.doc == "README.md" and c.kind != "inline" and _read_by_assembly_test(c.section):
+        return (f'README.md\'s "{c.section}" block is run by test/test_graph_assembly.py '
+                "(test_default_commands_in_any_order_reach_matched, against the assembled graph)")
     if c.kind == "script":
         return None
     prog, args = _prog(_argv(c.text))
@@ -304,9 +323,8 @@ def make_plan(c: Command, shared: Path, own: Path, domain_id: int) -> Plan:
     node = args[0] if prog == "fuzzy-irl" and args else prog
     single = c.kind != "script"
     if single and prog == "fuzzy-irl" and args[:1] == ["experiment"] and "--help" not in args:
-        json_out = own / "runs.json"
-        text = " ".join([text.rstrip(), *EXPERIMENT_OVERRIDES, "--out", shlex.quote(str(own / "out")),
-                         "--json", shlex.quote(str(json_out))])
+        json_out = own / "runs.json"  # the printed words (a trailing comment dropped), then the overrides
+        text = shlex.join([*argv, *EXPERIMENT_OVERRIDES, "--out", str(own / "out"), "--json", str(json_out)])
         plan.outputs.append(json_out)
         plan.timeout = 300.0
     if single and prog == "fuzzy-irl" and args[:1] == ["run"] and "--help" not in args:
@@ -486,8 +504,9 @@ def run_command(c: Command, shared: Path, own: Path) -> Result:
             time.sleep(0.5)
             if listener.counts != listener.expected:
                 problems.append(f"demo subscribers got {listener.counts}, the bag has {listener.expected}")
-        if graph:
-            dead = [os.path.basename(p.args[0]) for p in graph if p.poll() is not None]
+        if graph:  # the player exits by itself once the bag is played; the other nodes must still run
+            dead = [f"{os.path.basename(p.args[0])} (exit {p.returncode})" for p in graph if p.poll() is not None
+                    and not (os.path.basename(p.args[0]) == "expert_player" and p.returncode == 0)]
             if dead:
                 problems.append(f"graph node(s) {dead} exited during the command (logs in {own})")
         return Result(code, output, problems, own)

@@ -61,16 +61,15 @@ import numpy as np
 import pymunk
 from gymnasium import spaces
 
+from ..resources import data_path
+
 TWO_PI = 2.0 * math.pi
 
 FORWARD, BACKWARD, ROTATE_CW, ROTATE_CCW = 0, 1, 2, 3
 ACTION_NAMES = ("forward", "backward", "rotate_cw", "rotate_ccw")
 
-DEFAULT_CONFIG_PATH = os.path.join(
-    os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))),
-    "config",
-    "soccer.yaml",
-)
+#: the packaged world config/soccer.yaml, in a checkout or in an install's share/fuzzy_irl_ros/ (colcon, pip)
+DEFAULT_CONFIG_PATH = str(data_path("config", "soccer.yaml"))
 
 
 # --------------------------------------------------------------------------

@@ -143,8 +143,8 @@ class CoordinatorNode(FinishMixin, Node):
         d = ifc.demo_topic
         self.create_subscription(PoseStamped, d(ifc.ROBOT_POSE), self._on_demo_robot, ifc.RELIABLE_STREAM)
         self.create_subscription(PoseStamped, d(ifc.BALL_POSE), self._on_demo_ball, ifc.RELIABLE_STREAM)
-        self.create_subscription(UInt32, d(ifc.EPISODE), self._on_demo_episode, ifc.LATCHED)
-        self.create_subscription(Header, d(ifc.EPISODE_START), self._on_demo_episode_start, ifc.LATCHED)
+        self.create_subscription(UInt32, d(ifc.EPISODE), self._on_demo_episode, ifc.LATCHED_STREAM)
+        self.create_subscription(Header, d(ifc.EPISODE_START), self._on_demo_episode_start, ifc.LATCHED_STREAM)
         self.create_subscription(Float64MultiArray, ifc.REWARD_WEIGHTS, self._watch_plain_omega, ifc.LATCHED)
         self.create_subscription(RewardWeights, ifc.REWARD_WEIGHTS_FULL, self._watch_requests, ifc.LATCHED)
         self.create_subscription(IrlTask, ifc.IRL_TASK, self._watch_tasks, ifc.LATCHED)

@@ -60,6 +60,14 @@ LATCHED = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
+# Boundaries of a stream that a late joiner still needs (episode markers): transient local, and a reader queue
+# deep enough that two markers in quick succession (a replay at full speed) are both kept.
+LATCHED_STREAM = QoSProfile(
+    depth=100,
+    history=HistoryPolicy.KEEP_LAST,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
 # Streams where every message matters (lockstep actions/poses, demonstrations).
 RELIABLE_STREAM = QoSProfile(
     depth=100,
