@@ -145,9 +145,9 @@ class CoordinatorNode(FinishMixin, Node):
         self.create_subscription(PoseStamped, d(ifc.BALL_POSE), self._on_demo_ball, ifc.RELIABLE_STREAM)
         self.create_subscription(UInt32, d(ifc.EPISODE), self._on_demo_episode, ifc.LATCHED_STREAM)
         self.create_subscription(Header, d(ifc.EPISODE_START), self._on_demo_episode_start, ifc.LATCHED_STREAM)
-        self.create_subscription(Float64MultiArray, ifc.REWARD_WEIGHTS, self._watch_plain_omega, ifc.LATCHED)
-        self.create_subscription(RewardWeights, ifc.REWARD_WEIGHTS_FULL, self._watch_requests, ifc.LATCHED)
-        self.create_subscription(IrlTask, ifc.IRL_TASK, self._watch_tasks, ifc.LATCHED)
+        self.create_subscription(Float64MultiArray, ifc.REWARD_WEIGHTS, self._watch_plain_omega, ifc.LATCHED_STREAM)
+        self.create_subscription(RewardWeights, ifc.REWARD_WEIGHTS_FULL, self._watch_requests, ifc.LATCHED_STREAM)
+        self.create_subscription(IrlTask, ifc.IRL_TASK, self._watch_tasks, ifc.LATCHED_STREAM)
 
         self.demos = EpisodeCollector()
         self._last_demo = None
@@ -167,7 +167,7 @@ class CoordinatorNode(FinishMixin, Node):
         self._goal = None  # (ServerGoalHandle, Future resolved with the run's final phase) of the irl/run goal
         self._goal_settings = None  # run settings of a goal that waits for the demonstrations
         self._resume()
-        self.create_subscription(FeatureExpectation, ifc.LEARNER_MU, self._on_learner_mu, ifc.LATCHED)
+        self.create_subscription(FeatureExpectation, ifc.LEARNER_MU, self._on_learner_mu, ifc.LATCHED_STREAM)
         from fuzzy_irl_ros_msgs.action import RunIrl
         from rclpy.action import ActionServer
 

@@ -109,9 +109,9 @@ class LearnerNode(FinishMixin, Node):
 
         self._FeatureExpectation = FeatureExpectation
         self.pub_mu = self.create_publisher(FeatureExpectation, ifc.LEARNER_MU, ifc.LATCHED)
-        self.create_subscription(IrlTask, ifc.IRL_TASK, self._on_task, ifc.LATCHED)
-        self.create_subscription(RewardWeights, ifc.REWARD_WEIGHTS_FULL, self._on_request, ifc.LATCHED)
-        self.create_subscription(IrlStatus, ifc.STATUS, self._on_status, ifc.LATCHED)
+        self.create_subscription(IrlTask, ifc.IRL_TASK, self._on_task, ifc.LATCHED_STREAM)
+        self.create_subscription(RewardWeights, ifc.REWARD_WEIGHTS_FULL, self._on_request, ifc.LATCHED_STREAM)
+        self.create_subscription(IrlStatus, ifc.STATUS, self._on_status, ifc.LATCHED_STREAM)
 
         self._cv = threading.Condition()
         self._run: RunTask | None = None  # the current run (from /irl/task)
