@@ -30,7 +30,7 @@ How each runs (one parametrized case per command, id ``<readme>::<section>::<com
   it (``Check a bag``: ``BagReader('bags/my_demo')``) depends on that one, which then runs first (once per
   session), and fails naming it if it failed. Paths git tracks (``bags/soccer_expert_demo``) are read in place.
 * ``fuzzy-irl experiment …`` runs exactly as printed with small overrides appended (argparse: a later option
-  wins; a trailing ``# comment`` is dropped first): ``--seeds 1 --max-iterations 2 --jobs 1 --no-progress
+  wins; a trailing ``# comment`` is dropped first): ``--seeds 1 --max-iterations 2 --jobs 1 --no-progress`` (soccer: also ``--eval-starts 3``)
   --out <tmp> --json <tmp>``, so every printed option is still parsed and validated; the JSON must be written.
 * ``fuzzy-irl run …`` ("on a running graph"), unless test/test_graph_assembly.py runs its block (below), runs
   while the graph of README.md's "Assemble the graph yourself" commands (extracted from that block, default
@@ -324,7 +324,8 @@ def make_plan(c: Command, shared: Path, own: Path, domain_id: int) -> Plan:
     single = c.kind != "script"
     if single and prog == "fuzzy-irl" and args[:1] == ["experiment"] and "--help" not in args:
         json_out = own / "runs.json"  # the printed words (a trailing comment dropped), then the overrides
-        text = shlex.join([*argv, *EXPERIMENT_OVERRIDES, "--out", str(own / "out"), "--json", str(json_out)])
+        extra = ["--eval-starts", "3"] if args[1:2] == ["soccer"] else []  # held-out evaluation: a few starts
+        text = shlex.join([*argv, *EXPERIMENT_OVERRIDES, *extra, "--out", str(own / "out"), "--json", str(json_out)])
         plan.outputs.append(json_out)
         plan.timeout = 300.0
     if single and prog == "fuzzy-irl" and args[:1] == ["run"] and "--help" not in args:

@@ -8,12 +8,21 @@ comes from the expert's demonstrations up to that touch; the learner Q-learns on
 transition model (``--learner model``, default) or directly in pymunk (``--learner pymunk``);
 μ_i and the match test always come from greedy rollouts in the real pymunk world from the
 demonstration starts (docs/method.md, "Soccer").
+
+Beyond the demonstration starts, a run's final greedy policy is evaluated on held-out starts
+(``eval_starts`` > 0; :func:`heldout_baselines`): the shares of them from which it touches the ball
+and scores, next to the scripted expert's and a random policy's from the same starts, and the
+**reward transfer** (:func:`transfer_shares`): a fresh Q-learner trained from zero on the run's final
+ω alone, from the held-out starts, and its scoring share there. ``method="cloning"`` is tabular
+behaviour cloning (``tasks.soccer_baselines``), evaluated the same way (no IRL iterations, no transfer).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -22,7 +31,23 @@ from ..engine.qlearning import QLearningConfig
 from ..engine.readings import Reading
 from ..envs.soccer import SoccerConfig
 from ..envs.soccer_model import TransitionModel, load_or_build_model
-from ..tasks.soccer import SoccerSettings, SoccerTask, demonstrations_task, play_out, scored
+from ..tasks.soccer import (
+    HELDOUT_SEED,
+    MATCH_TESTS,
+    HeldoutStarts,
+    PymunkWorlds,
+    Shares,
+    SoccerSettings,
+    SoccerTask,
+    demonstrations_task,
+    evaluate_policy,
+    evaluate_scoring,
+    heldout_starts,
+    outcome_shares,
+    play_out,
+    scored,
+)
+from ..tasks.soccer_baselines import ExpertPolicy, RandomPolicy, cloning_from_task
 from ..tasks.soccer_learner import SoccerLearner
 from .results import RunResult, run_until_done
 
@@ -57,6 +82,83 @@ class SoccerRunResult(RunResult):
     rollout_s: float = 0.0
     rounds: int = 0  # Q-learning rounds per IRL iteration
     q: list | None = None
+    match_touch: bool | None = None  # the final greedy policy passes the frontal-touch match (SoccerTask.matches)
+    match_score: bool | None = None  # … and the scoring match (SoccerTask.scores), whichever stopped the run
+    # held-out starts (None without them): shares 0–1 of the starts from which the policy touched / scored
+    heldout_touched: float | None = None
+    heldout_scored: float | None = None
+    # reward transfer: a fresh learner on the final ω alone, trained and played out from the held-out starts; None: n/a
+    transfer_touched: float | None = None
+    transfer_scored: float | None = None
+    expert_heldout_touched: float | None = None  # the scripted expert from the same starts
+    expert_heldout_scored: float | None = None
+    random_heldout_touched: float | None = None  # a uniformly random policy (seed = the held-out seed)
+    random_heldout_scored: float | None = None
+    heldout_s: float = 0.0  # time of the held-out evaluation and the transfer (not in wall_s)
+
+
+# ------------------------------------------------------------------ held-out evaluation
+#: the CLI's held-out starts: a run's share has a standard error of at most √(0.25/100) = 0.05, enough to tell
+#: 0.2 from 0.6; the play-outs (up to 2 × max_steps pymunk steps per start) cost ~5 s per run
+DEFAULT_EVAL_STARTS = 100
+
+
+class HeldoutBaselines(NamedTuple):
+    """The held-out starts of a task and what the expert and a random policy do from them."""
+
+    starts: HeldoutStarts
+    expert: Shares
+    random: Shares
+    seed: int  # the held-out seed: start k from start seed seed + k (skips aside), the random policy's seed
+
+
+_BASELINES: dict = {}
+
+
+def heldout_baselines(config: SoccerConfig, settings: SoccerSettings, n: int, seed: int = HELDOUT_SEED
+                      ) -> HeldoutBaselines:
+    """``n`` held-out starts (``tasks.soccer.heldout_starts``: start seeds ``seed``, ``seed`` + 1, …, none a
+    demonstration start) and the shares of them from which the scripted expert and a uniformly random policy
+    (``RandomPolicy(seed)``) touch the ball and score, each played out with ``tasks.soccer.play_out`` for the
+    world's ``max_steps`` (cached per config, settings, n and seed)."""
+    key = (repr(config), settings, int(n), int(seed))
+    if key not in _BASELINES:
+        task = cached_task(config, settings)
+        starts = heldout_starts(config, n, task.starts, seed)
+        worlds = PymunkWorlds(config)
+        expert = heldout_shares(ExpertPolicy(worlds), worlds, task, starts.starts)
+        rand = heldout_shares(RandomPolicy(seed), worlds, task, starts.starts)
+        _BASELINES[key] = HeldoutBaselines(starts, expert, rand, int(seed))
+    return _BASELINES[key]
+
+
+def heldout_shares(agent, worlds, task: SoccerTask, starts) -> Shares:
+    """Touched and scored shares of a greedy policy from ``starts``: ``play_out`` for the world's ``max_steps``
+    to the first touch, then as many more or until the episode ends."""
+    return outcome_shares(play_out(agent, worlds, task, starts, task.config.max_steps))
+
+
+def transfer_shares(task: SoccerTask, method: str, q_config: QLearningConfig, seed: int,
+                    model: TransitionModel | None, features: str, omega, starts) -> Shares:
+    """Reward transfer: a fresh Q-learner of the run's kind (``method``, ``features``, the task's learner, Q from
+    zero, ``q_config``'s rounds and settings) trained once on R = ω·φ with ``omega`` alone, round r from
+    ``starts[r mod N]``; the shares of ``starts`` from which its greedy policy touches and scores
+    (``heldout_shares``)."""
+    transfer_task = dataclasses.replace(task, starts=list(starts))  # only the training starts change
+    q_config = dataclasses.replace(q_config, warm_start=False)
+    learner = SoccerLearner(transfer_task, method, q_config, seed, model, features=features)
+    learner.train(np.asarray(omega, dtype=np.float64))
+    return heldout_shares(learner.agent, learner.worlds, transfer_task, starts)
+
+
+def _add_heldout(result: "SoccerRunResult", base: HeldoutBaselines, mine: Shares, transfer: Shares | None,
+                 started: float) -> None:
+    result.heldout_touched, result.heldout_scored = mine.touched, mine.scored
+    if transfer is not None:
+        result.transfer_touched, result.transfer_scored = transfer.touched, transfer.scored
+    result.expert_heldout_touched, result.expert_heldout_scored = base.expert.touched, base.expert.scored
+    result.random_heldout_touched, result.random_heldout_scored = base.random.touched, base.random.scored
+    result.heldout_s = time.perf_counter() - started
 
 
 def run_soccer(
@@ -72,18 +174,32 @@ def run_soccer(
     outcome: bool = True,
     cache_dir=None,
     features: str = "auto",
+    eval_starts: int = 0,
+    eval_seed: int = HELDOUT_SEED,
+    transfer_rounds: int | None = None,
 ) -> SoccerRunResult:
     """One IRL run of ``method`` on the soccer task, deterministic for ``seed``.
 
     ``features`` (engine.loop.FEATURE_MAPS): crisp or fuzzy features and Q; ``auto`` = fuzzy for ``fuzzy`` only.
+    ``settings.match`` picks the match test that stops the run ("touch" or "score"); both are reported for the
+    final policy. With ``outcome`` and ``eval_starts`` > 0 the final policy is also evaluated on that many
+    held-out starts (:func:`heldout_baselines`, seed ``eval_seed``), with the reward transfer
+    (:func:`transfer_shares`, ``transfer_rounds`` rounds, default the run's). ``method="cloning"``:
+    :func:`run_cloning`.
     """
+    if settings.match not in MATCH_TESTS:
+        raise ValueError(f"unknown match test {settings.match!r}; choose from {', '.join(MATCH_TESTS)}")
+    if method == "cloning":
+        return run_cloning(config, settings, seed, q_config, epsilon, keep_detail, outcome, eval_starts, eval_seed)
     started = time.perf_counter()
     q_config = QLearningConfig(**{**q_config.to_dict(), "warm_start": reading.warm_start})
     task = cached_task(config, settings)
     model = cached_model(config, settings, cache_dir) if settings.learner == "model" else None
     learner = SoccerLearner(task, method, q_config, seed, model, features=features)
     mu_expert = task.expert_mu(q_config.gamma, learner.fuzzy)
-    loop = IrlLoop(method, mu_expert, task.matches, rule_options=reading.rule_options(method),
+    score_match = _ScoreMatch(learner, task)
+    matcher = task.matches if settings.match == "touch" else (lambda ev: score_match())
+    loop = IrlLoop(method, mu_expert, matcher, rule_options=reading.rule_options(method),
                    max_iterations=max_iterations, epsilon=epsilon, seed=seed)
     ev = run_until_done(loop, learner)
     touched = goals = 0
@@ -91,9 +207,71 @@ def run_soccer(
         outcomes = play_out(learner.agent, learner.worlds, task, task.starts, config.max_steps)
         touched = sum(r.absorbed for r in outcomes)
         goals = sum(scored(r) for r in outcomes)
-    return SoccerRunResult.from_loop(
+    result = SoccerRunResult.from_loop(
         method, seed, loop, ev, started, keep_detail, agent_path=ev.info["cell_paths"][0],  # start 0
         touched=touched, goals=goals, cell_agreement=float(np.mean(ev.info["cell_agreement"])),
         q_learning_s=learner.timing["q_learning"], rollout_s=learner.timing["rollouts"], rounds=q_config.rounds,
         q=learner.q.tolist() if keep_detail else None,
     )
+    result.match_touch, result.match_score = bool(task.matches(ev)), score_match()
+    if outcome and eval_starts > 0:
+        t0 = time.perf_counter()
+        base = heldout_baselines(config, settings, eval_starts, eval_seed)
+        mine = heldout_shares(learner.agent, learner.worlds, task, base.starts.starts)
+        t_config = q_config if transfer_rounds is None else dataclasses.replace(q_config, rounds=transfer_rounds)
+        transfer = transfer_shares(task, method, t_config, seed, model, features, learner.omega, base.starts.starts)
+        _add_heldout(result, base, mine, transfer, t0)
+    return result
+
+
+class _ScoreMatch:
+    """The scoring match (``tasks.soccer.evaluate_scoring``) of the learner's current greedy policy, cached on it."""
+
+    def __init__(self, learner: SoccerLearner, task: SoccerTask):
+        self.learner, self.task, self.cache = learner, task, {}
+
+    def __call__(self) -> bool:
+        key = self.learner.policy_key()
+        if key not in self.cache:
+            if len(self.cache) > 64:
+                self.cache.clear()
+            self.cache[key] = bool(evaluate_scoring(self.learner.agent, self.learner.worlds, self.task))
+        return self.cache[key]
+
+
+def run_cloning(config: SoccerConfig, settings: SoccerSettings, seed: int, q_config: QLearningConfig,
+                epsilon: float = 1e-3, keep_detail: bool = False, outcome: bool = True, eval_starts: int = 0,
+                eval_seed: int = HELDOUT_SEED) -> SoccerRunResult:
+    """Behaviour cloning (``tasks.soccer_baselines.cloning_from_task``) evaluated as an IRL run's final policy.
+
+    It has no IRL iterations: ``iterations`` is 1 if the table passes the match test of ``settings.match``, else
+    None (a failure); ``epsilon_iteration`` is 1 if ‖μ_E − μ‖₂ ≤ ``epsilon`` (one-hot μ). It uses no seed (every
+    seed gives the same table) and has no reward, so ``transfer_touched`` and ``transfer_scored`` are None.
+    """
+    started = time.perf_counter()
+    task = cached_task(config, settings)
+    policy = cloning_from_task(task, q_config)
+    worlds = PymunkWorlds(config)
+    ev = evaluate_policy(policy, worlds, task)
+    match_touch, match_score = bool(task.matches(ev)), bool(evaluate_scoring(policy, worlds, task))
+    matched = match_touch if settings.match == "touch" else match_score
+    delta = float(np.linalg.norm(task.expert_mu(q_config.gamma, False) - ev.mu))
+    touched = goals = 0
+    if outcome:
+        outcomes = play_out(policy, worlds, task, task.starts, config.max_steps)
+        touched = sum(r.absorbed for r in outcomes)
+        goals = sum(scored(r) for r in outcomes)
+    result = SoccerRunResult(
+        method="cloning", seed=seed, iterations=1 if matched else None, matched=matched,
+        epsilon_iteration=1 if delta <= epsilon else None, goal_reached=ev.goal_reached, steps=ev.steps,
+        wall_s=time.perf_counter() - started, delta_mu_norms=[delta] if keep_detail else [],
+        agent_path=list(ev.info["cell_paths"][0]) if keep_detail else None,
+        touched=touched, goals=goals, cell_agreement=float(np.mean(ev.info["cell_agreement"])),
+        rollout_s=time.perf_counter() - started, rounds=q_config.rounds, match_touch=match_touch,
+        match_score=match_score,
+    )
+    if outcome and eval_starts > 0:
+        t0 = time.perf_counter()
+        base = heldout_baselines(config, settings, eval_starts, eval_seed)
+        _add_heldout(result, base, heldout_shares(policy, worlds, task, base.starts.starts), None, t0)
+    return result

@@ -16,7 +16,13 @@ learner) both use exactly these functions; docs/method.md, "Soccer", states ever
   first touch (T_E = :func:`touch_index_of`); episodes without a touch are skipped.
 * **Matches the expert** (:func:`frontal_touch_match`): from every demonstration start the
   greedy policy touches the ball within ceil((1 + tol)·T_E) steps (:func:`match_caps`), with the
-  ball within ± ``front_bins`` angle bins of straight ahead.
+  ball within ± ``front_bins`` angle bins of straight ahead. The stricter **scoring match**
+  (:func:`scoring_match`, ``SoccerSettings.match = "score"``): from every demonstration start the
+  greedy policy puts the ball into the goal within ceil(score_factor · T_G) steps, T_G the expert's
+  steps to the goal in that demonstration (:func:`goal_caps`).
+* **Held-out starts** (:func:`heldout_starts`): seeded random starts, none a demonstration start, on
+  which a final policy is played out (:func:`play_out`) to measure what it does away from the
+  demonstrations (:func:`outcome_shares`).
 * **Worlds** for the engine's loops (``engine.episodes``): :class:`PymunkWorlds` (the real
   physics, in process) and :class:`ModelWorlds` (the measured transition model).
 """
@@ -39,6 +45,8 @@ from ..envs.soccer import TWO_PI, SoccerConfig, SoccerWorld, ball_touched, relat
 from ..envs.soccer_model import REST, TransitionModel
 
 N_ACTIONS = 4
+#: the match tests a run can stop on (``SoccerSettings.match``): frontal_touch_match, scoring_match
+MATCH_TESTS = ("touch", "score")
 #: (label, size) of the feature grid's dimensions, row-major: ω and μ are laid out this way on every topic
 DIMENSION_NAMES = ("angle", "distance")
 
@@ -56,6 +64,8 @@ class SoccerSettings:
     angle_sub: int = 2  # model resolution: fine sub-cells per learner cell
     distance_sub: int = 2
     absorbing: bool = True  # the touch state is absorbing: it repeats forever in μ and in the Q target
+    match: str = "touch"  # which match test stops a run: "touch" (frontal_touch_match) or "score" (scoring_match)
+    score_factor: float = 1.5  # scoring match: a goal within ceil(score_factor × the expert's steps to the goal)
 
 
 # ------------------------------------------------------------------ state and features
@@ -139,6 +149,27 @@ def frontal_touch_match(touched, touch_steps, touch_cells, caps, n_angle: int, n
     return True
 
 
+def goal_caps(expert_goal_steps, factor: float) -> list[int]:
+    """Steps allowed to score per start for the scoring match, ceil(factor × T_G), T_G the expert's steps from
+    the start to the goal (e.g. 46 steps, factor 1.5 → 69)."""
+    return [int(math.ceil(factor * t)) for t in expert_goal_steps]
+
+
+def steps_to_goal(rollout: Rollout) -> int | None:
+    """Control steps from the start until the ball went into the goal (touch phase and play-on together), or
+    None if the rollout did not score (:func:`scored`). The goal ends the episode, so it is the last step."""
+    return len(rollout.actions) if scored(rollout) else None
+
+
+def scoring_match(goal_steps, caps) -> bool:
+    """The scoring match: from every start the greedy policy scored (``goal_steps[j]`` not None, from
+    :func:`steps_to_goal`) within ``caps[j]`` steps (:func:`goal_caps`); a start without a goal, or with a goal
+    after its cap, fails. No starts: False."""
+    if not len(goal_steps):
+        return False
+    return all(g is not None and g <= cap for g, cap in zip(goal_steps, caps, strict=True))
+
+
 def prefix_agreement(cells, expert_cells) -> float:
     """Share of the expert's cell sequence reproduced step by step from the start."""
     n = 0
@@ -204,6 +235,23 @@ class SoccerTask:
         info = evaluation.info
         return frontal_touch_match(info["touched"], info["touch_steps"], info["touch_cells"], self.caps,
                                    self.config.n_angle_bins, self.config.n_distance_bins, self.settings.front_bins)
+
+    @property
+    def expert_goal_steps(self) -> list[int]:
+        """T_G per demonstration: the expert's steps from the start to the goal (the whole demonstration, which
+        ends at the goal). Needs the in-process demonstrations (``demos``), each a goal."""
+        if len(self.demos) != len(self.starts) or not all(d.success for d in self.demos):
+            raise ValueError("the scoring match needs the expert's full demonstrations, each ending in a goal")
+        return [len(d.actions) for d in self.demos]
+
+    @property
+    def score_caps(self) -> list[int]:
+        """Steps allowed to score per demonstration start (:func:`goal_caps` with ``settings.score_factor``)."""
+        return goal_caps(self.expert_goal_steps, self.settings.score_factor)
+
+    def scores(self, rollouts: Sequence[Rollout]) -> bool:
+        """The scoring match (:func:`scoring_match`) for rollouts played on from the demonstration starts."""
+        return scoring_match([steps_to_goal(r) for r in rollouts], self.score_caps)
 
 
 def task_from_episodes(config: SoccerConfig, settings: SoccerSettings, episodes: Sequence) -> SoccerTask:
@@ -343,3 +391,66 @@ def scored(rollout: Rollout) -> bool:
     """The rollout put the ball into the goal (during or after the touch)."""
     last = rollout.after[-1] if rollout.after else rollout.infos[-1]
     return last is not None and last.reason == "goal"
+
+
+def evaluate_scoring(agent, worlds, task: SoccerTask) -> bool:
+    """The scoring match of the greedy policy (:meth:`SoccerTask.scores`): played out (:func:`play_out`) from every
+    demonstration start for up to the largest goal cap to the touch and as many more; a later goal cannot match."""
+    return task.scores(play_out(agent, worlds, task, task.starts, max(task.score_caps)))
+
+
+# ------------------------------------------------------------------ held-out evaluation
+#: Start seed of held-out start 0: start k is drawn by ``SoccerWorld.sample_start`` from
+#: ``np.random.default_rng(HELDOUT_SEED + k)`` — the seeding a demonstration from start seed s uses, but a million
+#: seeds away from the demonstrations' start seeds (demo_seed, demo_seed + 1, …).
+HELDOUT_SEED = 1_000_000
+
+
+class HeldoutStarts(NamedTuple):
+    """Held-out starts and the start seed each was drawn from."""
+
+    seeds: list
+    starts: list  # ((robot x, y, θ), (ball x, y)) per start
+
+
+def heldout_starts(config: SoccerConfig, n: int, exclude: Sequence = (), seed: int = HELDOUT_SEED) -> HeldoutStarts:
+    """``n`` random starts for held-out evaluation, deterministic for ``seed``: start seeds ``seed``, ``seed`` + 1, …
+    (``SoccerWorld.sample_start`` with ``np.random.default_rng(start seed)``), skipping a start equal to one in
+    ``exclude`` (the demonstration starts) or to one already drawn (:func:`same_start`), so that none is a
+    demonstration start."""
+    world = SoccerWorld(config)
+    taken = list(exclude)
+    seeds, starts = [], []
+    s = int(seed)
+    while len(starts) < n:
+        start = world.sample_start(np.random.default_rng(s))
+        if not any(same_start(start, t) for t in taken):
+            taken.append(start)
+            seeds.append(s)
+            starts.append(start)
+        s += 1
+    return HeldoutStarts(seeds, starts)
+
+
+def same_start(a, b, tol: float = 1e-9) -> bool:
+    """Two starts ((robot x, y, θ), (ball x, y)) are the same: every coordinate within ``tol`` (θ modulo 2π), so a
+    start read back from a world or a recording (θ wrapped, rounded) still equals the one it was drawn as."""
+    (ra, ba), (rb, bb) = a, b
+    dtheta = (float(ra[2]) - float(rb[2]) + math.pi) % TWO_PI - math.pi
+    return (abs(dtheta) <= tol and all(abs(float(u) - float(v)) <= tol for u, v in zip(ra[:2], rb[:2]))
+            and all(abs(float(u) - float(v)) <= tol for u, v in zip(ba, bb)))
+
+
+class Shares(NamedTuple):
+    """Shares (0–1) of the starts from which a policy touched the ball and from which it scored."""
+
+    touched: float
+    scored: float
+
+
+def outcome_shares(rollouts: Sequence[Rollout]) -> Shares:
+    """:class:`Shares` of :func:`play_out` rollouts (one per start)."""
+    n = len(rollouts)
+    if not n:
+        raise ValueError("no rollouts")
+    return Shares(sum(bool(r.absorbed) for r in rollouts) / n, sum(scored(r) for r in rollouts) / n)

@@ -113,6 +113,7 @@ class SoccerLearner:
         self.worlds = PymunkWorlds(task.config)
         self.starts_rel = np.array([relative_ball_from(p, b) for p, b in task.starts], dtype=np.float64)
         self._cache: dict = {}
+        self.omega: np.ndarray | None = None  # the ω the current policy was learned under (the last train)
         self.timing = {"q_learning": 0.0, "rollouts": 0.0}
         self.total_steps = 0
         self.rollout_steps = 0
@@ -158,11 +159,17 @@ class SoccerLearner:
             self._cache[key] = hit
         return hit
 
-    def learn(self, omega: np.ndarray) -> PolicyEvaluation:
+    def train(self, omega: np.ndarray) -> None:
+        """Algorithm 1 step 2 alone: Q-learning under R = ω·φ from the task's starts (Q from zero unless warm-started).
+        ``omega`` is the ω of the current policy (:attr:`omega`)."""
         if not self.config.warm_start:
             self.q[:] = 0.0
+        self.omega = np.array(omega, dtype=np.float64)
+        self._learn_q(self.omega)
+
+    def learn(self, omega: np.ndarray) -> PolicyEvaluation:
         t0 = time.perf_counter()
-        self._learn_q(np.asarray(omega, dtype=np.float64))
+        self.train(omega)
         t1 = time.perf_counter()
         ev = self.evaluate()
         self.timing["q_learning"] += t1 - t0

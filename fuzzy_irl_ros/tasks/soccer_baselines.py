@@ -1,0 +1,104 @@
+"""Policies the soccer IRL policies are compared with, evaluated by the same loops (``engine.episodes``).
+
+Each is an agent for ``greedy_rollouts`` / ``tasks.soccer.play_out`` (it has ``greedy(x)``):
+
+* :class:`ExpertPolicy` — the scripted :class:`~fuzzy_irl_ros.envs.soccer_expert.SoccerExpert` that made the
+  demonstrations, on a :class:`~fuzzy_irl_ros.tasks.soccer.PymunkWorlds` with one world (it acts on the
+  robot's pose and the ball's position, which the learner's state does not hold).
+* :class:`RandomPolicy` — uniformly random actions, seeded.
+* :class:`CloningPolicy` — tabular behaviour cloning (:func:`cloning_table`): the expert's most frequent
+  action per crisp cell of the learner's 18 × 10 state, from the demonstrations up to the expert's first
+  touch (the data the IRL methods' μ_E is made of: :func:`cloning_from_task`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from ..engine.qlearning import QLearningConfig
+from ..envs.soccer import FORWARD, SoccerConfig, state_cell
+from ..envs.soccer_expert import SoccerExpert
+from .soccer import N_ACTIONS, PymunkWorlds, SoccerTask
+
+#: Cloning's action in a cell the demonstrations never visit: forward (action 0) — also what a greedy Q-policy
+#: does in a cell it never learned (Q = 0 for every action, first maximum).
+CLONING_DEFAULT_ACTION = FORWARD
+
+
+class ExpertPolicy:
+    """The scripted expert as an agent for the greedy loops on ``worlds`` (a one-world :class:`PymunkWorlds`).
+
+    ``greedy`` ignores the learner state and reads the pose and ball from the world; the expert's memory
+    (push hysteresis, stuck detection) is reset at the start of each episode (the world's step 0), so an
+    episode is exactly ``envs.soccer_expert.run_expert`` from the same start.
+    """
+
+    def __init__(self, worlds: PymunkWorlds):
+        if worlds.n_worlds != 1:
+            raise ValueError("ExpertPolicy acts in a one-world PymunkWorlds")
+        self.world = worlds.worlds[0]
+        self.expert = SoccerExpert(self.world.config)
+
+    def greedy(self, x) -> int:
+        if self.world.steps == 0:
+            self.expert.reset()
+        return int(self.expert.act(self.world.robot_pose, self.world.ball_position))
+
+
+class RandomPolicy:
+    """Uniformly random actions from ``np.random.default_rng(seed)``, drawn in the order ``greedy`` is called."""
+
+    def __init__(self, seed: int):
+        self.rng = np.random.default_rng(seed)
+
+    def greedy(self, x) -> int:
+        return int(self.rng.integers(N_ACTIONS))
+
+
+def cloning_table(cells: Sequence[Sequence[int]], actions: Sequence[Sequence[int]], n_cells: int,
+                  default: int = CLONING_DEFAULT_ACTION) -> np.ndarray:
+    """Tabular behaviour cloning: per cell, the action the expert took most often in it.
+
+    ``cells[i][t]`` is the cell of demonstration i's state before ``actions[i][t]`` (pairs beyond the shorter
+    of the two are ignored). Ties go to the lowest action number (0 forward, 1 backward, 2 clockwise,
+    3 anticlockwise — the first maximum, as the greedy Q-policies break ties); a cell never visited gets
+    ``default``. Returns the action per cell (int array of ``n_cells``).
+    """
+    counts = np.zeros((n_cells, N_ACTIONS), dtype=np.int64)
+    for path, acts in zip(cells, actions, strict=True):
+        for c, a in zip(path, acts):
+            counts[int(c), int(a)] += 1
+    table = np.argmax(counts, axis=1)  # first maximum on ties
+    table[counts.sum(axis=1) == 0] = int(default)
+    return table
+
+
+class CloningPolicy:
+    """The cloned table as an agent: ``greedy(x)`` = ``table[state_cell(x)]``.
+
+    ``config`` (a :class:`QLearningConfig`, only its γ is used) and ``fuzzy`` = False let
+    ``tasks.soccer.evaluate_policy`` evaluate it exactly as it evaluates a Q-learner.
+    """
+
+    fuzzy = False
+
+    def __init__(self, table: np.ndarray, config: SoccerConfig, q_config: QLearningConfig | None = None):
+        self.table = np.asarray(table, dtype=np.int64)
+        self.world_config = config
+        self.config = q_config if q_config is not None else QLearningConfig()
+
+    def greedy(self, x) -> int:
+        return int(self.table[state_cell(x[0], x[1], self.world_config)])
+
+
+def cloning_from_task(task: SoccerTask, q_config: QLearningConfig | None = None) -> CloningPolicy:
+    """Behaviour cloning from the task's demonstrations up to the expert's first touch: the pairs (x_t, a_t),
+    t < T_E, of each demonstration (the action at the touch state is not part of the task's episode). Needs
+    the in-process demonstrations (``task.demos``) for the actions."""
+    if len(task.demos) != len(task.expert_states):
+        raise ValueError("behaviour cloning needs the demonstrations' actions (task.demos)")
+    cells = [[task.cell(x) for x in states[:-1]] for states in task.expert_states]
+    actions = [list(d.actions[:t]) for d, t in zip(task.demos, task.expert_touch_steps)]
+    return CloningPolicy(cloning_table(cells, actions, task.grid.n_features), task.config, q_config)
