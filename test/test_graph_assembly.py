@@ -150,7 +150,16 @@ def graph(fresh_ros_env, tmp_path):
 
 
 def _iterations_counted_once(g: Graph) -> list[int]:
-    """The iterations in the coordinator's logs ("iteration i: ..."), in order, over every process it ran as."""
+    """The iterations the run counted, in order: the coordinator's checkpointed IrlLoop history (written before
+    anything is published about an iteration, and carried over by a restarted coordinator)."""
+    import json
+
+    home = Path(g.env["ROS_HOME"]) / "fuzzy_irl_ros" / g.namespace.strip("/") / "coordinator"
+    state = json.loads((home / "checkpoint.json").read_text())
+    return [int(r["iteration"]) for r in state["loop"]["history"]]
+
+
+def _logged_iterations(g: Graph) -> list[int]:
     import re
 
     return [int(m) for m in re.findall(r"\]: iteration (\d+): ‖", g.text("coordinator"))]
@@ -164,9 +173,10 @@ def _run_to_match(g: Graph) -> int:
     assert g.spin_until(lambda: g.phase in ("matched", "failed"), MATCH_BOUND_S), (
         f"phase {g.phase} at iteration {g.iteration}\n{g.text('learner')[-3000:]}")
     assert g.phase == "matched", g.text("coordinator")[-3000:]
-    g.spin_until(lambda: g.iteration in _iterations_counted_once(g), 5)  # its log line follows the status
     counted = _iterations_counted_once(g)
     assert counted == list(range(1, g.iteration + 1)), counted  # none lost, none twice
+    logged = _logged_iterations(g)  # a SIGKILL may fall between an iteration's checkpoint and its log line
+    assert len(logged) == len(set(logged)) and set(logged) <= set(counted), logged
     return g.iteration
 
 

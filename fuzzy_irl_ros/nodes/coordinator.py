@@ -329,13 +329,13 @@ class CoordinatorNode(FinishMixin, Node):
                                       f"match test says {rec.matched}; counted as {rec.matched}")
         self.last = rec
         self._save()
+        self.get_logger().info(
+            f"iteration {rec.iteration}: ‖Δμ‖={rec.delta_mu_norm:.4f} dissimilarity={rec.dissimilarity:.4f} "
+            f"matched={rec.matched} phase={self._phase()}")
         self._set_omega_param()
         if not loop.done:
             self._publish_request()
         self._publish_status()
-        self.get_logger().info(
-            f"iteration {rec.iteration}: ‖Δμ‖={rec.delta_mu_norm:.4f} dissimilarity={rec.dissimilarity:.4f} "
-            f"matched={rec.matched} phase={self._phase()}")
         self._goal_feedback()
         if loop.done:
             self._end_goal(self._phase())
