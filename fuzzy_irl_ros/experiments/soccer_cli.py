@@ -24,7 +24,7 @@ from ..engine.readings import get_reading
 from ..envs.soccer import DEFAULT_CONFIG_PATH, SoccerConfig
 from ..tasks.soccer import HELDOUT_SEED, MATCH_TESTS
 from . import paper, plots, report
-from .maze_cli import add_common_options, add_q_learning_options, comma_list, features_note, positive_int
+from .maze_cli import add_common_options, add_q_learning_options, comma_list, features_note, int_at_least, positive_int
 from .runner import run_many
 from .soccer import DEFAULT_EVAL_STARTS, SoccerSettings, cached_model, cached_task, heldout_baselines, run_soccer
 
@@ -34,14 +34,7 @@ TABLE5_METHODS = ["dissimilarity", "fuzzy"]
 SOCCER_METHODS = (*METHODS, "cloning")
 
 
-def nonnegative_int(text):
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {value}")
-    return value
+nonnegative_int = int_at_least(0)
 
 
 def positive_float(text):
