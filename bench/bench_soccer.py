@@ -3,9 +3,12 @@
     PYTHONPATH=/work/main .venv/bin/python bench/bench_soccer.py [--quick]
 
 Prints:
-* raw pymunk physics steps/s (space.step only) and world control steps/s
-  (traction model + substeps), env.step steps/s (+ obs/info), reset cost;
-* a breakdown of one control step (space.step vs the Python traction loop);
+* world control steps/s of the compiled physics loop beside its ceiling measured
+  in the same run: chipmunk alone (cpSpaceStep called from compiled code on the
+  same spaces, / substeps) as a ratio; pymunk's Python space.step rate (/ substeps)
+  and the pure-Python reference loop (SoccerWorld._run_python) with the
+  compiled-over-Python speed-up; env.step steps/s (+ obs/info), reset cost;
+* a breakdown of one control step (chipmunk vs the traction loop around it);
 * cProfile top entries of SoccerEnv.step;
 * for cheaper control periods (fewer substeps / bigger dt) whether the world
   still behaves: per-action displacement/rotation, expert success rate, and
@@ -26,7 +29,10 @@ import time
 
 import numpy as np
 
-from fuzzy_irl_ros.envs.soccer import FORWARD, ROTATE_CCW, SoccerConfig, SoccerEnv, SoccerWorld
+from numba import njit
+from pymunk._chipmunk_cffi import ffi as pymunk_ffi
+
+from fuzzy_irl_ros.envs.soccer import FORWARD, ROTATE_CCW, SoccerConfig, SoccerEnv, SoccerWorld, _cp_space_step
 from fuzzy_irl_ros.envs.soccer_expert import generate_demonstrations
 
 WORKLOAD = 10_000 * 80 * 200  # control steps of the later experiment
@@ -38,24 +44,101 @@ def timeit(fn, n):
     return n / (time.perf_counter() - t)
 
 
-def bench_rates(cfg: SoccerConfig, n: int) -> dict:
-    world = SoccerWorld(cfg)
+@njit(cache=True)
+def _chipmunk_steps(space, dt, k):
+    for _ in range(k):
+        _cp_space_step(space, dt)
+
+
+EPISODE = 200  # control steps between resets in the rate loops (resets are not timed there)
+
+
+def _interleaved(runs: dict, k: int, seed: int, every: dict = None, repeats: int = 3) -> dict:
+    """Seconds spent in each ``run(world, i0, i1)`` of ``runs`` (name -> (world, run)) over control steps
+    [0, k) in segments of EPISODE steps.  The runs are interleaved segment by segment so that all see the
+    same machine load; before each segment every world is reset (untimed) to the same seeded random start
+    and given the same robot velocity.  Each segment is run ``repeats`` times from that same start (the world
+    is deterministic) and the fastest counts: the machine is shared, and preemption only ever adds time.
+    ``every[name] = m``: that run only does every m-th segment (its time is then for ~k / m steps)."""
+    every = every or {}
+    rng = np.random.default_rng(seed)
+    total = dict.fromkeys(runs, 0.0)
+    for j, i0 in enumerate(range(0, k, EPISODE)):
+        start = SoccerWorld.sample_start(next(iter(runs.values()))[0], rng)
+        for name, (world, run) in runs.items():
+            if j % every.get(name, 1):
+                continue
+            best = math.inf
+            for _ in range(repeats):
+                world.reset(*start)
+                world.robot.velocity = (0.3, 0.1)
+                t = time.perf_counter()
+                run(world, i0, min(k, i0 + EPISODE))
+                best = min(best, time.perf_counter() - t)
+            total[name] += best
+    return total
+
+
+def bench_rates(cfg: SoccerConfig, n: int, reference: bool = False) -> dict:
+    """Control steps/s of the world's compiled loop (``control_steps_per_s``) and, measured interleaved with
+    it on the same spaces from the same starts:
+
+    * ``chipmunk_ctrl_per_s``: cpSpaceStep alone (robot coasting), called from compiled code, / substeps
+      -- the ceiling;
+    * ``no_chipmunk_steps_per_s``: the control step with dt = 0 passed to chipmunk (cpSpaceStep returns at
+      once for dt == 0; the traction constants keep the real dt): everything but chipmunk's work;
+    * ``pymunk_step_ctrl_per_s``: pymunk's Space.step from Python / substeps (``physics_steps_per_s`` x 1);
+    * with ``reference``, ``python_loop_steps_per_s``: the pure-Python reference loop (``_compiled=False``).
+    """
     rng = np.random.default_rng(0)
     acts = rng.integers(0, 4, size=n)
+    sub = cfg.substeps
+    _chipmunk_steps(0, cfg.dt, 0)  # compile / load before timing
 
-    def physics_only(k):
-        world.reset(rng=np.random.default_rng(1))
-        sp, dt = world.space, cfg.dt
-        world.robot.velocity = (0.3, 0.1)
-        for _ in range(k):
+    def chipmunk(w, i0, i1):
+        _chipmunk_steps(int(pymunk_ffi.cast("intptr_t", w.space._space)), cfg.dt, (i1 - i0) * sub)
+
+    def pymunk_steps(w, i0, i1):
+        sp, dt = w.space, cfg.dt
+        for _ in range((i1 - i0) * sub):
             sp.step(dt)
 
-    def control(k):
-        world.reset(rng=np.random.default_rng(1))
-        for i in range(k):
-            if i % 200 == 0:
-                world.reset(rng=rng)
-            world.step_discrete(int(acts[i]))
+    def control(w, i0, i1):
+        step = w.step_discrete
+        for i in range(i0, i1):
+            step(int(acts[i]))
+
+    def control_no_chipmunk(w, i0, i1):
+        step = w.step_discrete
+        for i in range(i0, i1):
+            if i % 50 == 0:  # keep the ball rolling: its friction branch is part of the work
+                w.ball.velocity = (1.5, -0.8)
+            step(int(acts[i]))
+
+    idle = SoccerWorld(cfg)
+    idle.config = dataclasses.replace(cfg, dt=0.0)
+    runs = {"control": (SoccerWorld(cfg), control), "chipmunk": (SoccerWorld(cfg), chipmunk),
+            "pymunk": (SoccerWorld(cfg), pymunk_steps), "no_chipmunk": (idle, control_no_chipmunk)}
+    every = {}
+    if reference:
+        python_world = SoccerWorld(cfg)
+        python_world._compiled = False
+        runs["python"] = (python_world, control)
+        every["python"] = 10
+    for world, _ in runs.values():
+        world.step_discrete(0)
+    t = _interleaved(runs, n, 1, every)
+    out = {
+        "control_steps_per_s": n / t["control"],
+        "chipmunk_ctrl_per_s": n / t["chipmunk"],
+        "no_chipmunk_steps_per_s": n / t["no_chipmunk"],
+        "pymunk_step_ctrl_per_s": n / t["pymunk"],
+        "physics_steps_per_s": n * sub / t["pymunk"],
+    }
+    if reference:
+        n_python = sum(min(n, i0 + EPISODE) - i0 for j, i0 in enumerate(range(0, n, EPISODE)) if j % 10 == 0)
+        out["python_loop_steps_per_s"] = n_python / t["python"]
+    world = runs["control"][0]
 
     env = SoccerEnv(config=cfg)
 
@@ -70,11 +153,9 @@ def bench_rates(cfg: SoccerConfig, n: int) -> dict:
         for _ in range(k):
             world.reset(rng=rng)
 
-    phys = timeit(physics_only, n * cfg.substeps // 2)
-    ctrl = timeit(control, n)
-    envs = timeit(env_steps, n)
-    rst = timeit(resets, max(200, n // 20))
-    return {"physics_steps_per_s": phys, "control_steps_per_s": ctrl, "env_steps_per_s": envs, "resets_per_s": rst}
+    out["env_steps_per_s"] = timeit(env_steps, n)
+    out["resets_per_s"] = timeit(resets, max(200, n // 20))
+    return out
 
 
 def profile_env(cfg: SoccerConfig, n: int, top: int = 14) -> str:
@@ -145,13 +226,20 @@ def main():
     base = SoccerConfig()
 
     print(f"== default config: dt={base.dt} s, substeps={base.substeps}, control period={base.control_period:.3f} s")
-    r = bench_rates(base, n)
+    r = bench_rates(base, n, reference=True)
     for k, v in r.items():
-        print(f"  {k:22s} {v:12,.0f}")
-    per_ctrl_us = 1e6 / r["control_steps_per_s"]
-    phys_us = 1e6 / r["physics_steps_per_s"] * base.substeps
-    print(f"  per control step: {per_ctrl_us:.1f} us, of which space.step x{base.substeps} ~ {phys_us:.1f} us "
-          f"({100 * phys_us / per_ctrl_us:.0f} %), Python traction/damping loop ~ {per_ctrl_us - phys_us:.1f} us")
+        print(f"  {k:24s} {v:12,.0f}")
+    ctrl, ceiling = r["control_steps_per_s"], r["chipmunk_ctrl_per_s"]
+    per_ctrl_us, overhead_us = 1e6 / ctrl, 1e6 / r["no_chipmunk_steps_per_s"]
+    in_run_us = per_ctrl_us - overhead_us
+    print(f"  control steps/s {ctrl:,.0f}; ceiling = chipmunk alone (cpSpaceStep x{base.substeps} from compiled code, "
+          f"same spaces and starts, robot coasting) {ceiling:,.0f}: ratio {ctrl / ceiling:.2f}")
+    print(f"  per control step {per_ctrl_us:.1f} us = everything but chipmunk (cpSpaceStep given dt=0) "
+          f"{overhead_us:.1f} us + chipmunk in the real states {in_run_us:.1f} us -> ratio to that chipmunk-only "
+          f"ceiling {in_run_us / per_ctrl_us:.2f}")
+    print(f"  ratio to pymunk Space.step x{base.substeps} from Python ({r['pymunk_step_ctrl_per_s']:,.0f}/s): "
+          f"{ctrl / r['pymunk_step_ctrl_per_s']:.2f}; compiled loop / pure-Python loop "
+          f"({r['python_loop_steps_per_s']:,.0f}/s): {ctrl / r['python_loop_steps_per_s']:.1f}x")
     print(f"  env.step overhead over world step: {1e6 / r['env_steps_per_s'] - per_ctrl_us:.1f} us")
 
     print("\n== cProfile of SoccerEnv.step (tottime)")

@@ -31,6 +31,15 @@ Physics
 Everything is deterministic: a fresh ``pymunk.Space`` is built on every reset
 and the same sequence of calls is made for the same seed and actions.
 
+The per-physics-step loop (traction, ball friction, ``cpSpaceStep``) runs as one
+numba-compiled function that calls chipmunk's C API directly
+(:func:`_traction_control_step`).  It performs the same floating-point
+operations in the same order as the pure-Python loop it replaced
+(``SoccerWorld._run_python``, kept as the reference), calls the same chipmunk
+functions with the same arguments, and uses a port of CPython's ``math.hypot``,
+so trajectories are bit-identical to that loop's
+(``test/test_soccer_traction.py``).
+
 Learner state (paper Fig 8)
 ---------------------------
 ``relative_ball()`` gives ``(angle, distance)``: ``angle ∈ [0, 2π)`` is the
@@ -53,6 +62,8 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import platform
+import sys
 from dataclasses import dataclass, field
 from typing import Any, Optional, Sequence
 
@@ -60,6 +71,13 @@ import gymnasium as gym
 import numpy as np
 import pymunk
 from gymnasium import spaces
+from llvmlite import binding as _llvm_binding
+from llvmlite import ir as _ir
+from numba import njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic
+from pymunk._chipmunk_cffi import ffi as _cp_ffi
+from pymunk._chipmunk_cffi import lib as _cp_lib
 
 from ..resources import data_path
 
@@ -245,6 +263,336 @@ def relative_ball_from(robot_pose: Sequence[float], ball_xy: Sequence[float]) ->
 
 
 # --------------------------------------------------------------------------
+# compiled physics loop: chipmunk's C API called from numba
+# --------------------------------------------------------------------------
+# The chipmunk functions pymunk itself calls (through cffi) are registered with
+# LLVM under prefixed names: compiled code refers to them by name, so the numba
+# on-disk cache stays valid across processes although the addresses differ.
+_CP_PREFIX = "fuzzy_irl_ros_soccer_"
+_CP_FUNCTIONS = ("cpSpaceStep", "cpBodyGetVelocity", "cpBodySetVelocity", "cpBodyGetAngle",
+                 "cpBodyGetAngularVelocity", "cpBodySetAngularVelocity")
+for _name in _CP_FUNCTIONS:
+    _llvm_binding.add_symbol(_CP_PREFIX + _name, int(_cp_ffi.cast("uintptr_t", _cp_ffi.addressof(_cp_lib, _name))))
+del _name
+
+_F64 = _ir.DoubleType()
+_PTR = _ir.IntType(8).as_pointer()
+# cpVect {double x, y} by value is, on x86-64 SysV and AArch64, two FP registers both as an argument
+# and as a return value -- what LLVM does for two double arguments and a {double, double} return
+# (clang lowers cpVect the same way there).  Other ABIs differ: the compiled loop is not used there.
+_VECT = _ir.LiteralStructType([_F64, _F64])
+_CP_ABI_OK = platform.machine().lower() in ("x86_64", "amd64", "aarch64", "arm64")
+
+
+def _cp_function(builder, name, ret, args):
+    return cgutils.get_or_insert_function(builder.module, _ir.FunctionType(ret, args), _CP_PREFIX + name)
+
+
+def _is_pointer_int(t) -> bool:
+    return isinstance(t, types.Integer) and t.bitwidth == 64
+
+
+@intrinsic
+def _cp_space_step(typingctx, space, dt):
+    """cpSpaceStep(space, dt); ``space`` is the cpSpace* as a 64-bit integer."""
+    if not (_is_pointer_int(space) and isinstance(dt, (types.Float, types.Integer))):
+        return None
+
+    def codegen(context, builder, sig, args):
+        fn = _cp_function(builder, "cpSpaceStep", _ir.VoidType(), [_PTR, _F64])
+        builder.call(fn, [builder.inttoptr(args[0], _PTR), context.cast(builder, args[1], sig.args[1], types.float64)])
+        return context.get_dummy_value()
+
+    return types.void(space, dt), codegen
+
+
+@intrinsic
+def _cp_body_get_velocity(typingctx, body):
+    """cpBodyGetVelocity(body) as (vx, vy)."""
+    if not _is_pointer_int(body):
+        return None
+
+    def codegen(context, builder, sig, args):
+        fn = _cp_function(builder, "cpBodyGetVelocity", _VECT, [_PTR])
+        v = builder.call(fn, [builder.inttoptr(args[0], _PTR)])
+        return context.make_tuple(builder, sig.return_type, [builder.extract_value(v, 0), builder.extract_value(v, 1)])
+
+    return types.UniTuple(types.float64, 2)(body), codegen
+
+
+@intrinsic
+def _cp_body_set_velocity(typingctx, body, vx, vy):
+    """cpBodySetVelocity(body, cpv(vx, vy))."""
+    if not (_is_pointer_int(body) and isinstance(vx, types.Float) and isinstance(vy, types.Float)):
+        return None
+
+    def codegen(context, builder, sig, args):
+        fn = _cp_function(builder, "cpBodySetVelocity", _ir.VoidType(), [_PTR, _F64, _F64])
+        builder.call(fn, [builder.inttoptr(args[0], _PTR), args[1], args[2]])
+        return context.get_dummy_value()
+
+    return types.void(body, types.float64, types.float64), codegen
+
+
+@intrinsic
+def _cp_body_get_angle(typingctx, body):
+    """cpBodyGetAngle(body)."""
+    if not _is_pointer_int(body):
+        return None
+
+    def codegen(context, builder, sig, args):
+        fn = _cp_function(builder, "cpBodyGetAngle", _F64, [_PTR])
+        return builder.call(fn, [builder.inttoptr(args[0], _PTR)])
+
+    return types.float64(body), codegen
+
+
+@intrinsic
+def _cp_body_get_angular_velocity(typingctx, body):
+    """cpBodyGetAngularVelocity(body)."""
+    if not _is_pointer_int(body):
+        return None
+
+    def codegen(context, builder, sig, args):
+        fn = _cp_function(builder, "cpBodyGetAngularVelocity", _F64, [_PTR])
+        return builder.call(fn, [builder.inttoptr(args[0], _PTR)])
+
+    return types.float64(body), codegen
+
+
+@intrinsic
+def _cp_body_set_angular_velocity(typingctx, body, w):
+    """cpBodySetAngularVelocity(body, w)."""
+    if not (_is_pointer_int(body) and isinstance(w, types.Float)):
+        return None
+
+    def codegen(context, builder, sig, args):
+        fn = _cp_function(builder, "cpBodySetAngularVelocity", _ir.VoidType(), [_PTR, _F64])
+        builder.call(fn, [builder.inttoptr(args[0], _PTR), args[1]])
+        return context.get_dummy_value()
+
+    return types.void(body, types.float64), codegen
+
+
+@intrinsic
+def _fma(typingctx, x, y, z):
+    """x*y + z with a single rounding (C99 fma; llvm.fma is exact whether or not the CPU has an FMA unit)."""
+    if not all(isinstance(t, types.Float) for t in (x, y, z)):
+        return None
+
+    def codegen(context, builder, sig, args):
+        fn = cgutils.get_or_insert_function(builder.module, _ir.FunctionType(_F64, [_F64] * 3), "llvm.fma.f64")
+        return builder.call(fn, args)
+
+    return types.float64(types.float64, types.float64, types.float64), codegen
+
+
+# CPython rewrote vector_norm (the core of math.hypot) in 3.12: exact products by fma instead of
+# Veltkamp-Dekker splitting; both round differently in rare cases, so follow the running interpreter
+# (numba's cache files are per Python minor version, so this constant is never stale).
+_HYPOT_FMA = sys.version_info >= (3, 12)
+_DBL_MIN = 2.2250738585072014e-308
+
+
+@njit(cache=True)
+def _vector_norm2_veltkamp(x0, x1, mx):
+    """CPython 3.10/3.11 ``vector_norm`` for two finite values |x0|, |x1| <= mx, mx > 0 (line for line)."""
+    T27 = 134217729.0
+    csum, frac1, frac2, frac3 = 1.0, 0.0, 0.0, 0.0
+    max_e = math.frexp(mx)[1]
+    if max_e >= -1023:
+        scale = math.ldexp(1.0, -max_e)
+        for x in (x0, x1):
+            x *= scale
+            t = x * T27
+            hi = t - (t - x)
+            lo = x - hi
+
+            x = hi * hi
+            oldcsum = csum
+            csum += x
+            frac1 += (oldcsum - csum) + x
+
+            x = 2.0 * hi * lo
+            oldcsum = csum
+            csum += x
+            frac2 += (oldcsum - csum) + x
+
+            frac3 += lo * lo
+        h = math.sqrt(csum - 1.0 + (frac1 + frac2 + frac3))
+
+        x = h
+        t = x * T27
+        hi = t - (t - x)
+        lo = x - hi
+
+        x = -hi * hi
+        oldcsum = csum
+        csum += x
+        frac1 += (oldcsum - csum) + x
+
+        x = -2.0 * hi * lo
+        oldcsum = csum
+        csum += x
+        frac2 += (oldcsum - csum) + x
+
+        x = -lo * lo
+        oldcsum = csum
+        csum += x
+        frac3 += (oldcsum - csum) + x
+
+        x = csum - 1.0 + (frac1 + frac2 + frac3)
+        return (h + x / (2.0 * h)) / scale
+    for x in (x0, x1):
+        x /= mx
+        x = x * x
+        oldcsum = csum
+        csum += x
+        frac1 += (oldcsum - csum) + x
+    return mx * math.sqrt(csum - 1.0 + frac1)
+
+
+@njit(cache=True)
+def _vector_norm2_fma(x0, x1, mx):
+    """CPython 3.12+ ``vector_norm`` for two finite values |x0|, |x1| <= mx, mx > 0 (line for line;
+    the subnormal branch's recursion unrolled: after the division by DBL_MIN it never recurses again)."""
+    max_e = math.frexp(mx)[1]
+    outer = 1.0
+    if max_e < -1023:
+        x0 /= _DBL_MIN
+        x1 /= _DBL_MIN
+        mx = mx / _DBL_MIN
+        outer = _DBL_MIN
+        max_e = math.frexp(mx)[1]
+    scale = math.ldexp(1.0, -max_e)
+    csum, frac1, frac2 = 1.0, 0.0, 0.0
+    for x in (x0, x1):
+        x *= scale
+        pr_hi = x * x
+        pr_lo = _fma(x, x, -pr_hi)
+        sm_hi = csum + pr_hi
+        sm_lo = (csum - sm_hi) + pr_hi
+        csum = sm_hi
+        frac1 += pr_lo
+        frac2 += sm_lo
+    h = math.sqrt(csum - 1.0 + (frac1 + frac2))
+    pr_hi = -h * h
+    pr_lo = _fma(-h, h, -pr_hi)
+    sm_hi = csum + pr_hi
+    sm_lo = (csum - sm_hi) + pr_hi
+    csum = sm_hi
+    frac1 += pr_lo
+    frac2 += sm_lo
+    x = csum - 1.0 + (frac1 + frac2)
+    h += x / (2.0 * h)
+    r = h / scale
+    if outer != 1.0:
+        r = outer * r
+    return r
+
+
+@njit(cache=True)
+def _py_hypot(x, y):
+    """``math.hypot(x, y)`` of the running CPython, bit for bit (its ``math_hypot`` + ``vector_norm``),
+    not libm's hypot, which differs from it in the last bit for some inputs."""
+    ax, ay = abs(x), abs(y)
+    found_nan = math.isnan(ax) or math.isnan(ay)
+    mx = 0.0
+    if ax > mx:
+        mx = ax
+    if ay > mx:
+        mx = ay
+    if math.isinf(mx):
+        return mx
+    if found_nan:
+        return math.nan
+    if mx == 0.0:
+        return mx
+    if _HYPOT_FMA:
+        return _vector_norm2_fma(ax, ay, mx)
+    return _vector_norm2_veltkamp(ax, ay, mx)
+
+
+@njit(cache=True, inline="always")
+def _py_clamp(x, lo, hi):
+    """``min(max(x, lo), hi)`` with the builtins' semantics (a later argument replaces the current one
+    only if strictly greater / smaller), so signed zeros come out as they do in Python."""
+    if lo > x:
+        x = lo
+    if hi < x:
+        x = hi
+    return x
+
+
+@njit(cache=True)
+def _traction_control_step(space, robot, ball, substeps, dt, v_cmd, w_cmd, dv_max, dw_max, dlat_max,
+                           decay, ball_dv):
+    """One control period: ``substeps`` × (robot traction, ball rolling friction, ``cpSpaceStep(dt)``).
+
+    ``space``, ``robot`` and ``ball`` are the cpSpace* / cpBody* of the world as 64-bit integers.
+    Specification: exactly ``SoccerWorld._run_python`` -- the same chipmunk calls with the same
+    arguments in the same order, and the same floating-point operations in the same order
+    (``min``/``max`` as :func:`_py_clamp`, ``math.hypot`` as :func:`_py_hypot`).
+    """
+    for _ in range(substeps):
+        # --- robot traction model
+        th = _cp_body_get_angle(robot)
+        ch, sh = math.cos(th), math.sin(th)
+        vx, vy = _cp_body_get_velocity(robot)
+        v_fwd = vx * ch + vy * sh
+        v_lat = -vx * sh + vy * ch
+        v_fwd += _py_clamp(v_cmd - v_fwd, -dv_max, dv_max)
+        v_lat -= _py_clamp(v_lat, -dlat_max, dlat_max)
+        _cp_body_set_velocity(robot, v_fwd * ch - v_lat * sh, v_fwd * sh + v_lat * ch)
+        w = _cp_body_get_angular_velocity(robot)
+        _cp_body_set_angular_velocity(robot, w + _py_clamp(w_cmd - w, -dw_max, dw_max))
+        # --- ball rolling friction
+        bvx, bvy = _cp_body_get_velocity(ball)
+        speed = _py_hypot(bvx, bvy)
+        if speed > 0.0:
+            new = speed * decay - ball_dv
+            if 0.0 > new:  # max(new, 0.0)
+                new = 0.0
+            k = new / speed
+            _cp_body_set_velocity(ball, bvx * k, bvy * k)
+            _cp_body_set_angular_velocity(ball, _cp_body_get_angular_velocity(ball) * decay)
+        _cp_space_step(space, dt)
+
+
+@njit(cache=True)
+def _cp_probe(body, vx, vy, w):
+    """Round trip through the compiled chipmunk bindings, for :func:`_compiled_loop_available`."""
+    gx, gy = _cp_body_get_velocity(body)
+    _cp_body_set_velocity(body, vy, vx)
+    gw = _cp_body_get_angular_velocity(body)
+    _cp_body_set_angular_velocity(body, -w)
+    return gx, gy, gw, _cp_body_get_angle(body)
+
+
+_COMPILED_OK: Optional[bool] = None
+
+
+def _compiled_loop_available() -> bool:
+    """Whether :func:`_traction_control_step` can run here: a supported ABI and a round trip of
+    values through the compiled chipmunk getters/setters that reads back exactly what pymunk sees
+    (checked once per process)."""
+    global _COMPILED_OK
+    if _COMPILED_OK is None:
+        ok = _CP_ABI_OK
+        if ok:
+            b = pymunk.Body(1.0, 1.0)
+            b.velocity, b.angular_velocity, b.angle = (0.125, -3.5), 7.25, -1.5
+            got = _cp_probe(_cp_pointer(b._body), 0.125, -3.5, 7.25)
+            ok = got == (0.125, -3.5, 7.25, -1.5) and tuple(b.velocity) == (-3.5, 0.125) and b.angular_velocity == -7.25
+        _COMPILED_OK = bool(ok)
+    return _COMPILED_OK
+
+
+def _cp_pointer(cdata) -> int:
+    return int(_cp_ffi.cast("intptr_t", cdata))
+
+
+# --------------------------------------------------------------------------
 # world
 # --------------------------------------------------------------------------
 class SoccerWorld:
@@ -264,6 +612,10 @@ class SoccerWorld:
         self._dv_max = c.max_accel * c.dt
         self._dw_max = c.max_ang_accel * c.dt
         self._dlat_max = c.lateral_friction * 9.81 * c.dt
+        # private switch: the compiled physics loop, or the pure-Python reference loop (tests, bench)
+        self._compiled = _compiled_loop_available()
+        self._cp_objects: tuple = ()  # (space, robot, ball) whose C pointers are in _cp_pointers
+        self._cp_pointers: tuple = ()
         self.steps = 0  # control steps since reset
         self.reset()
 
@@ -398,6 +750,29 @@ class SoccerWorld:
         self._run(*self.clamp_twist(float(linear), float(angular)))
 
     def _run(self, v_cmd: float, w_cmd: float) -> None:
+        """Hold (v_cmd, ω_cmd) for one control period (``substeps`` physics steps)."""
+        space, robot, ball = self.space, self.robot, self.ball
+        # Python collision handlers need pymunk's Space.step bookkeeping (locking, post-step callbacks)
+        if not self._compiled or space._handlers:
+            self._run_python(v_cmd, w_cmd)
+            return
+        if space._bodies_to_check:
+            # pymunk validates newly added bodies (mass, moment) in its next Space.step: let it, with
+            # dt = 0, for which cpSpaceStep returns at once (nothing moves, nothing is cached)
+            space.step(0.0)
+        self.command = (v_cmd, w_cmd)
+        objs = self._cp_objects
+        if len(objs) != 3 or objs[0] is not space or objs[1] is not robot or objs[2] is not ball:
+            self._cp_objects = (space, robot, ball)
+            self._cp_pointers = (_cp_pointer(space._space), _cp_pointer(robot._body), _cp_pointer(ball._body))
+        sp, rb, bb = self._cp_pointers
+        c = self.config
+        _traction_control_step(sp, rb, bb, c.substeps, c.dt, v_cmd, w_cmd, self._dv_max, self._dw_max,
+                               self._dlat_max, self._ball_decay, self._ball_dv)
+        self.steps += 1
+
+    def _run_python(self, v_cmd: float, w_cmd: float) -> None:
+        """The pure-Python physics loop: the specification of :func:`_traction_control_step`."""
         self.command = (v_cmd, w_cmd)
         robot, ball, space, dt = self.robot, self.ball, self.space, self.config.dt
         dv_max, dw_max, dlat_max = self._dv_max, self._dw_max, self._dlat_max
