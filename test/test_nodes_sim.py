@@ -791,7 +791,7 @@ def _train_over_dds_and_in_process(client, n_worlds):
     cfg = QLearningConfig(alpha=0.7, gamma=0.9, epsilon=0.1)
     results = []
     for worlds in (LockstepWorlds(client), PymunkWorlds(config, n_worlds)):
-        agent = soccer_agent(config, task.grid, cfg, fuzzy=True, seed=5)
+        agent = soccer_agent(task, cfg, fuzzy=True, seed=5)
         stats = learn_policy(agent, worlds, task, omega, rounds=6, max_steps=25)
         results.append((agent.q.copy(), stats, evaluate_policy(agent, worlds, task)))
     return results

@@ -23,6 +23,7 @@ from fuzzy_irl_ros.tasks.soccer import (
     Frame,
     PymunkWorlds,
     SoccerSettings,
+    StateSpace,
     goal_caps,
     heldout_starts,
     outcome_shares,
@@ -124,7 +125,7 @@ def test_cloning_table_hand_made():
     assert table.tolist() == [0, 0, 2, 0, 0, 0, 0, 1, 0, 0, 0, 0]
     assert CLONING_DEFAULT_ACTION == 0
     assert cloning_table(cells, actions, 12, default=3).tolist() == [3, 3, 2, 3, 3, 0, 3, 1, 3, 3, 3, 3]
-    policy = CloningPolicy(table, CONFIG)
+    policy = CloningPolicy(table, StateSpace(CONFIG))
     angle, distance = 0.01, 0.2  # angle bin 0, distance bin 1: cell 1 (unseen) → forward
     assert state_cell(angle, distance, CONFIG) == 1 and policy.greedy((angle, distance)) == 0
     assert policy.greedy((0.01, 2 * 0.15 + 0.01)) == 2  # cell 2

@@ -33,21 +33,30 @@ class NumbaRandomAgent(GridQAgent):
         return int(epsilon_greedy(np.ascontiguousarray(self.values(x)), self.config.epsilon))
 
 
+@pytest.mark.parametrize("state", ["paper", "goal"])
 @pytest.mark.parametrize("fuzzy", [False, True])
-def test_compiled_model_learner_is_the_engine_loop(model, task, fuzzy):
-    """q_learning_model (compiled) and engine.episodes.train_rounds on ModelWorlds give the same Q for a seed."""
+def test_compiled_model_learner_is_the_engine_loop(model, state, fuzzy):
+    """q_learning_model (compiled) and engine.episodes.train_rounds on ModelWorlds give the same Q for a seed, in
+    the paper's state and in the goal-aware one (whose bearing the model turns)."""
+    task = cached_task(CONFIG, SoccerSettings(state=state))
     grid = task.grid
+    n = grid.n_features
     cfg = QLearningConfig(alpha=0.7, gamma=0.9, epsilon=0.2, rounds=40, max_steps=60)
-    omega = np.random.default_rng(5).normal(size=180)
-    starts_rel = np.array([relative_ball_from(p, b) for p, b in task.starts])
-    q_kernel = np.zeros((180, 4))
+    omega = np.random.default_rng(5).normal(size=n)
+    starts_rel = np.array([task.space.state(p, b) for p, b in task.starts])
+    if state == "paper":
+        assert np.array_equal(starts_rel, [relative_ball_from(p, b) for p, b in task.starts])
+        assert n == 180
+    else:
+        assert n == 180 * task.settings.bearing_bins
+    q_kernel = np.zeros((n, 4))
     seed_kernels(11)
-    steps = q_learning_model(q_kernel, omega, starts_rel, model.delta, model.touch, model.n_angle, model.n_distance,
-                             *grid.kernel_args(), fuzzy, cfg.rounds, cfg.max_steps, cfg.alpha, cfg.gamma, cfg.epsilon,
-                             True)
-    agent = NumbaRandomAgent(grid, 4, cfg, fuzzy, 0, cell_of=lambda x: state_cell(x[0], x[1], CONFIG))
+    steps = q_learning_model(q_kernel, omega, starts_rel, model.delta, model.touch, model.bearing, model.n_angle,
+                             model.n_distance, *grid.kernel_args(), fuzzy, cfg.rounds, cfg.max_steps, cfg.alpha,
+                             cfg.gamma, cfg.epsilon, True)
+    agent = NumbaRandomAgent(grid, 4, cfg, fuzzy, 0, cell_of=task.space.cell)
     seed_kernels(11)
-    stats = learn_policy(agent, ModelWorlds(model), task, omega, cfg.rounds, cfg.max_steps)
+    stats = learn_policy(agent, ModelWorlds(model, space=task.space), task, omega, cfg.rounds, cfg.max_steps)
     assert stats.steps == steps
     assert np.count_nonzero(q_kernel) > 20
     assert np.allclose(agent.q, q_kernel, rtol=1e-12, atol=1e-12)
@@ -71,7 +80,7 @@ def test_pymunk_learner_is_the_engine_loop_on_pymunk_worlds():
     omega = np.random.default_rng(2).normal(size=180)
     learner = SoccerLearner(one, "fuzzy", cfg, seed=4)
     learner._learn_q(omega)
-    agent = soccer_agent(CONFIG, one.grid, cfg, True, seed=4)
+    agent = soccer_agent(one, cfg, True, seed=4)
     stats = learn_policy(agent, PymunkWorlds(CONFIG), one, omega, cfg.rounds, cfg.max_steps)
     assert np.array_equal(learner.q, agent.q) and learner.total_steps == stats.steps > 0
 
@@ -85,7 +94,7 @@ def test_batched_worlds_are_deterministic_and_one_world_is_sequential(task):
     def q_after(n_worlds):
         from fuzzy_irl_ros.tasks.soccer import soccer_agent
 
-        agent = soccer_agent(CONFIG, soccer_grid(CONFIG), cfg, True, seed=3)
+        agent = soccer_agent(task, cfg, True, seed=3)
         learn_policy(agent, PymunkWorlds(CONFIG, n_worlds), task, omega, rounds=6, max_steps=30)
         return agent.q.copy()
 

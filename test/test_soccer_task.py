@@ -14,6 +14,7 @@ from fuzzy_irl_ros.tasks.recordings import EpisodeCollector
 from fuzzy_irl_ros.tasks.soccer import (
     PymunkWorlds,
     SoccerSettings,
+    SoccerTask,
     absorbing_mu,
     front_angle_bins,
     frontal_touch_match,
@@ -119,8 +120,8 @@ def test_task_matches_and_expert_mu():
 
 
 def test_soccer_agent_crisp_cells_are_state_cells():
-    grid = soccer_grid(CONFIG)
-    agent = soccer_agent(CONFIG, grid, QLearningConfig(), fuzzy=False, seed=0)
+    task = SoccerTask(CONFIG, SoccerSettings(), [], [], [], soccer_grid(CONFIG))
+    agent = soccer_agent(task, QLearningConfig(), fuzzy=False, seed=0)
     rng = np.random.default_rng(3)
     for _ in range(200):
         x = (rng.uniform(0, 2 * math.pi), rng.uniform(0, 2.0))

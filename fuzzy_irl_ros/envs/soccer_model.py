@@ -15,7 +15,11 @@ robot's absolute pose. This module measures that map once per world configuratio
   control period, and the resulting change of (angle, distance) is recorded, together
   with whether the robot touched the ball (the ball moved);
 * the model step is then ``x' = x + Δ[fine(x), prev, a]`` on the *continuous* state
-  (piecewise-constant displacement), terminal when that sample touched the ball.
+  (piecewise-constant displacement), terminal when that sample touched the ball;
+* with the same samples, the turn Δψ of the robot→ball direction in the field frame
+  (``bearing``): a state that also holds the goal's bearing relative to the robot–ball line
+  (``tasks.soccer``, state ``goal``) moves by −Δψ while the ball is at rest, so the model
+  extends to it without new measurements of its own.
 
 The table is cached as ``.npz`` keyed on a hash of the configuration and the model
 parameters (default folder ``~/.cache/fuzzy_irl_ros``; override with the environment
@@ -37,7 +41,7 @@ from numba import njit
 
 from .soccer import TOUCH_EPS, TWO_PI, SoccerConfig, SoccerWorld, ball_touched, relative_ball_from
 
-MODEL_VERSION = 1
+MODEL_VERSION = 2  # 2: adds ``bearing``; delta and touch are unchanged from 1
 N_ACTIONS = 4
 REST = N_ACTIONS  # "previous action" index of a robot at rest (episode start)
 
@@ -55,6 +59,7 @@ class TransitionModel:
     distance_max: float
     delta: np.ndarray  # (F, 5, 4, 2) float64: Δangle (wrapped to (-π, π]), Δdistance
     touch: np.ndarray  # (F, 5, 4) bool: the robot touched the ball during the step
+    bearing: np.ndarray  # (F, 5, 4) float64: Δψ, turn of the field-frame robot→ball direction, in (-π, π]
     key: str = ""
     build_s: float = 0.0
 
@@ -66,6 +71,10 @@ class TransitionModel:
         a, d, t = _model_step(angle, distance, prev, action, self.delta, self.touch,
                               self.n_angle, self.n_distance, self.distance_max)
         return float(a), float(d), bool(t)
+
+    def bearing_turn(self, angle: float, distance: float, prev: int, action: int) -> float:
+        """Δψ of the step :meth:`step` takes from the same arguments (the same fine cell's sample)."""
+        return float(self.bearing[self.fine_cell(angle, distance), prev, action])
 
 
 @njit(cache=True, inline='always')
@@ -133,20 +142,23 @@ class _Placer:
         w.space.reindex_shapes_for_body(w.robot)
         w.space.reindex_shapes_for_body(w.ball)
 
-    def step(self, action: int) -> tuple[float, float, bool]:
+    def step(self, action: int) -> tuple[float, float, bool, float]:
+        """One control period: (angle', distance', touched, Δψ); placed, the robot→ball direction is +x (ψ = 0)."""
         w = self.world
         b0 = w.ball_position
         w.step_discrete(action)
         b1 = w.ball_position
-        a, d = relative_ball_from(w.robot_pose, b1)
-        return a, d, ball_touched(b0, b1)
+        pose = w.robot_pose
+        a, d = relative_ball_from(pose, b1)
+        psi = math.atan2(b1[1] - pose[1], b1[0] - pose[0])
+        return a, d, ball_touched(b0, b1), psi
 
 
 def measure(config: SoccerConfig, angle: float, distance: float, prev: int, action: int, placer=None):
     """One real pymunk transition from a relative state (for tests): (angle', distance', touched)."""
     placer = placer or _Placer(config)
     placer.place(angle, distance, prev)
-    return placer.step(action)
+    return placer.step(action)[:3]
 
 
 def build_model(config: SoccerConfig, angle_sub: int = 2, distance_sub: int = 2) -> TransitionModel:
@@ -157,6 +169,7 @@ def build_model(config: SoccerConfig, angle_sub: int = 2, distance_sub: int = 2)
     placer = _Placer(config)
     delta = np.zeros((na * nd, REST + 1, N_ACTIONS, 2))
     touch = np.zeros((na * nd, REST + 1, N_ACTIONS), dtype=bool)
+    bearing = np.zeros((na * nd, REST + 1, N_ACTIONS))
     for ia in range(na):
         a0 = (ia + 0.5) * TWO_PI / na
         for idist in range(nd):
@@ -165,11 +178,12 @@ def build_model(config: SoccerConfig, angle_sub: int = 2, distance_sub: int = 2)
             for prev in range(REST + 1):
                 for act in range(N_ACTIONS):
                     placer.place(a0, d0, prev)
-                    a1, d1, t = placer.step(act)
+                    a1, d1, t, psi = placer.step(act)
                     delta[f, prev, act, 0] = (a1 - a0 + math.pi) % TWO_PI - math.pi
                     delta[f, prev, act, 1] = d1 - d0
                     touch[f, prev, act] = t
-    return TransitionModel(na, nd, dmax, delta, touch, model_key(config, angle_sub, distance_sub),
+                    bearing[f, prev, act] = psi
+    return TransitionModel(na, nd, dmax, delta, touch, bearing, model_key(config, angle_sub, distance_sub),
                            time.perf_counter() - started)
 
 
@@ -183,7 +197,8 @@ def load_or_build_model(config: SoccerConfig, angle_sub: int = 2, distance_sub: 
         try:
             with np.load(path) as z:
                 return TransitionModel(int(z["n_angle"]), int(z["n_distance"]), float(z["distance_max"]),
-                                       z["delta"].copy(), z["touch"].copy(), key, float(z["build_s"]))
+                                       z["delta"].copy(), z["touch"].copy(), z["bearing"].copy(), key,
+                                       float(z["build_s"]))
         except (OSError, KeyError, ValueError):
             pass  # unreadable cache: rebuild
     model = build_model(config, angle_sub, distance_sub)
@@ -191,7 +206,8 @@ def load_or_build_model(config: SoccerConfig, angle_sub: int = 2, distance_sub: 
         folder.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
         np.savez(tmp, n_angle=model.n_angle, n_distance=model.n_distance, distance_max=model.distance_max,
-                 delta=model.delta, touch=model.touch, build_s=model.build_s)
+                 delta=model.delta, touch=model.touch,
+                 bearing=model.bearing, build_s=model.build_s)
         os.replace(tmp, path)
     except OSError:
         pass  # read-only cache folder: keep the in-memory model

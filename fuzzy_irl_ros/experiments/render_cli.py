@@ -66,7 +66,7 @@ def main(args: argparse.Namespace) -> int:
         (args.out / "policy.json").write_text(json.dumps({"method": method, "features": features,
                                                           "seed": args.seed, "q": r.q,
                                                           "omega": r.omega, "iterations": r.iterations}))
-    agent = soccer_agent(config, task.grid, QLearningConfig(), uses_fuzzy_features(method, features), args.seed)
+    agent = soccer_agent(task, QLearningConfig(), uses_fuzzy_features(method, features), args.seed)
     agent.q[:] = q
     roll = play_out(agent, PymunkWorlds(config), task, [task.starts[args.start]], config.max_steps)[0]
     demo = task.demos[args.start]

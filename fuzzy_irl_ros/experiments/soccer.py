@@ -94,7 +94,13 @@ class SoccerRunResult(RunResult):
     expert_heldout_scored: float | None = None
     random_heldout_touched: float | None = None  # a uniformly random policy (seed = the held-out seed)
     random_heldout_scored: float | None = None
+    transfer_rounds: int | None = None  # Q-learning rounds of the reward-transfer learner
     heldout_s: float = 0.0  # time of the held-out evaluation and the transfer (not in wall_s)
+
+
+#: Q-learning rounds per IRL iteration when not given, per state space: Table 1's 100 for the paper's task; the
+#: goal-aware task has 12× the cells and half its rounds start from exploring starts (docs/method.md)
+DEFAULT_ROUNDS = {"paper": 100, "goal": 300}
 
 
 # ------------------------------------------------------------------ held-out evaluation
@@ -125,7 +131,7 @@ def heldout_baselines(config: SoccerConfig, settings: SoccerSettings, n: int, se
     if key not in _BASELINES:
         task = cached_task(config, settings)
         starts = heldout_starts(config, n, task.starts, seed)
-        worlds = PymunkWorlds(config)
+        worlds = PymunkWorlds(config, space=task.space)
         expert = heldout_shares(ExpertPolicy(worlds), worlds, task, starts.starts)
         rand = heldout_shares(RandomPolicy(seed), worlds, task, starts.starts)
         _BASELINES[key] = HeldoutBaselines(starts, expert, rand, int(seed))
@@ -144,7 +150,9 @@ def transfer_shares(task: SoccerTask, method: str, q_config: QLearningConfig, se
     zero, ``q_config``'s rounds and settings) trained once on R = ω·φ with ``omega`` alone, round r from
     ``starts[r mod N]``; the shares of ``starts`` from which its greedy policy touches and scores
     (``heldout_shares``)."""
-    transfer_task = dataclasses.replace(task, starts=list(starts))  # only the training starts change
+    # only the training starts change: the held-out starts alone, no exploring starts
+    transfer_task = dataclasses.replace(task, starts=list(starts),
+                                        settings=dataclasses.replace(task.settings, exploring_starts=0))
     q_config = dataclasses.replace(q_config, warm_start=False)
     learner = SoccerLearner(transfer_task, method, q_config, seed, model, features=features)
     learner.train(np.asarray(omega, dtype=np.float64))
@@ -184,11 +192,10 @@ def run_soccer(
     ``settings.match`` picks the match test that stops the run ("touch" or "score"); both are reported for the
     final policy. With ``outcome`` and ``eval_starts`` > 0 the final policy is also evaluated on that many
     held-out starts (:func:`heldout_baselines`, seed ``eval_seed``), with the reward transfer
-    (:func:`transfer_shares`, ``transfer_rounds`` rounds, default the run's). ``method="cloning"``:
+    (:func:`transfer_shares`, ``transfer_rounds`` rounds, default the run's whole Q-learning budget: its
+    iterations × its rounds per iteration). ``method="cloning"``:
     :func:`run_cloning`.
     """
-    if settings.match not in MATCH_TESTS:
-        raise ValueError(f"unknown match test {settings.match!r}; choose from {', '.join(MATCH_TESTS)}")
     if method == "cloning":
         return run_cloning(config, settings, seed, q_config, epsilon, keep_detail, outcome, eval_starts, eval_seed)
     started = time.perf_counter()
@@ -218,8 +225,10 @@ def run_soccer(
         t0 = time.perf_counter()
         base = heldout_baselines(config, settings, eval_starts, eval_seed)
         mine = heldout_shares(learner.agent, learner.worlds, task, base.starts.starts)
-        t_config = q_config if transfer_rounds is None else dataclasses.replace(q_config, rounds=transfer_rounds)
+        t_rounds = transfer_rounds if transfer_rounds is not None else len(loop.history) * q_config.rounds
+        t_config = dataclasses.replace(q_config, rounds=t_rounds)
         transfer = transfer_shares(task, method, t_config, seed, model, features, learner.omega, base.starts.starts)
+        result.transfer_rounds = t_rounds
         _add_heldout(result, base, mine, transfer, t0)
     return result
 
@@ -251,7 +260,7 @@ def run_cloning(config: SoccerConfig, settings: SoccerSettings, seed: int, q_con
     started = time.perf_counter()
     task = cached_task(config, settings)
     policy = cloning_from_task(task, q_config)
-    worlds = PymunkWorlds(config)
+    worlds = PymunkWorlds(config, space=task.space)
     ev = evaluate_policy(policy, worlds, task)
     match_touch, match_score = bool(task.matches(ev)), bool(evaluate_scoring(policy, worlds, task))
     matched = match_touch if settings.match == "touch" else match_score

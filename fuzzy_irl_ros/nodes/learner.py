@@ -237,7 +237,7 @@ class LearnerNode(FinishMixin, Node):
         cfg = QLearningConfig(alpha=float(p.alpha), gamma=run.gamma, epsilon=float(p.epsilon),
                               warm_start=bool(p.warm_start))
         if self._agent_run != run.run_id:
-            self.agent = soccer_agent(run.task.config, run.task.grid, cfg, run.fuzzy, int(p.seed))
+            self.agent = soccer_agent(run.task, cfg, run.fuzzy, int(p.seed))
             self._agent_run = run.run_id
             self._restore_state(run)
         self.agent.config = cfg

@@ -35,20 +35,36 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
+from numba import njit
 
 from ..engine.episodes import Rollout, Step, greedy_rollouts, train_rounds
 from ..engine.features import FuzzyGrid
 from ..engine.fuzzy_q import GridQAgent
 from ..engine.loop import PolicyEvaluation
 from ..engine.qlearning import QLearningConfig
-from ..envs.soccer import TWO_PI, SoccerConfig, SoccerWorld, ball_touched, relative_ball_from, state_cell
+from ..envs.soccer import (
+    TWO_PI,
+    SoccerConfig,
+    SoccerWorld,
+    ball_touched,
+    relative_ball_from,
+    state_cell,
+    wrap_angle,
+)
 from ..envs.soccer_model import REST, TransitionModel
 
 N_ACTIONS = 4
 #: the match tests a run can stop on (``SoccerSettings.match``): frontal_touch_match, scoring_match
 MATCH_TESTS = ("touch", "score")
-#: (label, size) of the feature grid's dimensions, row-major: ω and μ are laid out this way on every topic
-DIMENSION_NAMES = ("angle", "distance")
+#: the learner's state spaces (``SoccerSettings.state``): the paper's (angle, distance), and the goal-aware
+#: (angle, distance, bearing) of :class:`StateSpace`
+STATE_SPACES = ("paper", "goal")
+#: exploring starts per state space when not given (``SoccerSettings.exploring_starts``): none for the paper's
+#: task (Tables 4–5 as published); the goal-aware task needs them (docs/method.md, "The goal-aware soccer task")
+DEFAULT_EXPLORING_STARTS = {"paper": 0, "goal": 1000}
+#: labels of the feature grid's dimensions per state space, row-major (the last fastest): ω and μ are laid out
+#: this way on every topic
+DIMENSION_NAMES = {"paper": ("angle", "distance"), "goal": ("angle", "distance", "bearing")}
 
 
 @dataclass(frozen=True)
@@ -66,28 +82,134 @@ class SoccerSettings:
     absorbing: bool = True  # the touch state is absorbing: it repeats forever in μ and in the Q target
     match: str = "touch"  # which match test stops a run: "touch" (frontal_touch_match) or "score" (scoring_match)
     score_factor: float = 1.5  # scoring match: a goal within ceil(score_factor × the expert's steps to the goal)
+    state: str = "paper"  # the learner's state space (STATE_SPACES): "paper" (angle, distance) or "goal" (+ bearing)
+    bearing_bins: int = 12  # state "goal": bins of the goal's bearing, 30° each, bin 0 centred on "lined up"
+    exploring_starts: int = 0  # Q-learning also starts from this many seeded random starts (training_starts)
+
+    def __post_init__(self):
+        if self.state not in STATE_SPACES:
+            raise ValueError(f"unknown soccer state {self.state!r}; choose from {', '.join(STATE_SPACES)}")
+        if self.match not in MATCH_TESTS:
+            raise ValueError(f"unknown match test {self.match!r}; choose from {', '.join(MATCH_TESTS)}")
+        if self.bearing_bins < 1:
+            raise ValueError(f"bearing_bins must be at least 1, got {self.bearing_bins}")
+        if self.exploring_starts < 0:
+            raise ValueError(f"exploring_starts must be >= 0, got {self.exploring_starts}")
 
 
 # ------------------------------------------------------------------ state and features
-def soccer_grid(config: SoccerConfig, width: float = 1.0) -> FuzzyGrid:
-    """The paper's 18 × 10 grid over (angle, distance), angle-major like ``state_cell``, angle wrapping."""
-    return FuzzyGrid(lows=(0.0, 0.0), highs=(TWO_PI, config.distance_upper),
-                     counts=(config.n_angle_bins, config.n_distance_bins), wrap=(True, False), width=width)
+def soccer_grid(config: SoccerConfig, width: float = 1.0, bearing_bins: int = 0) -> FuzzyGrid:
+    """The paper's 18 × 10 grid over (angle, distance), angle-major like ``state_cell``, angle wrapping; with
+    ``bearing_bins`` > 0 a third, wrapping dimension over the goal's bearing whose bin 0 is centred on 0
+    (:func:`bearing_bin`): the grid of state ``goal``."""
+    if bearing_bins <= 0:
+        return FuzzyGrid(lows=(0.0, 0.0), highs=(TWO_PI, config.distance_upper),
+                         counts=(config.n_angle_bins, config.n_distance_bins), wrap=(True, False), width=width)
+    half = math.pi / bearing_bins
+    return FuzzyGrid(lows=(0.0, 0.0, -half), highs=(TWO_PI, config.distance_upper, TWO_PI - half),
+                     counts=(config.n_angle_bins, config.n_distance_bins, bearing_bins),
+                     wrap=(True, False, True), width=width)
 
 
-def soccer_phi(state, grid: FuzzyGrid, config: SoccerConfig, fuzzy: bool) -> np.ndarray:
-    """φ(x) of a learner state (angle, distance): fuzzy memberships over ``grid`` or the one-hot ``state_cell``."""
+def goal_bearing_from(robot_pose, ball_xy, goal_xy) -> float:
+    """β ∈ [0, 2π): the direction ball → goal minus the direction robot → ball (anticlockwise positive, wrapped).
+
+    β = 0 when robot, ball and goal are lined up with the robot behind the ball, so that driving at the ball
+    pushes it at the goal; β = π when the robot is between the ball and the goal. With the ball at rest, β
+    changes by −Δψ when the robot→ball direction ψ turns by Δψ (``TransitionModel.bearing``)."""
+    x, y, _ = robot_pose
+    bx, by = ball_xy
+    return wrap_angle(math.atan2(goal_xy[1] - by, goal_xy[0] - bx) - math.atan2(by - y, bx - x))
+
+
+@njit(cache=True)
+def bearing_bin(bearing, n_bins):
+    """Bin of a bearing (any real) among ``n_bins`` equal bins, bin 0 centred on 0, wrapping: the crisp
+    counterpart of the bearing dimension of :func:`soccer_grid`."""
+    x = (bearing + math.pi / n_bins) % TWO_PI
+    i = int(x * n_bins / TWO_PI)
+    return i if i < n_bins else n_bins - 1
+
+
+@njit(cache=True)
+def turned_bearing(bearing, turn):
+    """β after the robot→ball direction turned by ``turn`` with the ball at rest: β − turn, wrapped to [0, 2π)."""
+    b = (bearing - turn) % TWO_PI
+    return 0.0 if b >= TWO_PI else b
+
+
+@dataclass(frozen=True)
+class StateSpace:
+    """The learner's state of a soccer task (``SoccerSettings.state``), its cells and its feature grid.
+
+    * ``paper`` (§4.3, Fig. 8): x = (angle, distance) of the ball seen from the robot
+      (``envs.soccer.relative_ball_from``); cells of ``envs.soccer.state_cell``.
+    * ``goal``: x = (angle, distance, β), β the goal's bearing relative to the robot–ball line
+      (:func:`goal_bearing_from`, goal = the centre of the goal mouth); cell = paper cell × bearing_bins +
+      :func:`bearing_bin` (the C order of the grid's dimensions, bearing fastest). What the expert does — go
+      round the ball to the approach point behind it, then push — is a function of this state (the approach
+      point is fixed by the ball's position and the goal's direction seen from the robot), not of the paper's.
+    """
+
+    config: SoccerConfig
+    name: str = "paper"
+    bearing_bins: int = 12
+
+    @classmethod
+    def of_settings(cls, config: SoccerConfig, settings: "SoccerSettings") -> "StateSpace":
+        return cls(config, settings.state, settings.bearing_bins)
+
+    @property
+    def goal_aware(self) -> bool:
+        return self.name == "goal"
+
+    @property
+    def dimension_names(self) -> tuple:
+        return DIMENSION_NAMES[self.name]
+
+    @property
+    def shape(self) -> tuple:
+        c = self.config
+        base = (c.n_angle_bins, c.n_distance_bins)
+        return base + (self.bearing_bins,) if self.goal_aware else base
+
+    @property
+    def n_cells(self) -> int:
+        return int(np.prod(self.shape))
+
+    def grid(self, width: float = 1.0) -> FuzzyGrid:
+        return soccer_grid(self.config, width, self.bearing_bins if self.goal_aware else 0)
+
+    def state(self, robot_pose, ball_xy) -> tuple:
+        """x of a robot pose (x, y, θ) and a ball position (x, y)."""
+        a, d = relative_ball_from(robot_pose, ball_xy)
+        if not self.goal_aware:
+            return a, d
+        return a, d, goal_bearing_from(robot_pose, ball_xy, self.config.goal_center)
+
+    def cell(self, x) -> int:
+        """The crisp cell of a state (the class docstring's numbering)."""
+        base = int(state_cell(x[0], x[1], self.config))
+        return base * self.bearing_bins + int(bearing_bin(float(x[2]), self.bearing_bins)) if self.goal_aware else base
+
+    @property
+    def cells_per_angle(self) -> int:
+        """Cells per ball-angle bin (the cell numbering is angle-major)."""
+        return self.n_cells // self.config.n_angle_bins
+
+
+def soccer_phi(state, grid: FuzzyGrid, space: StateSpace, fuzzy: bool) -> np.ndarray:
+    """φ(x) of a learner state: fuzzy memberships over ``grid`` or the one-hot cell of ``space``."""
     if fuzzy:
         return grid.phi(state)
     out = np.zeros(grid.n_features)
-    out[state_cell(state[0], state[1], config)] = 1.0
+    out[space.cell(state)] = 1.0
     return out
 
 
-def soccer_agent(config: SoccerConfig, grid: FuzzyGrid, q_config: QLearningConfig, fuzzy: bool,
-                 seed: int) -> GridQAgent:
-    """The task's Q-learner: membership-weighted over ``grid`` if ``fuzzy``, else tabular over ``state_cell``."""
-    return GridQAgent(grid, N_ACTIONS, q_config, fuzzy, seed, cell_of=lambda x: state_cell(x[0], x[1], config))
+def soccer_agent(task: "SoccerTask", q_config: QLearningConfig, fuzzy: bool, seed: int) -> GridQAgent:
+    """The task's Q-learner: membership-weighted over the task's grid if ``fuzzy``, else tabular over its cells."""
+    return GridQAgent(task.grid, N_ACTIONS, q_config, fuzzy, seed, cell_of=task.space.cell)
 
 
 def linear_reward_of(agent: GridQAgent, omega: np.ndarray):
@@ -136,15 +258,16 @@ def front_angle_bins(n_angle: int, front_bins: int) -> set:
     return {i % n_angle for i in range(-front_bins, front_bins + 1)} if front_bins >= 0 else set(range(n_angle))
 
 
-def frontal_touch_match(touched, touch_steps, touch_cells, caps, n_angle: int, n_distance: int,
+def frontal_touch_match(touched, touch_steps, touch_cells, caps, n_angle: int, cells_per_angle: int,
                         front_bins: int) -> bool:
     """The soccer match test: from every start the greedy rollout touched the ball within its cap, with the
-    touch state's cell (``state_cell`` numbering) within ± front_bins angle bins of straight ahead."""
+    touch state's cell (angle-major numbering, ``cells_per_angle`` cells per angle bin: n_distance for the
+    paper's state, n_distance × bearing_bins for the goal-aware one) within ± front_bins angle bins of ahead."""
     front = front_angle_bins(n_angle, front_bins)
     if not len(touched):
         return False
     for hit, steps, cell, cap in zip(touched, touch_steps, touch_cells, caps, strict=True):
-        if not hit or steps > cap or (cell // n_distance) not in front:
+        if not hit or steps > cap or (cell // cells_per_angle) not in front:
             return False
     return True
 
@@ -188,11 +311,21 @@ class SoccerTask:
     config: SoccerConfig
     settings: SoccerSettings
     starts: list  # ((robot x, y, θ), (ball x, y)) per demonstration
-    expert_states: list  # (T_E + 1, 2) continuous states up to and including the first touch
+    expert_states: list  # (T_E + 1, D) continuous learner states (StateSpace) up to and including the first touch
     expert_touch_steps: list  # T_E per start
     grid: FuzzyGrid
     expert_poses: list = field(default_factory=list)  # robot (x, y, θ) per step, per demonstration
     demos: list = field(default_factory=list)  # the Demonstration objects, when generated in process
+    space: StateSpace = field(init=False)
+    exploring: list = field(init=False)  # the exploring starts (exploring_starts_of), none a demonstration start
+
+    def __post_init__(self):
+        self.space = StateSpace.of_settings(self.config, self.settings)
+        self.exploring = exploring_starts_of(self.config, self.settings.exploring_starts, self.starts)
+
+    def training_starts(self, rounds: int, iteration: int) -> list:
+        """The start of each Q-learning round of IRL iteration ``iteration`` (1, 2, …): :func:`training_starts`."""
+        return training_starts(self.starts, self.exploring, rounds, iteration)
 
     @property
     def caps(self) -> list[int]:
@@ -204,10 +337,10 @@ class SoccerTask:
         return [[self.cell(x) for x in states] for states in self.expert_states]
 
     def cell(self, x) -> int:
-        return int(state_cell(x[0], x[1], self.config))
+        return self.space.cell(x)
 
     def phi(self, x, fuzzy: bool) -> np.ndarray:
-        return soccer_phi(x, self.grid, self.config, fuzzy)
+        return soccer_phi(x, self.grid, self.space, fuzzy)
 
     def expert_mu(self, gamma: float, fuzzy: bool) -> np.ndarray:
         """μ_E: eq. (3) over the demonstrations up to and including the first touch, plus the absorbing tail."""
@@ -234,7 +367,7 @@ class SoccerTask:
         """"Matches the expert" (:func:`frontal_touch_match`) for an evaluation from :meth:`evaluation`."""
         info = evaluation.info
         return frontal_touch_match(info["touched"], info["touch_steps"], info["touch_cells"], self.caps,
-                                   self.config.n_angle_bins, self.config.n_distance_bins, self.settings.front_bins)
+                                   self.config.n_angle_bins, self.space.cells_per_angle, self.settings.front_bins)
 
     @property
     def expert_goal_steps(self) -> list[int]:
@@ -269,15 +402,16 @@ def task_from_episodes(config: SoccerConfig, settings: SoccerSettings, episodes:
     if len(usable) < settings.n_demos:
         raise ValueError(f"{len(usable)} of {len(episodes)} demonstration episodes touch the ball, "
                          f"{settings.n_demos} needed")
+    space = StateSpace.of_settings(config, settings)
     starts, states, steps, poses = [], [], [], []
     for robots, balls, t in usable[: settings.n_demos]:
         robots = [tuple(float(v) for v in p) for p in robots[: t + 1]]
         balls = [tuple(float(v) for v in b) for b in balls[: t + 1]]
         starts.append((robots[0], balls[0]))
-        states.append(np.array([relative_ball_from(p, b) for p, b in zip(robots, balls)], dtype=np.float64))
+        states.append(np.array([space.state(p, b) for p, b in zip(robots, balls)], dtype=np.float64))
         steps.append(int(t))
         poses.append(robots)
-    return SoccerTask(config, settings, starts, states, steps, soccer_grid(config, settings.fuzzy_width), poses)
+    return SoccerTask(config, settings, starts, states, steps, space.grid(settings.fuzzy_width), poses)
 
 
 def demonstrations_task(config: SoccerConfig, settings: SoccerSettings) -> SoccerTask:
@@ -305,10 +439,11 @@ class Frame(NamedTuple):
 
 class PymunkWorlds:
     """``n_worlds`` in-process pymunk worlds (:class:`~fuzzy_irl_ros.envs.soccer.SoccerWorld`) for the engine's
-    loops; a start is ((robot x, y, θ), (ball x, y)). absorbed = ``ball_touched`` since the reset; ended =
-    the world's ``terminal_reason``."""
+    loops; a start is ((robot x, y, θ), (ball x, y)); the state is ``space.state`` (default the paper's).
+    absorbed = ``ball_touched`` since the reset; ended = the world's ``terminal_reason``."""
 
-    def __init__(self, config: SoccerConfig, n_worlds: int = 1):
+    def __init__(self, config: SoccerConfig, n_worlds: int = 1, space: StateSpace | None = None):
+        self.space = StateSpace(config) if space is None else space
         self.n_worlds = int(n_worlds)
         self.worlds = [SoccerWorld(config) for _ in range(self.n_worlds)]
         self.ball0 = [None] * self.n_worlds
@@ -318,7 +453,7 @@ class PymunkWorlds:
         w = self.worlds[i]
         pose, ball = w.robot_pose, w.ball_position
         reason = w.terminal_reason
-        return Step(relative_ball_from(pose, ball), absorbed=not started and ball_touched(self.ball0[i], ball),
+        return Step(self.space.state(pose, ball), absorbed=not started and ball_touched(self.ball0[i], ball),
                     ended=reason is not None, info=Frame(pose, ball, reason))
 
     def reset(self, starts: Mapping[int, object]) -> dict[int, Step]:
@@ -340,11 +475,13 @@ class PymunkWorlds:
 
 class ModelWorlds:
     """``n_worlds`` copies of the measured transition model (``envs.soccer_model``) for the engine's loops;
-    a start is a pose pair as for :class:`PymunkWorlds` (only the relative state matters). absorbed = the
-    model's touch flag; the model has no other end."""
+    a start is a pose pair as for :class:`PymunkWorlds` (only the learner state ``space.state`` matters).
+    absorbed = the model's touch flag; the model has no other end. In the goal-aware state the bearing
+    turns by −Δψ (``TransitionModel.bearing_turn``): the ball is at rest until the touch ends the episode."""
 
-    def __init__(self, model: TransitionModel, n_worlds: int = 1):
+    def __init__(self, model: TransitionModel, n_worlds: int = 1, space: StateSpace | None = None):
         self.model = model
+        self.space = space
         self.n_worlds = int(n_worlds)
         self.x = [None] * self.n_worlds
         self.prev = [REST] * self.n_worlds
@@ -352,26 +489,33 @@ class ModelWorlds:
     def reset(self, starts: Mapping[int, object]) -> dict[int, Step]:
         out = {}
         for i, (robot, ball) in starts.items():
-            self.x[i], self.prev[i] = relative_ball_from(robot, ball), REST
+            self.x[i] = relative_ball_from(robot, ball) if self.space is None else self.space.state(robot, ball)
+            self.prev[i] = REST
             out[i] = Step(self.x[i])
         return out
 
     def step(self, actions: Mapping[int, int]) -> dict[int, Step]:
         out = {}
         for i, act in actions.items():
-            a, d, touched = self.model.step(self.x[i][0], self.x[i][1], self.prev[i], int(act))
-            self.x[i], self.prev[i] = (a, d), int(act)
-            out[i] = Step((a, d), absorbed=touched)
+            x, prev = self.x[i], self.prev[i]
+            a, d, touched = self.model.step(x[0], x[1], prev, int(act))
+            if len(x) == 3:
+                x = (a, d, float(turned_bearing(x[2], self.model.bearing_turn(x[0], x[1], prev, int(act)))))
+            else:
+                x = (a, d)
+            self.x[i], self.prev[i] = x, int(act)
+            out[i] = Step(x, absorbed=touched)
         return out
 
 
 # ------------------------------------------------------------------ one IRL iteration's policy
 def learn_policy(agent: GridQAgent, worlds, task: SoccerTask, omega: np.ndarray, rounds: int, max_steps: int,
-                 check=None):
+                 check=None, iteration: int = 1):
     """Algorithm 1 step 2 on this task: ``rounds`` ε-greedy Q-learning rounds under R = ω·φ from the
-    demonstration starts (round r from start r mod k), each until the touch or ``max_steps``."""
-    return train_rounds(agent, worlds, linear_reward_of(agent, omega), task.starts, rounds, max_steps,
-                        agent.config.gamma, task.settings.absorbing, check)
+    task's training starts of IRL iteration ``iteration`` (:meth:`SoccerTask.training_starts`: without exploring
+    starts, round r from demonstration start r mod k), each until the touch or ``max_steps``."""
+    return train_rounds(agent, worlds, linear_reward_of(agent, omega), task.training_starts(rounds, iteration), rounds,
+                        max_steps, agent.config.gamma, task.settings.absorbing, check)
 
 
 def evaluate_policy(agent: GridQAgent, worlds, task: SoccerTask, check=None) -> PolicyEvaluation:
@@ -419,13 +563,15 @@ def heldout_starts(config: SoccerConfig, n: int, exclude: Sequence = (), seed: i
     ``exclude`` (the demonstration starts) or to one already drawn (:func:`same_start`), so that none is a
     demonstration start."""
     world = SoccerWorld(config)
-    taken = list(exclude)
+    exclude = list(exclude)
+    drawn = set()  # exact coordinates: two draws from different seeds agree exactly or not at all
     seeds, starts = [], []
     s = int(seed)
     while len(starts) < n:
         start = world.sample_start(np.random.default_rng(s))
-        if not any(same_start(start, t) for t in taken):
-            taken.append(start)
+        key = start[0] + start[1]
+        if key not in drawn and not any(same_start(start, t) for t in exclude):
+            drawn.add(key)
             seeds.append(s)
             starts.append(start)
         s += 1
@@ -439,6 +585,50 @@ def same_start(a, b, tol: float = 1e-9) -> bool:
     dtheta = (float(ra[2]) - float(rb[2]) + math.pi) % TWO_PI - math.pi
     return (abs(dtheta) <= tol and all(abs(float(u) - float(v)) <= tol for u, v in zip(ra[:2], rb[:2]))
             and all(abs(float(u) - float(v)) <= tol for u, v in zip(ba, bb)))
+
+
+#: Start seed of exploring start 0 (:func:`exploring_starts_of`): two million seeds away from the demonstrations'
+#: and a million from the held-out starts', so that the learner never trains on a start it is evaluated on.
+EXPLORING_SEED = 2_000_000
+
+
+def exploring_starts_of(config: SoccerConfig, n: int, exclude: Sequence = ()) -> list:
+    """``n`` seeded random starts (start seeds EXPLORING_SEED, EXPLORING_SEED + 1, …, drawn like
+    :func:`heldout_starts`, none equal to one in ``exclude``) from which Q-learning also starts its rounds."""
+    if n <= 0:
+        return []
+    key = (repr(config), int(n), tuple(exclude))
+    if key not in _EXPLORING:  # a task is rebuilt for every transfer and task message; 1000 draws cost ~1 s
+        if len(_EXPLORING) > 16:
+            _EXPLORING.clear()
+        _EXPLORING[key] = heldout_starts(config, n, exclude, EXPLORING_SEED).starts
+    return list(_EXPLORING[key])
+
+
+_EXPLORING: dict = {}
+
+
+def training_starts(demo_starts: Sequence, exploring: Sequence, rounds: int, iteration: int) -> list:
+    """The start of each of the ``rounds`` Q-learning rounds of IRL iteration ``iteration`` (1, 2, …).
+
+    Without exploring starts: round r from demonstration start r mod k (the paper's setting, every iteration
+    alike). With them, rounds alternate: even rounds go through the demonstration starts in turn, odd rounds
+    through the exploring starts, continuing where the previous iteration stopped, so that over the iterations
+    every exploring start is used (exploring starts, Sutton & Barto §5.3: the learner sees states the
+    demonstrations never reach; docs/method.md, "The goal-aware soccer task").
+    """
+    demo_starts = list(demo_starts)
+    if not exploring:
+        return demo_starts
+    n_exploring = rounds // 2  # the odd rounds
+    offset = (int(iteration) - 1) * n_exploring
+    out = []
+    for r in range(rounds):
+        if r % 2 == 0:
+            out.append(demo_starts[(r // 2) % len(demo_starts)])
+        else:
+            out.append(exploring[(offset + r // 2) % len(exploring)])
+    return out
 
 
 class Shares(NamedTuple):

@@ -7,7 +7,7 @@ Each is an agent for ``greedy_rollouts`` / ``tasks.soccer.play_out`` (it has ``g
   robot's pose and the ball's position, which the learner's state does not hold).
 * :class:`RandomPolicy` — uniformly random actions, seeded.
 * :class:`CloningPolicy` — tabular behaviour cloning (:func:`cloning_table`): the expert's most frequent
-  action per crisp cell of the learner's 18 × 10 state, from the demonstrations up to the expert's first
+  action per crisp cell of the learner's state (the task's ``StateSpace``), from the demonstrations up to the expert's first
   touch (the data the IRL methods' μ_E is made of: :func:`cloning_from_task`).
 """
 
@@ -18,9 +18,9 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..engine.qlearning import QLearningConfig
-from ..envs.soccer import FORWARD, SoccerConfig, state_cell
+from ..envs.soccer import FORWARD
 from ..envs.soccer_expert import SoccerExpert
-from .soccer import N_ACTIONS, PymunkWorlds, SoccerTask
+from .soccer import N_ACTIONS, PymunkWorlds, SoccerTask, StateSpace
 
 #: Cloning's action in a cell the demonstrations never visit: forward (action 0) — also what a greedy Q-policy
 #: does in a cell it never learned (Q = 0 for every action, first maximum).
@@ -76,7 +76,7 @@ def cloning_table(cells: Sequence[Sequence[int]], actions: Sequence[Sequence[int
 
 
 class CloningPolicy:
-    """The cloned table as an agent: ``greedy(x)`` = ``table[state_cell(x)]``.
+    """The cloned table as an agent: ``greedy(x)`` = ``table[space.cell(x)]``.
 
     ``config`` (a :class:`QLearningConfig`, only its γ is used) and ``fuzzy`` = False let
     ``tasks.soccer.evaluate_policy`` evaluate it exactly as it evaluates a Q-learner.
@@ -84,13 +84,13 @@ class CloningPolicy:
 
     fuzzy = False
 
-    def __init__(self, table: np.ndarray, config: SoccerConfig, q_config: QLearningConfig | None = None):
+    def __init__(self, table: np.ndarray, space: StateSpace, q_config: QLearningConfig | None = None):
         self.table = np.asarray(table, dtype=np.int64)
-        self.world_config = config
+        self.space = space
         self.config = q_config if q_config is not None else QLearningConfig()
 
     def greedy(self, x) -> int:
-        return int(self.table[state_cell(x[0], x[1], self.world_config)])
+        return int(self.table[self.space.cell(x)])
 
 
 def cloning_from_task(task: SoccerTask, q_config: QLearningConfig | None = None) -> CloningPolicy:
@@ -101,4 +101,4 @@ def cloning_from_task(task: SoccerTask, q_config: QLearningConfig | None = None)
         raise ValueError("behaviour cloning needs the demonstrations' actions (task.demos)")
     cells = [[task.cell(x) for x in states[:-1]] for states in task.expert_states]
     actions = [list(d.actions[:t]) for d, t in zip(task.demos, task.expert_touch_steps)]
-    return CloningPolicy(cloning_table(cells, actions, task.grid.n_features), task.config, q_config)
+    return CloningPolicy(cloning_table(cells, actions, task.grid.n_features), task.space, q_config)

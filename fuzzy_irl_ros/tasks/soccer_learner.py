@@ -23,40 +23,57 @@ from ..engine.qlearning import (
     max_value,
     seed_kernels,
 )
-from ..envs.soccer import relative_ball_from
 from ..envs.soccer_model import REST, TransitionModel, _model_step, polar_cell
-from .soccer import PymunkWorlds, SoccerTask, evaluate_policy, learn_policy, soccer_agent
+from .soccer import (
+    PymunkWorlds,
+    SoccerTask,
+    bearing_bin,
+    evaluate_policy,
+    learn_policy,
+    soccer_agent,
+    turned_bearing,
+)
 
 
 # ------------------------------------------------------------------ Q-learning on the model (numba)
 @njit(cache=True)
-def learner_features(a, d, fuzzy, lows, highs, counts, wrap, width, cells, weights, scratch_cells, scratch_weights):
-    """Active cells of the learner state (a, d) into the buffers; returns their number (allocation-free).
+def learner_features(a, d, b, fuzzy, lows, highs, counts, wrap, width, cells, weights, scratch_cells,
+                     scratch_weights):
+    """Active cells of the learner state into the buffers; returns their number (allocation-free).
 
-    Crisp: the one cell of ``state_cell`` (:func:`~fuzzy_irl_ros.envs.soccer_model.polar_cell`).
+    The state is (a, d) on a 2-D grid (the paper's) or (a, d, b) on a 3-D one (goal-aware; ``b`` is ignored on
+    a 2-D grid). Crisp: the one cell of ``StateSpace.cell`` (``state_cell`` via
+    :func:`~fuzzy_irl_ros.envs.soccer_model.polar_cell`, then :func:`~fuzzy_irl_ros.tasks.soccer.bearing_bin`).
     Fuzzy: the engine's triangular memberships over the grid given by ``lows`` … ``width``
-    (``soccer_grid(...).kernel_args()``), i.e. exactly :meth:`FuzzyGrid.memberships`.
-    Buffers: ``soccer_grid(...).buffers()``.
+    (``task.grid.kernel_args()``), i.e. exactly :meth:`FuzzyGrid.memberships`. Buffers: ``task.grid.buffers()``.
     """
+    goal = counts.shape[0] == 3
     if not fuzzy:
         cells[0] = polar_cell(a, d, counts[0], counts[1], highs[1])
+        if goal:
+            cells[0] = cells[0] * counts[2] + bearing_bin(b, counts[2])
         weights[0] = 1.0
         return 1
+    if goal:
+        return memberships_into((a, d, b), lows, highs, counts, wrap, width, cells, weights, scratch_cells,
+                                scratch_weights)
     return memberships_into((a, d), lows, highs, counts, wrap, width, cells, weights, scratch_cells, scratch_weights)
 
 
 @njit(cache=True)
-def q_learning_model(q, omega, starts, delta, touch, fine_a, fine_d, lows, highs, counts, wrap, width, fuzzy,
-                     rounds, max_steps, alpha, gamma, epsilon, absorbing):
+def q_learning_model(q, omega, starts, delta, touch, bearing, fine_a, fine_d, lows, highs, counts, wrap, width,
+                     fuzzy, rounds, max_steps, alpha, gamma, epsilon, absorbing):
     """ε-greedy (membership-weighted if fuzzy) Q-learning on the measured model: the compiled twin of
     ``engine.episodes.train_rounds`` on one :class:`~fuzzy_irl_ros.tasks.soccer.ModelWorlds` world (the same
     schedule, targets and random draws; ``test_soccer_learner.py`` checks that both give the same Q).
 
-    ``lows`` … ``width`` are the learner grid (``soccer_grid(...).kernel_args()``). Round r starts at
-    ``starts[r % len(starts)]`` with the robot at rest; the reward on entering x' is ω·φ(x');
+    ``lows`` … ``width`` are the learner grid (``task.grid.kernel_args()``): 2-D for the paper's state, 3-D for
+    the goal-aware one, whose bearing turns by −``bearing`` (the model's Δψ) each step. Round r starts at
+    ``starts[r % len(starts)]`` (learner states) with the robot at rest; the reward on entering x' is ω·φ(x');
     touching the ball ends the round (target R/(1−γ) if ``absorbing``). Returns the number of steps taken.
     """
     dmax = highs[1]
+    goal = counts.shape[0] == 3
     c0, w0, sc, sw = membership_buffers(counts.shape[0], width)
     c1, w1, _, _ = membership_buffers(counts.shape[0], width)
     v = np.zeros(q.shape[1])
@@ -64,13 +81,15 @@ def q_learning_model(q, omega, starts, delta, touch, fine_a, fine_d, lows, highs
     for r in range(rounds):
         a = starts[r % starts.shape[0], 0]
         d = starts[r % starts.shape[0], 1]
+        b = starts[r % starts.shape[0], 2] if goal else 0.0
         prev = REST
-        n0 = learner_features(a, d, fuzzy, lows, highs, counts, wrap, width, c0, w0, sc, sw)
+        n0 = learner_features(a, d, b, fuzzy, lows, highs, counts, wrap, width, c0, w0, sc, sw)
         for _t in range(max_steps):
             fuzzy_action_values_into(q, c0, w0, n0, v)
             act = epsilon_greedy(v, epsilon)
             a2, d2, done = _model_step(a, d, prev, act, delta, touch, fine_a, fine_d, dmax)
-            n1 = learner_features(a2, d2, fuzzy, lows, highs, counts, wrap, width, c1, w1, sc, sw)
+            b2 = turned_bearing(b, bearing[polar_cell(a, d, fine_a, fine_d, dmax), prev, act]) if goal else 0.0
+            n1 = learner_features(a2, d2, b2, fuzzy, lows, highs, counts, wrap, width, c1, w1, sc, sw)
             reward = linear_reward_active(omega, c1, w1, n1)
             target = reward
             if done and absorbing:
@@ -82,7 +101,7 @@ def q_learning_model(q, omega, starts, delta, touch, fine_a, fine_d, lows, highs
             steps += 1
             if done:
                 break
-            a, d, prev = a2, d2, act
+            a, d, b, prev = a2, d2, b2, act
             for i in range(n1):  # x ← x' (copied: swapping array variables costs reference-count updates)
                 c0[i] = c1[i]
                 w0[i] = w1[i]
@@ -107,11 +126,11 @@ class SoccerLearner:
         self.rng = np.random.default_rng(seed)
         self.grid = task.grid
         self.n_features = self.grid.n_features
-        self.agent = soccer_agent(task.config, self.grid, q_config, self.fuzzy, seed)
+        self.agent = soccer_agent(task, q_config, self.fuzzy, seed)
         self.q = self.agent.q
         self.model = model
-        self.worlds = PymunkWorlds(task.config)
-        self.starts_rel = np.array([relative_ball_from(p, b) for p, b in task.starts], dtype=np.float64)
+        self.worlds = PymunkWorlds(task.config, space=task.space)
+        self.iteration = 0  # training calls so far: the IRL iteration whose training starts the next call uses
         self._cache: dict = {}
         self.omega: np.ndarray | None = None  # the ω the current policy was learned under (the last train)
         self.timing = {"q_learning": 0.0, "rollouts": 0.0}
@@ -132,13 +151,17 @@ class SoccerLearner:
 
     def _learn_q(self, omega: np.ndarray) -> None:
         c = self.config
+        self.iteration += 1
         if self.task.settings.learner == "pymunk":
-            self.total_steps += learn_policy(self.agent, self.worlds, self.task, omega, c.rounds, c.max_steps).steps
+            self.total_steps += learn_policy(self.agent, self.worlds, self.task, omega, c.rounds, c.max_steps,
+                                             iteration=self.iteration).steps
             return
         m = self.model
+        starts = np.array([self.task.space.state(p, b) for p, b in self.task.training_starts(c.rounds, self.iteration)],
+                          dtype=np.float64)
         seed_kernels(int(self.rng.integers(2**31 - 1)))
         self.total_steps += q_learning_model(
-            self.q, np.ascontiguousarray(omega, dtype=np.float64), self.starts_rel, m.delta, m.touch,
+            self.q, np.ascontiguousarray(omega, dtype=np.float64), starts, m.delta, m.touch, m.bearing,
             m.n_angle, m.n_distance, *self.grid.kernel_args(), self.fuzzy, c.rounds, c.max_steps, c.alpha,
             c.gamma, c.epsilon, bool(self.task.settings.absorbing))
 
