@@ -16,4 +16,4 @@ expert_player:
     burst: 20                      # rate 0: messages back to back, then burst_pause_s
     burst_pause_s: 0.005
     queue_depth: 1000
-    ack_timeout_s: 5.0
+    ack_timeout_s: 60.0

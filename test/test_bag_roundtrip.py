@@ -184,8 +184,10 @@ def test_replay_gives_identical_messages(recorded, rate, rclpy_context):
     for t, cls in ((POSE_T, PoseStamped), (TEXT_T, String)):
         node.create_subscription(cls, "/demo" + t, lambda raw, _t=t: got[_t].append(raw),
                                  ifc.RELIABLE_STREAM, raw=True)
+    # wait_topics: this bag has none of the default (demonstration) topics, which would play it at once, before
+    # this listener has matched the player on a loaded machine
     player = start("expert_player", "-p", f"bag:={bag}", "-p", f"rate:={rate}", "-p", "wait_for_subscribers:=1",
-                   "-p", f"topics:=[{POSE_T},{TEXT_T}]",
+                   "-p", f"topics:=[{POSE_T},{TEXT_T}]", "-p", f"wait_topics:=[{POSE_T},{TEXT_T}]",
                    "-p", f"expect_types:=[{POSE_T}=geometry_msgs/msg/PoseStamped]")
     want = {t: bag_bytes(bag, t) for t in (POSE_T, TEXT_T)}
     try:

@@ -47,7 +47,7 @@ Skipped, with the reason shown
 ------------------------------
 * ``make test`` (and ``make test-quick``): the suite itself; CI runs it.
 * ``make demo`` / ``fuzzy-irl demo`` (= ``fuzzy-irl demo --out out/demo``): run by
-  test/test_graph_e2e.py::test_graph_matches_expert.
+  test/test_graph_e2e.py::test_graph_scores_like_the_expert (the default goal task; test_graph_matches_expert runs ``--task paper``).
 * ``bash scripts/reproduce.sh``: re-measures every table (minutes to hours).
 * ``make bench`` (minutes) and ``make venv`` (the suite runs inside the venv it makes).
 * README.md's "Assemble the graph yourself" block: test/test_graph_assembly.py runs exactly those lines.
@@ -283,7 +283,7 @@ def skip_reason(c: Command) -> str | None:
     if (prog == "make" and args[:1] == ["demo"]) or (
             prog == "fuzzy-irl" and args[:1] == ["demo"] and not {"-h", "--help"} & set(args)):
         return ("`make demo` (= `fuzzy-irl demo --out out/demo`) is run by "
-                "test/test_graph_e2e.py::test_graph_matches_expert")
+                "test/test_graph_e2e.py::test_graph_scores_like_the_expert")
     if prog == "bash" and args and args[0].endswith("scripts/reproduce.sh"):
         return "`bash scripts/reproduce.sh` re-measures every table (minutes to hours)"
     if prog == "make" and args[:1] == ["bench"]:

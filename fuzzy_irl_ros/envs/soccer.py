@@ -255,6 +255,14 @@ def ball_touched(ball_start: Sequence[float], ball_xy: Sequence[float]) -> bool:
     return math.hypot(ball_xy[0] - ball_start[0], ball_xy[1] - ball_start[1]) > TOUCH_EPS
 
 
+def ball_in_goal(ball_xy: Sequence[float], config: SoccerConfig) -> bool:
+    """A goal: the ball has completely crossed the goal line inside the mouth (``ball_x - r > L/2``, ``|y| < w/2``).
+
+    The one definition of a goal: the world's terminal test and the recorded demonstrations use it.
+    """
+    return ball_xy[0] - config.ball_radius > config.field_length / 2 and abs(ball_xy[1]) < config.goal_width / 2
+
+
 def relative_ball_from(robot_pose: Sequence[float], ball_xy: Sequence[float]) -> tuple:
     """(angle ∈ [0, 2π), distance) of the ball as seen from a robot pose."""
     x, y, th = robot_pose
@@ -833,10 +841,8 @@ class SoccerWorld:
 
     @property
     def goal_scored(self) -> bool:
-        """Ball completely over the goal line inside the mouth."""
-        c = self.config
-        bx, by = self.ball.position
-        return bx - c.ball_radius > c.field_length / 2 and abs(by) < c.goal_width / 2
+        """Ball completely over the goal line inside the mouth (:func:`ball_in_goal`)."""
+        return ball_in_goal(tuple(self.ball.position), self.config)
 
     @property
     def ball_out(self) -> bool:

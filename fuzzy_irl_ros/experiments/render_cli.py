@@ -1,4 +1,9 @@
-"""``fuzzy-irl render soccer``: learn (or load) a soccer policy and draw one episode as GIF + PNG."""
+"""``fuzzy-irl render soccer``: learn (or load) a soccer policy and draw one episode as GIF + PNG.
+
+The episode starts at a demonstration start (``--start``) or at a held-out start the run never trained on
+(``--heldout K``: start K of ``tasks.soccer.heldout_starts``, the starts of the experiments' held-out
+evaluation); the expert's path from the same start is drawn beside the policy's (the demonstration, or the
+scripted expert played out from the held-out start)."""
 
 from __future__ import annotations
 
@@ -26,7 +31,10 @@ def add_parser(sub) -> None:
     p.add_argument("--seed", type=int, default=0, help="IRL seed (default 0)")
     p.add_argument("--reading", choices=tuple(READINGS), default="ours", help="decision set (default ours)")
     p.add_argument("--start", type=int, default=0, help="which demonstration start to draw (default 0)")
-    p.add_argument("--rounds", type=int, default=100, help="Q-learning rounds per IRL iteration (default 100)")
+    p.add_argument("--heldout", type=int, default=None, metavar="K",
+                   help="draw held-out start K instead (0-based, the experiments' --eval-starts order)")
+    p.add_argument("--rounds", type=int, default=None,
+                   help="Q-learning rounds per IRL iteration (default: the state's, as for experiment soccer)")
     p.add_argument("--max-iterations", type=int, default=150, help="IRL iteration cap (default 150)")
     p.add_argument("--policy", type=Path, default=None,
                    help="load Q from this JSON (written by an earlier render as policy.json) instead of learning")
@@ -38,8 +46,9 @@ def add_parser(sub) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from ..envs.soccer_render import render_state, save_gif, save_png
-    from ..tasks.soccer import PymunkWorlds, play_out, scored, soccer_agent
-    from .soccer import cached_task, run_soccer
+    from ..tasks.soccer import HELDOUT_SEED, PymunkWorlds, heldout_starts, play_out, scored, soccer_agent
+    from ..tasks.soccer_baselines import ExpertPolicy
+    from .soccer import DEFAULT_ROUNDS, cached_task, run_soccer
     from .soccer_cli import settings_from
 
     config, settings = settings_from(args)
@@ -47,6 +56,10 @@ def main(args: argparse.Namespace) -> int:
     if not 0 <= args.start < len(task.starts):
         print(f"error: --start must be in 0..{len(task.starts) - 1}", file=sys.stderr)
         return 2
+    if args.heldout is not None and args.heldout < 0:
+        print("error: --heldout must be >= 0", file=sys.stderr)
+        return 2
+    rounds = DEFAULT_ROUNDS[settings.state] if args.rounds is None else args.rounds
     args.out.mkdir(parents=True, exist_ok=True)
     if args.policy:
         doc = json.loads(args.policy.read_text())
@@ -56,7 +69,7 @@ def main(args: argparse.Namespace) -> int:
               + ")")
     else:
         q_config = QLearningConfig(alpha=args.alpha, gamma=args.gamma, epsilon=args.exploration,
-                                   rounds=args.rounds, max_steps=args.max_steps)
+                                   rounds=rounds, max_steps=args.max_steps)
         r = run_soccer(config, settings, args.method, args.seed, get_reading(args.reading), q_config,
                        args.max_iterations, keep_detail=True, outcome=False, cache_dir=args.cache_dir,
                        features=args.features)
@@ -67,17 +80,29 @@ def main(args: argparse.Namespace) -> int:
                                                           "seed": args.seed, "q": r.q,
                                                           "omega": r.omega, "iterations": r.iterations}))
     agent = soccer_agent(task, QLearningConfig(), uses_fuzzy_features(method, features), args.seed)
+    if agent.q.shape != np.shape(q):
+        print(f"error: the policy's Q has shape {np.shape(q)}, this task's is {agent.q.shape} (--state?)",
+              file=sys.stderr)
+        return 2
     agent.q[:] = q
-    roll = play_out(agent, PymunkWorlds(config), task, [task.starts[args.start]], config.max_steps)[0]
-    demo = task.demos[args.start]
-    expert_xy = [tuple(p[:2]) for p in demo.robot_pose]
+    worlds = PymunkWorlds(config, space=task.space)
+    if args.heldout is None:
+        start, where = task.starts[args.start], f"demonstration start {args.start}"
+        expert_xy = [tuple(p[:2]) for p in task.demos[args.start].robot_pose]
+    else:
+        start = heldout_starts(config, args.heldout + 1, task.starts, HELDOUT_SEED).starts[args.heldout]
+        where = f"held-out start {args.heldout}"
+        expert = play_out(ExpertPolicy(worlds), worlds, task, [start], config.max_steps)[0]
+        expert_xy = [tuple(f.robot[:2]) for f in expert.infos + expert.after]
+    roll = play_out(agent, worlds, task, [start], config.max_steps)[0]
     played = roll.infos + roll.after  # Frame(robot, ball, reason) per step
     frames = []
     for t, frame in enumerate(played):
         agent_xy = [tuple(f.robot[:2]) for f in played[: t + 1]]
         frames.append(render_state(config, frame.robot, frame.ball, agent_xy, expert_xy, px_per_m=160.0))
-    gif = save_gif(frames, str(args.out / f"soccer_{method}_seed{args.seed}.gif"), fps=args.fps)
-    png = save_png(frames[-1], str(args.out / f"soccer_{method}_seed{args.seed}.png"))
-    print(f"episode: {len(roll.actions)} steps, ball {'touched' if roll.absorbed else 'not touched'}, "
+    name = f"soccer_{method}_seed{args.seed}" + ("" if args.heldout is None else f"_heldout{args.heldout}")
+    gif = save_gif(frames, str(args.out / f"{name}.gif"), fps=args.fps)
+    png = save_png(frames[-1], str(args.out / f"{name}.png"))
+    print(f"episode from {where}: {len(roll.actions)} steps, ball {'touched' if roll.absorbed else 'not touched'}, "
           f"{'goal' if scored(roll) else 'no goal'}; wrote {gif} and {png}")
     return 0

@@ -1,20 +1,29 @@
 """The main job: the whole IRL node graph as separate processes on a fresh loopback domain.
 
-    fuzzy-irl demo [--out DIR] [--bag BAG] [--method fuzzy] [--rounds 30] [--max-steps 60]
-                   [--demos 3] [--worlds 8] [--max-iterations 60] [--timeout 600]
+    fuzzy-irl demo [--task goal|paper] [--out DIR] [--bag BAG] [--method fuzzy] [--rounds N] [--max-steps N]
+                   [--demos 3] [--worlds 8] [--max-iterations N] [--timeout 600]
     python -m fuzzy_irl_ros.graph.demo ...
 
 Starts (each `.venv/bin/fuzzy-irl <node>` with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and a
-ROS_DOMAIN_ID reserved for this run): simulator (lockstep, physics preset ``fast``), learner (it
-asks the simulator for ``--worlds`` batched-lockstep worlds and trains that many rounds at once),
-coordinator (checkpoint in the output folder), recorder (poses, ω, μ, task, status →
+ROS_DOMAIN_ID reserved for this run): simulator (lockstep), learner (it asks the simulator for
+``--worlds`` batched-lockstep worlds), coordinator (checkpoint in the output folder), recorder (poses, ω, μ, task, status →
 ``OUT/run_bag``) and finally expert_player on the bundled demo bag (``bags/soccer_expert_demo``,
 rate 0 = as fast as acknowledged). The task is the soccer task of :mod:`fuzzy_irl_ros.tasks.soccer`,
-owned by the coordinator and sent to the learner on /irl/task. This process listens to /irl/status
+owned by the coordinator and sent to the learner on /irl/task:
+
+* ``--task goal`` (default): the goal-aware state and the scoring match — the run ends when the learner's
+  greedy policy puts the ball into the goal from every demonstration start within 1.5× the expert's steps.
+  The learner Q-learns on the transition model of the simulator's world (``q_learning_on:=model``; the
+  simulator runs the packaged world config) and rolls out on the simulator.
+* ``--task paper``: the paper's state and the frontal-touch match; the learner trains in the simulator
+  (physics preset ``fast``, 30 rounds × 60 steps per iteration).
+
+This process listens to /irl/status
 etc. itself (an rclpy node on the same domain), prints one line per IRL iteration, stops when the
 coordinator reports ``matched`` / ``failed`` or at ``--timeout``, then SIGINTs every child (recorder
 last, so its bag is closed) and writes plots: ``delta_mu.png`` (‖Δμ‖ per iteration), ``omega.png`` (ω
-as an 18×10 heat map), ``paths.png`` (learner's greedy path vs the first demonstration), plus
+over angle × distance; bearing bin 0 for the goal task), ``paths.png`` (the robot's and the ball's paths of
+the learner's greedy rollout and of the first demonstration, with the goal), plus
 ``summary.json`` (with ``learner_steps_per_s``: the learner's lockstep steps/s per iteration, from its
 log) and ``logs/<node>.log``.
 """
@@ -46,25 +55,48 @@ def _exe() -> str:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default=None, help="output folder (default runs/demo_<time>)")
     p.add_argument("--bag", default=None, help="demonstration bag (default the bundled bags/soccer_expert_demo)")
+    p.add_argument("--task", default="goal", choices=tuple(TASKS),
+                   help="goal (default: goal-aware state, the run ends when the learner scores like the expert) or "
+                        "paper (the paper's state and the frontal-touch match)")
     p.add_argument("--method", default="fuzzy", choices=("projection", "ensemble", "dissimilarity", "fuzzy"))
     p.add_argument("--crisp", action="store_true", help="crisp (one-hot) Q-learning and features")
-    p.add_argument("--rounds", type=int, default=30, help="training rounds per IRL iteration")
-    p.add_argument("--max-steps", type=int, default=60, help="steps per training round (cap; ends at the first touch)")
-    p.add_argument("--max-iterations", type=int, default=60)
+    p.add_argument("--rounds", type=int, default=None, help="training rounds per IRL iteration (default: the task's)")
+    p.add_argument("--max-steps", type=int, default=None,
+                   help="steps per training round (cap; ends at the first touch; default: the task's)")
+    p.add_argument("--max-iterations", type=int, default=None, help="IRL iterations before failing (default: the task's)")
     p.add_argument("--demos", type=int, default=3,
                    help="demonstration episodes (up to the first touch) for μ_E and the learner's starts")
     p.add_argument("--worlds", type=int, default=8,
                    help="batched-lockstep worlds the learner asks the simulator for (rounds at once)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--physics", default="fast", choices=("config", "fast", "accurate"))
+    p.add_argument("--physics", default=None, choices=("config", "fast", "accurate"),
+                   help="simulator physics preset (default: the task's; the goal task's model is of 'config')")
     p.add_argument("--timeout", type=float, default=600.0, help="wall-clock cap (s)")
     p.add_argument("--no-plots", action="store_true")
     p.add_argument("--quiet", action="store_true")
 
 
+#: per demo task: the coordinator's task parameters and the defaults of the options left unset
+TASKS = {
+    "goal": {"coordinator": {"state": "goal", "match": "score"}, "learner": {"q_learning_on": "model"},
+             "rounds": 300, "max_steps": 100, "max_iterations": 150, "physics": "config"},
+    "paper": {"coordinator": {}, "learner": {}, "rounds": 30, "max_steps": 60, "max_iterations": 60,
+              "physics": "fast"},
+}
+
+
+def apply_task_defaults(args) -> None:
+    """Options left unset take the demo task's values (:data:`TASKS`)."""
+    for key in ("rounds", "max_steps", "max_iterations", "physics"):
+        if getattr(args, key) is None:
+            setattr(args, key, TASKS[args.task][key])
+
+
 def run(args) -> int:
     """The demo, step by step: output folder, domain, nodes, watch the run, stop, summary and plots."""
     from ..rosenv import loopback_env, release_domain_id, unique_domain_id
+
+    apply_task_defaults(args)
 
     out, bag = prepare_output(args)
     domain = unique_domain_id()
@@ -122,19 +154,25 @@ def prepare_output(args) -> tuple[Path, Path]:
 
 def node_commands(args, out: Path, bag: Path) -> dict[str, list[str]]:
     """``--ros-args`` of each node: the defaults, plus the demo's options."""
+    task = TASKS[args.task]
     return {
         "simulator": ["-p", f"physics_preset:={args.physics}", "-p", "marker_rate_hz:=0.0"],
         "learner": ["-p", f"rounds_per_iteration:={args.rounds}", "-p", f"max_steps:={args.max_steps}",
                     "-p", f"worlds:={args.worlds}", "-p", f"seed:={args.seed}",
-                    "-p", f"state_file:={out / 'learner_state.json'}"],
+                    "-p", f"state_file:={out / 'learner_state.json'}", *_params(task["learner"])],
         "coordinator": ["-p", f"method:={args.method}", "-p", f"fuzzy_features:={'false' if args.crisp else 'true'}",
                         "-p", f"demo_episodes:={args.demos}", "-p", f"max_iterations:={args.max_iterations}",
-                        "-p", f"checkpoint:={out / 'coordinator_checkpoint.json'}", "-p", f"seed:={args.seed}"],
+                        "-p", f"checkpoint:={out / 'coordinator_checkpoint.json'}", "-p", f"seed:={args.seed}",
+                        *_params(task["coordinator"])],
         "recorder": ["-p", f"output:={out / 'run_bag'}", "-p", "topics:=[" + ",".join(RUN_TOPICS) + "]"],
         "expert_player": ["-p", f"bag:={bag}", "-p", "rate:=0.0", "-p", "wait_for_subscribers:=1",
                           "-p", "wait_timeout_s:=60.0",
                           "-p", "topics:=[/soccer/robot_pose,/soccer/ball_pose,/soccer/episode,/soccer/episode_start]"],
     }
+
+
+def _params(values: dict) -> list[str]:
+    return [arg for name, value in values.items() for arg in ("-p", f"{name}:={value}")]
 
 
 def start_nodes(cmds: dict, env: dict, out: Path) -> dict[str, subprocess.Popen]:
@@ -244,14 +282,22 @@ def write_summary(args, out: Path, bag: Path, domain: int, code: int, monitor, w
         "phase": s.phase if s else None,
         "run_id": s.run_id if s else None,
         "wall_s": round(wall_s, 2),
-        "method": args.method, "fuzzy": not args.crisp, "rounds": args.rounds, "max_steps": args.max_steps,
+        "task": args.task, "method": args.method, "fuzzy": not args.crisp, "rounds": args.rounds,
+        "max_steps": args.max_steps,
         "physics": args.physics, "worlds": args.worlds, "bag": str(bag), "domain_id": domain,
         "learner_steps_per_s": learner_steps_per_s(out / "logs" / "learner.log"),
         "expert_steps": list(task.expert_steps) if task is not None else None,
         "history": monitor.history if monitor is not None else [],
         "omega": list(monitor.omega.weights) if monitor is not None and monitor.omega is not None else None,
+        "grid_shape": list(task.grid_shape) if task is not None else None,
+        "dimension_names": list(task.dimension_names) if task is not None else None,
+        "goal": [task.goal.x, task.goal.y] if task is not None else None,
         "learner_xy": list(monitor.learner.trajectory_xy) if monitor is not None and monitor.learner else None,
+        "learner_ball_xy": list(monitor.learner.ball_xy) if monitor is not None and monitor.learner else None,
+        "learner_goal_steps": list(monitor.learner.rollout_goal_steps) if monitor is not None and monitor.learner
+        else None,
         "expert_xy": list(monitor.expert.trajectory_xy) if monitor is not None and monitor.expert else None,
+        "expert_ball_xy": list(monitor.expert.ball_xy) if monitor is not None and monitor.expert else None,
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
     return summary

@@ -15,8 +15,9 @@ published
   ``/irl/reward_weights_full``  fuzzy_irl_ros_msgs/RewardWeights (LATCHED): the iteration request (run_id,
                                 iteration = the IRL iteration that evaluates this ω, ω); re-sent every
                                 ``request_retry_s`` until answered
-  ``/irl/reward_weights``       std_msgs/Float64MultiArray (LATCHED), ω for any tool: 180 values, layout dims
-                                ``angle`` 18 × ``distance`` 10 (row-major)
+  ``/irl/reward_weights``       std_msgs/Float64MultiArray (LATCHED), ω for any tool, row-major with one layout
+                                dim per grid dimension: ``angle`` 18 × ``distance`` 10 (180 values, state paper)
+                                or ``angle`` 18 × ``distance`` 10 × ``bearing`` 12 (2160, state goal)
   ``/irl/status``               fuzzy_irl_ros_msgs/IrlStatus, every ``status_period_s`` and every iteration
   ``/irl/expert_feature_expectations``  FeatureExpectation (source expert): μ_E
 parameter ``reward_weights`` (double array): the current ω, set by the node (so it shows on
@@ -31,8 +32,8 @@ Flow
    first touch, absorbing tail). A new run gets a random run_id; the task and the request for
    iteration 1 (ω₀) are published.
 2. An answer counts when it carries the run's id and the expected iteration, has the right length and
-   finite values; the coordinator applies the task's match test (``SoccerTask.matches``) to the
-   rollout outcomes in the answer (the learner's own verdict is only compared), then
+   finite values; the coordinator applies the task's match test (``SoccerTask.passes``: the frontal
+   touch, or with ``match:=score`` the steps to the goal per start) to the rollout outcomes in the answer (the learner's own verdict is only compared), then
    ``IrlLoop.observe``, checkpoint, and the next request. Anything else is rejected with one warning.
 3. ``matched`` ends the run (phase matched); ``max_iterations`` without a match: phase failed.
 
@@ -63,7 +64,15 @@ from ..engine.loop import IrlLoop, PolicyEvaluation
 from ..engine.readings import READINGS, get_reading
 from ..envs.soccer import SoccerConfig
 from ..tasks.recordings import EpisodeCollector, control_step_episodes
-from ..tasks.soccer import DIMENSION_NAMES, SoccerSettings, SoccerTask, soccer_grid, task_from_episodes
+from ..tasks.soccer import (
+    DEFAULT_EXPLORING_STARTS,
+    MATCH_TESTS,
+    STATE_SPACES,
+    SoccerSettings,
+    SoccerTask,
+    StateSpace,
+    task_from_episodes,
+)
 from . import interfaces as ifc
 from ._node_main import FinishMixin, NodeStartupError, run_node, wall_timer
 from .params import Param, declare_params
@@ -71,7 +80,7 @@ from .state_files import atomic_write, node_state_path
 from .task_msgs import RunTask, task_message
 
 IRL_METHODS = ("projection", "ensemble", "dissimilarity", "fuzzy")
-CHECKPOINT_VERSION = 3  # 3: the coordinator owns the task (run_id, IrlTask); 2: demo starts on /irl/demo_starts
+CHECKPOINT_VERSION = 4  # 4: goal-aware state, scoring match; 3: the coordinator owns the task (run_id, IrlTask)
 _DEFAULTS = SoccerSettings()
 RUN = "at the next run"
 PARAMS = (
@@ -86,6 +95,17 @@ PARAMS = (
           low=0.0, high=1000.0, applies=RUN),
     Param("front_bins", _DEFAULTS.front_bins, "match: the ball within ± this many angle bins of straight ahead",
           low=0, high=1000, applies=RUN),
+    Param("match", _DEFAULTS.match, "the match test: touch (a frontal touch within the touch caps) or score (a goal "
+          "within ceil(score_factor × the expert's steps to the goal) from every demonstration start)",
+          choices=MATCH_TESTS, applies=RUN),
+    Param("score_factor", _DEFAULTS.score_factor, "scoring match: steps allowed to score, as a multiple of the "
+          "expert's", low=0.0, high=1000.0, low_open=True, applies=RUN),
+    Param("state", _DEFAULTS.state, "the learner's state: paper (ball angle, distance) or goal (also the goal's "
+          "bearing; docs/method.md)", choices=STATE_SPACES, applies=RUN),
+    Param("bearing_bins", _DEFAULTS.bearing_bins, "state goal: bins of the goal's bearing", low=1, high=360,
+          applies=RUN),
+    Param("exploring_starts", -1, "Q-learning also starts every other round from this many seeded random starts "
+          f"(-1: the state's default, {DEFAULT_EXPLORING_STARTS})", low=-1, high=1000000, applies=RUN),
     Param("demo_episodes", 3, "demonstration episodes (each with a touch of the ball) for μ_E and the starts",
           low=1, high=100000, applies=RUN),
     Param("min_episode_poses", 2, "pose pairs an episode needs to count (drops the simulator's start-up episode 0)",
@@ -107,12 +127,24 @@ PARAMS = (
     Param("autostart", True, "start a run with these parameters once the demonstrations are complete (false: only "
           "an irl/run action goal starts one)", applies="at the next check"),
     Param("config", "", "soccer world YAML (the grid); empty = packaged config/soccer.yaml", read_only=True),
-    Param("reward_weights", [0.0] * 180, "current ω (angle-major 18 x 10); written by the coordinator",
+    Param("reward_weights", [0.0] * 180, "current ω (row-major over the task's grid, /irl/task dimension_names); "
+          "written by the coordinator",
           array_of=float, applies="never: it is the coordinator's output"),
 )
 #: the parameters that define a run (a checkpoint with other values is not resumed)
 RUN_SETTINGS = ("method", "reading", "fuzzy_features", "gamma", "tolerance", "front_bins", "demo_episodes",
-                "max_iterations", "epsilon", "seed")
+                "max_iterations", "epsilon", "seed", "match", "score_factor", "state", "bearing_bins",
+                "exploring_starts")
+
+
+def task_settings(settings: dict, n_demos: int) -> SoccerSettings:
+    """The task settings of a run's settings (RUN_SETTINGS values) for ``n_demos`` demonstrations."""
+    exploring = int(settings["exploring_starts"])
+    return SoccerSettings(n_demos=int(n_demos), tolerance=float(settings["tolerance"]),
+                          front_bins=int(settings["front_bins"]), match=str(settings["match"]),
+                          score_factor=float(settings["score_factor"]), state=str(settings["state"]),
+                          bearing_bins=int(settings["bearing_bins"]),
+                          exploring_starts=DEFAULT_EXPLORING_STARTS[settings["state"]] if exploring < 0 else exploring)
 
 
 class CoordinatorNode(FinishMixin, Node):
@@ -141,8 +173,8 @@ class CoordinatorNode(FinishMixin, Node):
         self.pub_status = self.create_publisher(IrlStatus, ifc.STATUS, ifc.LATCHED)
         self.pub_expert_mu = self.create_publisher(FeatureExpectation, ifc.EXPERT_MU, ifc.LATCHED)
         d = ifc.demo_topic
-        self.create_subscription(PoseStamped, d(ifc.ROBOT_POSE), self._on_demo_robot, ifc.RELIABLE_STREAM)
-        self.create_subscription(PoseStamped, d(ifc.BALL_POSE), self._on_demo_ball, ifc.RELIABLE_STREAM)
+        self.create_subscription(PoseStamped, d(ifc.ROBOT_POSE), self._on_demo_robot, ifc.DEMONSTRATION_STREAM)
+        self.create_subscription(PoseStamped, d(ifc.BALL_POSE), self._on_demo_ball, ifc.DEMONSTRATION_STREAM)
         self.create_subscription(UInt32, d(ifc.EPISODE), self._on_demo_episode, ifc.LATCHED_STREAM)
         self.create_subscription(Header, d(ifc.EPISODE_START), self._on_demo_episode_start, ifc.LATCHED_STREAM)
         self.create_subscription(Float64MultiArray, ifc.REWARD_WEIGHTS, self._watch_plain_omega, ifc.LATCHED_STREAM)
@@ -239,10 +271,9 @@ class CoordinatorNode(FinishMixin, Node):
         recorded, episodes = control_step_episodes(self.demos, period_ns, int(p.min_episode_poses),
                                                    int(float(p.episode_gap_s) * 1e9), complete_last=idle,
                                                    settled_at=None if idle else now - wait)
-        settings = SoccerSettings(n_demos=int(p.demo_episodes), tolerance=float(p.tolerance),
-                                  front_bins=int(p.front_bins))
+        run_settings = self._goal_settings or self._run_settings()
         try:
-            task = task_from_episodes(self.soccer, settings, [(e.robots, e.balls) for e in episodes])
+            task = self._task_of(episodes, run_settings)
         except ValueError as exc:
             if now - self._waiting_logged > 5.0:
                 self._waiting_logged = now
@@ -251,14 +282,17 @@ class CoordinatorNode(FinishMixin, Node):
         self._log_recording_rate(recorded, period_ns)
         self.episodes = episodes
         origin = "parameters" if self._goal_settings is None else "goal"
-        self._start_run(task, self._goal_settings or self._run_settings(), origin)
+        self._start_run(task, run_settings, origin)
         self._goal_settings = None
 
-    def _task_of(self, episodes) -> SoccerTask:
-        p = self.params
-        settings = SoccerSettings(n_demos=int(p.demo_episodes), tolerance=float(p.tolerance),
-                                  front_bins=int(p.front_bins))
-        return task_from_episodes(self.soccer, settings, [(e.robots, e.balls) for e in episodes])
+    def _task_of(self, episodes, settings: dict) -> SoccerTask:
+        """The task of the demonstration episodes under a run's settings; ValueError if they cannot make one
+        (too few episodes with a touch; for the scoring match, a demonstration without a goal)."""
+        task = task_from_episodes(self.soccer, task_settings(settings, int(settings["demo_episodes"])),
+                                  [(e.robots, e.balls) for e in episodes])
+        if task.settings.match == "score":
+            task.expert_goal_steps  # noqa: B018 -- raises ValueError naming the demonstrations without a goal
+        return task
 
     def _log_recording_rate(self, recorded, period_ns: int) -> None:
         periods = [e.period_ns for e in recorded if e.period_ns]
@@ -283,13 +317,16 @@ class CoordinatorNode(FinishMixin, Node):
         self.run = RunTask(secrets.token_hex(8), st["method"], float(st["gamma"]), bool(st["fuzzy_features"]), task)
         self.mu_expert = task.expert_mu(self.run.gamma, self.run.fuzzy)
         reading = get_reading(st["reading"])
-        self.loop = IrlLoop(st["method"], self.mu_expert, task.matches,
+        self.loop = IrlLoop(st["method"], self.mu_expert, task.passes,
                             rule_options=reading.rule_options(st["method"]), max_iterations=int(st["max_iterations"]),
                             epsilon=float(st["epsilon"]), seed=int(st["seed"]))
         self.get_logger().info(
             f"run {self.run.run_id}: μ_E from {len(task.starts)} demonstration episodes, each up to the expert's "
             f"first touch (steps {task.expert_touch_steps}, absorbing touch, γ={self.run.gamma}, "
-            f"{'fuzzy' if self.run.fuzzy else 'one-hot'} features); method {st['method']}, reading {st['reading']}")
+            f"{'fuzzy' if self.run.fuzzy else 'one-hot'} features, state {task.settings.state} "
+            f"{'×'.join(map(str, task.space.shape))}, match {task.settings.match}"
+            f"{f' (steps to the goal {task.score_caps} at most)' if task.settings.match == 'score' else ''}); "
+            f"method {st['method']}, reading {st['reading']}")
         self._save()
         self._publish_run()
 
@@ -316,13 +353,17 @@ class CoordinatorNode(FinishMixin, Node):
         if problem is None and not (len(msg.rollout_steps) == len(msg.rollout_touched) == len(msg.rollout_final_cells)
                                     == k):
             problem = f"rollout outcomes for {len(msg.rollout_steps)} starts, expected {k}"
+        scoring = run.task.settings.match == "score"
+        if problem is None and scoring and len(msg.rollout_goal_steps) != k:
+            problem = f"steps to the goal for {len(msg.rollout_goal_steps)} starts, expected {k} (scoring match)"
         if problem is not None:
             return self._reject(msg, problem)
         touched = [bool(t) for t in msg.rollout_touched]
         ev = PolicyEvaluation(np.asarray(msg.mu, dtype=np.float64), list(msg.trajectory_cells), all(touched),
                               int(sum(msg.rollout_steps)),
                               info={"touched": touched, "touch_steps": [int(s) for s in msg.rollout_steps],
-                                    "touch_cells": [int(c) for c in msg.rollout_final_cells]})
+                                    "touch_cells": [int(c) for c in msg.rollout_final_cells],
+                                    "goal_steps": [None if int(g) < 0 else int(g) for g in msg.rollout_goal_steps]})
         rec = loop.observe(ev)
         if rec.matched != bool(msg.matched):
             self.get_logger().warning(f"iteration {rec.iteration}: the learner says matched={msg.matched}, the task's "
@@ -369,8 +410,8 @@ class CoordinatorNode(FinishMixin, Node):
 
     # ------------------------------------------------------------------ publishing
     def _dims(self):
-        cfg = self.run.task.config
-        return tuple(zip(DIMENSION_NAMES, (cfg.n_angle_bins, cfg.n_distance_bins)))
+        space = self.run.task.space
+        return tuple(zip(space.dimension_names, space.shape))
 
     def _phase(self) -> str:
         S = self._Status
@@ -418,7 +459,11 @@ class CoordinatorNode(FinishMixin, Node):
         msg.rollout_steps = [int(t) for t in task.expert_touch_steps]
         msg.rollout_touched = [True] * len(task.starts)
         msg.rollout_final_cells = [int(cells[-1]) for cells in task.expert_cells]
-        msg.trajectory_xy = [float(v) for pose in task.expert_poses[0] for v in pose[:2]] if task.expert_poses else []
+        robots, balls = task.expert_episodes[0] if task.expert_episodes else (task.expert_poses[0], [])
+        msg.trajectory_xy = [float(v) for pose in robots for v in pose[:2]]
+        msg.ball_xy = [float(v) for ball in balls for v in ball[:2]]
+        if task.goal_steps:
+            msg.rollout_goal_steps = [-1 if t is None else int(t) for t in task.goal_steps]
         msg.trajectory_cells = [int(c) for c in task.expert_cells[0]]
         return msg
 
@@ -429,7 +474,7 @@ class CoordinatorNode(FinishMixin, Node):
         req.run_id = self.run.run_id
         req.iteration = int(self.loop.iteration + 1)
         req.method = self.loop.method
-        req.dimension_names = list(DIMENSION_NAMES)
+        req.dimension_names = [name for name, _ in self._dims()]
         req.grid_shape = [int(k) for _, k in self._dims()]
         req.weights = [float(w) for w in omega]
         self.pub_request.publish(req)
@@ -515,7 +560,7 @@ class CoordinatorNode(FinishMixin, Node):
         settings = self._goal_settings_of(goal_handle.request)
         if self.run is not None:
             self._end_run("preempted")
-            task = self._task_of(self.episodes) if self.episodes is not None else self.run.task
+            task = self._task_of(self.episodes, settings) if self.episodes is not None else self.run.task
             self._start_run(task, settings, "goal")
         else:
             self._goal_settings = settings  # starts when the demonstrations are complete
@@ -577,7 +622,10 @@ class CoordinatorNode(FinishMixin, Node):
             "task": {"starts": [[list(r), list(b)] for r, b in task.starts],
                      "expert_touch_steps": list(task.expert_touch_steps),
                      "expert_states": [np.asarray(s).tolist() for s in task.expert_states],
-                     "expert_poses": [[list(p) for p in poses] for poses in task.expert_poses]},
+                     "expert_poses": [[list(p) for p in poses] for poses in task.expert_poses],
+                     "goal_steps": list(task.goal_steps),
+                     "expert_episodes": [[[list(p) for p in robots], [list(b) for b in balls]]
+                                         for robots, balls in task.expert_episodes]},
             "mu_expert": [float(v) for v in self.mu_expert],
             "loop": self.loop.state_dict(),
             "finished": bool(self.loop.done or self.canceled),
@@ -607,13 +655,16 @@ class CoordinatorNode(FinishMixin, Node):
                 self.get_logger().info(f"not resuming run {state['run_id']} from {path}: {why}; a new run starts")
                 return
             t = state["task"]
-            task_settings = SoccerSettings(n_demos=len(t["starts"]), tolerance=float(settings["tolerance"]),
-                                           front_bins=int(settings["front_bins"]))
-            task = SoccerTask(self.soccer, task_settings, [(tuple(r), tuple(b)) for r, b in t["starts"]],
+            run_task = task_settings(settings, len(t["starts"]))
+            task = SoccerTask(self.soccer, run_task, [(tuple(r), tuple(b)) for r, b in t["starts"]],
                               [np.asarray(s, dtype=np.float64) for s in t["expert_states"]],
-                              [int(v) for v in t["expert_touch_steps"]], soccer_grid(self.soccer),
-                              [[tuple(pose) for pose in poses] for poses in t["expert_poses"]])
-            loop = IrlLoop.from_state_dict(state["loop"], task.matches)
+                              [int(v) for v in t["expert_touch_steps"]],
+                              StateSpace.of_settings(self.soccer, run_task).grid(run_task.fuzzy_width),
+                              [[tuple(pose) for pose in poses] for poses in t["expert_poses"]],
+                              goal_steps=list(t["goal_steps"]),
+                              expert_episodes=[([tuple(p) for p in robots], [tuple(b) for b in balls])
+                                               for robots, balls in t["expert_episodes"]])
+            loop = IrlLoop.from_state_dict(state["loop"], task.passes)
             mu_e = np.asarray(state["mu_expert"], dtype=np.float64)
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise NodeStartupError(f"coordinator: cannot resume checkpoint {path}: {exc}") from None

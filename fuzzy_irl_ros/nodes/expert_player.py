@@ -14,10 +14,12 @@ would be the exact back-pressure, but Fast DDS acknowledges only on its heartbea
 end of the bag.
 ``wait_for_subscribers: N`` (> 0) first waits until every publisher has N matched subscribers
 (up to ``wait_timeout_s``, else exit 1). QoS per topic: reliable, the recorded durability
-(a latched topic stays transient_local), keep_last ``queue_depth``.
+(a latched topic stays transient_local), keep_last ``queue_depth`` — for a volatile topic at least the topic's
+message count in the bag, so any message a subscriber missed can still be re-sent.
 
-``loop: true`` replays forever; otherwise the node exits 0 when the bag is played (after
-waiting up to ``ack_timeout_s`` for the last messages to be acknowledged).
+``loop: true`` replays forever; otherwise the node exits 0 when the bag is played and every matched
+subscriber acknowledged every message, or exits 1 naming the topics if that took longer than
+``ack_timeout_s`` (those messages may be lost).
 
 Bad bags -- missing path, empty or truncated beyond recovery (no complete chunk), corrupt
 (not MCAP, bad CRC), a topic of ``expect_types`` (entries ``topic=pkg/msg/Type``; bag topic
@@ -68,7 +70,8 @@ PARAMS = (
     Param("burst_pause_s", 0.005, "rate 0: pause after each burst", low=0.0, high=10.0, read_only=True),
     Param("burst", 20, "rate 0: messages published back to back", low=1, high=100000, read_only=True),
     Param("queue_depth", 1000, "publisher keep_last depth", low=1, high=100000, read_only=True),
-    Param("ack_timeout_s", 5.0, "at the end, wait this long for acknowledgements", low=0.0, high=3600.0,
+    Param("ack_timeout_s", 60.0, "at the end, wait this long for every subscriber to acknowledge every message "
+          "(a loaded subscriber can be many seconds behind; unacknowledged messages are lost when the player exits)", low=0.0, high=3600.0,
           read_only=True),
 )
 
@@ -151,8 +154,13 @@ class ExpertPlayerNode(FinishMixin, Node):
                 durability = DurabilityPolicy.TRANSIENT_LOCAL
         except (yaml.YAMLError, AttributeError, BagError, IndexError, TypeError):
             pass
-        return QoSProfile(depth=self.get_parameter("queue_depth").value, history=HistoryPolicy.KEEP_LAST,
-                          reliability=ReliabilityPolicy.RELIABLE, durability=durability)
+        depth = int(self.get_parameter("queue_depth").value)
+        if durability == DurabilityPolicy.VOLATILE:
+            # the writer keeps every message of the topic, so it can still re-send one a subscriber missed
+            # (a dropped packet on a loaded machine) however far the playback has gone on
+            depth = max(depth, min(self.reader.topics().get(topic, ("", 0))[1], ifc.DEMONSTRATION_DEPTH))
+        return QoSProfile(depth=depth, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
+                          durability=durability)
 
     # ------------------------------------------------------------ playback
     def _ok(self) -> bool:
@@ -166,16 +174,19 @@ class ExpertPlayerNode(FinishMixin, Node):
             time.sleep(min(left, 0.05))
         return False
 
-    def _wait_acked(self, timeout_s: float) -> bool:
+    def _unacknowledged(self, timeout_s: float) -> list[str]:
+        """Wait up to ``timeout_s`` for every matched subscriber to acknowledge every message; the topics whose
+        messages are still not all acknowledged then (empty: all delivered, or the node is closing)."""
         deadline = time.monotonic() + timeout_s
-        for pub in self.pubs.values():
-            while self._ok():
-                left = deadline - time.monotonic()
-                if left <= 0:
-                    return False
-                if pub.wait_for_all_acked(Duration(seconds=min(left, 0.1))):
-                    break
-        return self._ok()
+        pending = list(self.pubs.items())
+        while pending and self._ok():
+            topic, pub = pending[0]
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return [self.resolve_topic_name(self._out(t)) for t, _ in pending]
+            if pub.wait_for_all_acked(Duration(seconds=min(left, 0.1))):
+                pending.pop(0)
+        return []
 
     def _play_once_timer(self) -> None:
         self.destroy_timer(self._timer)  # one shot: playback runs in this callback
@@ -210,8 +221,15 @@ class ExpertPlayerNode(FinishMixin, Node):
             self.finish(1)
             return
         if self._ok():
-            self._wait_acked(self.ack_timeout)
-            self.get_logger().info(f"played {self.played} messages from {self.path}")
+            late = self._unacknowledged(self.ack_timeout)
+            if late:
+                self.get_logger().error(f"played {self.played} messages from {self.path}, but after "
+                                        f"{self.ack_timeout:g} s (ack_timeout_s) a subscriber still had not "
+                                        f"acknowledged all of them on {', '.join(late)}: they may be lost")
+                self.finish(1)
+                return
+            self.get_logger().info(f"played {self.played} messages from {self.path}; every subscriber "
+                                   "acknowledged them")
             self.finish(0)
 
     def _play_pass(self) -> None:

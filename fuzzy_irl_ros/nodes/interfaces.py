@@ -68,7 +68,18 @@ LATCHED_STREAM = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
-# Streams where every message matters (lockstep actions/poses, demonstrations).
+# A replayed recording, read by the coordinator: reliable, with a reader queue deep enough for a whole
+# recording, so a reader whose callbacks fall behind (a loaded machine, a player at rate 0) takes every
+# sample later instead of having its queue overwritten — with depth 100 an episode lost poses silently.
+# Keep-last, not keep-all: a full keep-all queue makes Fast DDS throttle the writer to its heartbeat.
+DEMONSTRATION_DEPTH = 100_000
+DEMONSTRATION_STREAM = QoSProfile(
+    depth=DEMONSTRATION_DEPTH,
+    history=HistoryPolicy.KEEP_LAST,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+# Streams where every message matters (lockstep actions/poses).
 RELIABLE_STREAM = QoSProfile(
     depth=100,
     history=HistoryPolicy.KEEP_LAST,

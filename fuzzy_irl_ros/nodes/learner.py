@@ -3,6 +3,9 @@
 The learner holds ROS I/O, parameters and QoS only; the iteration itself is the task layer's
 (``tasks.soccer.learn_policy`` then ``evaluate_policy``, i.e. ``engine.episodes.train_rounds`` and
 ``greedy_rollouts``), run on the simulator's batched lockstep (``nodes.lockstep.LockstepWorlds``).
+With ``q_learning_on:=model`` step 2 below runs instead on the transition model measured from the
+world of ``config`` (``tasks.soccer_learner.learn_policy_on_model``, as the batch experiment does);
+the rollouts of steps 3–4 always run on the simulator.
 
 Topics and services (names in :mod:`fuzzy_irl_ros.nodes.interfaces`)
 --------------------------------------------------------------------
@@ -31,11 +34,14 @@ client
 One iteration (per request of the current run)
 ---------------------------------------------
 1. Q and the exploration RNG are snapshotted; unless ``warm_start`` Q starts from zero.
-2. ``rounds_per_iteration`` ε-greedy rounds (round r from demonstration start r mod k, each until the
-   first touch — absorbing, target R/(1−γ) — or ``max_steps``), up to N at once on the N worlds.
+2. ``rounds_per_iteration`` ε-greedy rounds (the task's training starts: round r from demonstration start
+   r mod k, or alternating with the task's exploring starts; each until the first touch — absorbing,
+   target R/(1−γ) — or ``max_steps``), up to N at once on the N worlds.
 3. Greedy rollouts from every start (to the touch or ceil((1 + tolerance)·T_E) steps) → μ_i (eq. 3 with
    the absorbing tail) and the frontal-touch match.
-4. Publish μ_i; save Q and the RNG state to ``state_file``.
+4. With the task's scoring match, the greedy policy also plays on from every start until the goal or the
+   largest scoring cap (``tasks.soccer.play_out``): the steps to the goal per start go into the answer.
+5. Publish μ_i; save Q and the RNG state to ``state_file``.
 
 Faults. If the simulator stops answering (``step_timeout_s``), Q and the RNG are restored to the
 snapshot, the session is dropped, and the same iteration is retried every ``retry_s`` against a
@@ -58,9 +64,12 @@ import numpy as np
 from rclpy.node import Node
 
 from ..engine.qlearning import QLearningConfig
-from ..tasks.soccer import evaluate_policy, learn_policy, soccer_agent
+from ..envs.soccer import SoccerConfig
+from ..envs.soccer_model import load_or_build_model
+from ..tasks.soccer import evaluate_policy, learn_policy, play_out, soccer_agent, steps_to_goal
+from ..tasks.soccer_learner import learn_policy_on_model
 from . import interfaces as ifc
-from ._node_main import FinishMixin, run_node
+from ._node_main import FinishMixin, NodeStartupError, run_node
 from .batch_client import BatchClient, BatchTimeout
 from .lockstep import LockstepWorlds
 from .params import Param, declare_params
@@ -85,6 +94,11 @@ PARAMS = (
           low=0.01, high=3600.0, applies="at the next retry"),
     Param("state_file", "", "Q and the RNG after every answered iteration; a restarted learner of the same run "
           "continues from it (empty: $ROS_HOME/fuzzy_irl_ros/<node>/learner_state.json)", read_only=True),
+    Param("q_learning_on", "simulator", "where the training rounds run: the simulator (lockstep) or the transition "
+          "model measured from the world of config (the rollouts always run on the simulator)",
+          choices=("simulator", "model"), applies="at the next iteration"),
+    Param("config", "", "soccer world YAML the transition model is measured from (q_learning_on:=model; the "
+          "simulator's world); empty = packaged config/soccer.yaml", read_only=True),
 )
 DONE_PHASES = ("matched", "failed", "canceled")
 
@@ -104,6 +118,11 @@ class LearnerNode(FinishMixin, Node):
         super().__init__(self.NODE_NAME)
         self.params = declare_params(self, PARAMS)
         self.state_path = self.params.state_file or str(node_state_path(self, "learner_state.json"))
+        try:
+            self.world_config = SoccerConfig.from_yaml(self.params.config or None)
+        except (OSError, ValueError, TypeError) as exc:
+            raise NodeStartupError(f"learner: bad soccer config: {exc}") from None
+        self._model = None  # the transition model, measured on first use (q_learning_on:=model)
 
         from fuzzy_irl_ros_msgs.msg import FeatureExpectation, IrlStatus, IrlTask, RewardWeights
 
@@ -274,7 +293,7 @@ class LearnerNode(FinishMixin, Node):
             time.sleep(min(0.1, max(0.0, end - time.monotonic())))
 
     # ------------------------------------------------------------------ lockstep session
-    def _worlds(self) -> LockstepWorlds:
+    def _worlds(self, space) -> LockstepWorlds:
         timeout = float(self.params.step_timeout_s)
         if self.client is None:
             self.client = BatchClient(self, int(self.params.worlds), timeout=timeout)
@@ -289,7 +308,7 @@ class LearnerNode(FinishMixin, Node):
             self._session_ok = True
             self.get_logger().info(f"batched-lockstep session {self.client.session:#x}: {got} worlds"
                                    f"{'' if got == want else f' (asked for {want})'}")
-        return LockstepWorlds(self.client)
+        return LockstepWorlds(self.client, space)
 
     # ------------------------------------------------------------------ one iteration
     def _iteration(self, agent, run: RunTask, req):
@@ -301,28 +320,47 @@ class LearnerNode(FinishMixin, Node):
         t0 = time.monotonic()
         check = lambda: self._check_current(run, req)  # noqa: E731
         try:
-            worlds = self._worlds()
-            stats = learn_policy(agent, worlds, run.task, omega, rounds, max_steps, check)
+            worlds = self._worlds(run.task.space)
+            if p.q_learning_on == "model":
+                model_steps = learn_policy_on_model(agent, self._transition_model(), run.task, omega, rounds,
+                                                    max_steps, iteration)
+                trained = f"{rounds} rounds ({model_steps} model steps)"
+            else:
+                stats = learn_policy(agent, worlds, run.task, omega, rounds, max_steps, check, iteration)
+                trained = f"{rounds} rounds ({stats.absorbed} touched), {worlds.steps} training"
             train_steps = worlds.steps
             ev = evaluate_policy(agent, worlds, run.task, check)
+            played = None
+            if run.task.settings.match == "score":
+                played = play_out(agent, worlds, run.task, run.task.starts, max(run.task.score_caps))
         except BatchTimeout as exc:
             raise SimulatorUnavailable(f"the simulator stopped answering ({exc})") from None
         lockstep_s = time.monotonic() - t0
-        matched = run.task.matches(ev)
-        msg = self._mu_message(run, iteration, ev, matched)
+        matched = run.task.matches(ev) if played is None else run.task.scores(played)
+        msg = self._mu_message(run, iteration, ev, matched, played)
         self.last_steps_per_s = worlds.steps / max(lockstep_s, 1e-9)
         info = ev.info
         outcome = ", ".join(f"{s}/{c}{'' if h else ' no touch'}"
                             for s, c, h in zip(info["touch_steps"], run.task.caps, info["touched"]))
+        if played is not None:
+            outcome += "; steps to the goal/cap per start: " + ", ".join(
+                f"{'no goal' if g < 0 else g}/{c}" for g, c in zip(msg.rollout_goal_steps, run.task.score_caps))
         self.get_logger().info(
-            f"iteration {iteration}: {rounds} rounds ({stats.absorbed} touched), {train_steps} training + "
-            f"{worlds.steps - train_steps} eval steps in {lockstep_s:.1f} s; lockstep {self.last_steps_per_s:.0f} "
+            f"iteration {iteration}: {trained} + {worlds.steps - train_steps} eval steps in {lockstep_s:.1f} s; lockstep {self.last_steps_per_s:.0f} "
             f"steps/s ({worlds.n_worlds} worlds, {worlds.round_trips} round trips, "
             f"{worlds.round_trips / max(lockstep_s, 1e-9):.0f}/s); greedy steps/cap per start: {outcome}; "
             f"matched={matched}")
         return msg
 
-    def _mu_message(self, run: RunTask, iteration: int, ev, matched: bool):
+    def _transition_model(self):
+        if self._model is None:
+            t0 = time.monotonic()
+            self._model = load_or_build_model(self.world_config)
+            self.get_logger().info(f"transition model {self._model.key} of the world in "
+                                   f"{self.params.config or 'config/soccer.yaml'} ready in {time.monotonic() - t0:.1f} s")
+        return self._model
+
+    def _mu_message(self, run: RunTask, iteration: int, ev, matched: bool, played=None):
         info = ev.info
         msg = self._FeatureExpectation()
         msg.header.stamp = self.get_clock().now().to_msg()
@@ -336,8 +374,12 @@ class LearnerNode(FinishMixin, Node):
         msg.rollout_steps = [int(s) for s in info["touch_steps"]]
         msg.rollout_touched = [bool(t) for t in info["touched"]]
         msg.rollout_final_cells = [int(c) for c in info["touch_cells"]]
-        first = info["rollouts"][0]
-        msg.trajectory_xy = [float(v) for f in first.infos for v in f.robot[:2]]
+        first = info["rollouts"][0] if played is None else played[0]
+        frames = list(first.infos) + list(first.after or [])
+        msg.trajectory_xy = [float(v) for f in frames for v in f.robot[:2]]
+        msg.ball_xy = [float(v) for f in frames for v in f.ball[:2]]
+        if played is not None:
+            msg.rollout_goal_steps = [-1 if g is None else int(g) for g in map(steps_to_goal, played)]
         msg.trajectory_cells = [int(c) for c in info["cell_paths"][0]]
         return msg
 

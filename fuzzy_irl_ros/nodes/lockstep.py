@@ -13,7 +13,7 @@ from collections.abc import Mapping
 
 from ..engine.episodes import Step
 from ..envs.soccer import TERMINAL_REASONS, ball_touched, relative_ball_from
-from ..tasks.soccer import Frame
+from ..tasks.soccer import Frame, StateSpace
 from . import interfaces as ifc
 
 
@@ -25,14 +25,19 @@ def _frame(row) -> Frame:
 
 
 class LockstepWorlds:
-    """The ``client.n`` worlds of a configured batch session; starts are ((robot x, y, θ), (ball x, y))."""
+    """The ``client.n`` worlds of a configured batch session; starts are ((robot x, y, θ), (ball x, y)); the state
+    is ``space.state`` (default: the paper's, on the default config's grid)."""
 
-    def __init__(self, client):
+    def __init__(self, client, space: StateSpace | None = None):
         self.client = client
+        self.space = space
         self.n_worlds = int(client.n)
         self.ball0 = [None] * self.n_worlds
         self.steps = 0  # world steps taken
         self.round_trips = 0
+
+    def _state(self, f: Frame):
+        return relative_ball_from(f.robot, f.ball) if self.space is None else self.space.state(f.robot, f.ball)
 
     def reset(self, starts: Mapping[int, object]) -> dict[int, Step]:
         rows = self.client.reset(dict(starts)).tolist()
@@ -41,7 +46,7 @@ class LockstepWorlds:
         for i in starts:
             f = _frame(rows[i])
             self.ball0[i] = f.ball
-            out[i] = Step(relative_ball_from(f.robot, f.ball), ended=bool(rows[i][ifc.B_TERMINAL]), info=f)
+            out[i] = Step(self._state(f), ended=bool(rows[i][ifc.B_TERMINAL]), info=f)
         return out
 
     def step(self, actions: Mapping[int, int]) -> dict[int, Step]:
@@ -54,6 +59,6 @@ class LockstepWorlds:
         out = {}
         for i in actions:
             f = _frame(rows[i])
-            out[i] = Step(relative_ball_from(f.robot, f.ball), absorbed=ball_touched(self.ball0[i], f.ball),
+            out[i] = Step(self._state(f), absorbed=ball_touched(self.ball0[i], f.ball),
                           ended=bool(rows[i][ifc.B_TERMINAL]), info=f)
         return out

@@ -46,6 +46,7 @@ from ..envs.soccer import (
     TWO_PI,
     SoccerConfig,
     SoccerWorld,
+    ball_in_goal,
     ball_touched,
     relative_ball_from,
     state_cell,
@@ -316,6 +317,8 @@ class SoccerTask:
     grid: FuzzyGrid
     expert_poses: list = field(default_factory=list)  # robot (x, y, θ) per step, per demonstration
     demos: list = field(default_factory=list)  # the Demonstration objects, when generated in process
+    goal_steps: list = field(default_factory=list)  # T_G per demonstration (None: no goal), from recorded episodes
+    expert_episodes: list = field(default_factory=list)  # (robot poses, ball positions) of each whole demonstration
     space: StateSpace = field(init=False)
     exploring: list = field(init=False)  # the exploring starts (exploring_starts_of), none a demonstration start
 
@@ -371,8 +374,14 @@ class SoccerTask:
 
     @property
     def expert_goal_steps(self) -> list[int]:
-        """T_G per demonstration: the expert's steps from the start to the goal (the whole demonstration, which
-        ends at the goal). Needs the in-process demonstrations (``demos``), each a goal."""
+        """T_G per demonstration: the expert's steps from the start to the goal — from the recorded episodes
+        (``goal_steps``, :func:`task_from_episodes`) or the in-process demonstrations (``demos``, each ending at
+        the goal). ValueError if a demonstration did not score."""
+        if self.goal_steps and len(self.goal_steps) == len(self.starts):
+            if any(t is None for t in self.goal_steps):
+                raise ValueError(f"the scoring match needs every demonstration to score; steps to the goal per "
+                                 f"demonstration: {self.goal_steps}")
+            return [int(t) for t in self.goal_steps]
         if len(self.demos) != len(self.starts) or not all(d.success for d in self.demos):
             raise ValueError("the scoring match needs the expert's full demonstrations, each ending in a goal")
         return [len(d.actions) for d in self.demos]
@@ -385,6 +394,14 @@ class SoccerTask:
     def scores(self, rollouts: Sequence[Rollout]) -> bool:
         """The scoring match (:func:`scoring_match`) for rollouts played on from the demonstration starts."""
         return scoring_match([steps_to_goal(r) for r in rollouts], self.score_caps)
+
+    def passes(self, evaluation: PolicyEvaluation) -> bool:
+        """The task's match test (``settings.match``) on an evaluation: :meth:`matches` (touch), or
+        :func:`scoring_match` of ``evaluation.info["goal_steps"]`` (score: steps to the goal per start, None
+        for none, from rollouts played on — e.g. a learner node's answer)."""
+        if self.settings.match == "touch":
+            return self.matches(evaluation)
+        return scoring_match(evaluation.info["goal_steps"], self.score_caps)
 
 
 def task_from_episodes(config: SoccerConfig, settings: SoccerSettings, episodes: Sequence) -> SoccerTask:
@@ -403,15 +420,26 @@ def task_from_episodes(config: SoccerConfig, settings: SoccerSettings, episodes:
         raise ValueError(f"{len(usable)} of {len(episodes)} demonstration episodes touch the ball, "
                          f"{settings.n_demos} needed")
     space = StateSpace.of_settings(config, settings)
-    starts, states, steps, poses = [], [], [], []
+    starts, states, steps, poses, goals, whole = [], [], [], [], [], []
     for robots, balls, t in usable[: settings.n_demos]:
-        robots = [tuple(float(v) for v in p) for p in robots[: t + 1]]
-        balls = [tuple(float(v) for v in b) for b in balls[: t + 1]]
+        whole.append(([tuple(float(v) for v in p) for p in robots], [tuple(float(v) for v in b) for b in balls]))
+        goals.append(goal_index_of(whole[-1][1], config))
+        robots, balls = whole[-1][0][: t + 1], whole[-1][1][: t + 1]
         starts.append((robots[0], balls[0]))
         states.append(np.array([space.state(p, b) for p, b in zip(robots, balls)], dtype=np.float64))
         steps.append(int(t))
         poses.append(robots)
-    return SoccerTask(config, settings, starts, states, steps, space.grid(settings.fuzzy_width), poses)
+    return SoccerTask(config, settings, starts, states, steps, space.grid(settings.fuzzy_width), poses,
+                      goal_steps=goals, expert_episodes=whole)
+
+
+def goal_index_of(balls, config: SoccerConfig) -> int | None:
+    """Index of the first ball position of a sequence in the goal (``envs.soccer.ball_in_goal``) — the expert's
+    steps from the start to the goal, T_G — or None if the ball never went in."""
+    for t, b in enumerate(balls):
+        if ball_in_goal(b, config):
+            return t
+    return None
 
 
 def demonstrations_task(config: SoccerConfig, settings: SoccerSettings) -> SoccerTask:

@@ -109,6 +109,20 @@ def q_learning_model(q, omega, starts, delta, touch, bearing, fine_a, fine_d, lo
     return steps
 
 
+def learn_policy_on_model(agent, model: TransitionModel, task: SoccerTask, omega, rounds: int, max_steps: int,
+                          iteration: int = 1) -> int:
+    """Algorithm 1 step 2 on the measured model: ``tasks.soccer.learn_policy``'s rounds (the same training starts
+    of IRL iteration ``iteration``, targets and schedule) run by the compiled :func:`q_learning_model` on the
+    agent's Q, its ε-greedy draws seeded from the agent's RNG. Returns the number of steps taken."""
+    c = agent.config
+    starts = np.array([task.space.state(p, b) for p, b in task.training_starts(rounds, iteration)], dtype=np.float64)
+    seed_kernels(int(agent.rng.integers(2**31 - 1)))
+    return int(q_learning_model(
+        agent.q, np.ascontiguousarray(omega, dtype=np.float64), starts, model.delta, model.touch, model.bearing,
+        model.n_angle, model.n_distance, *task.grid.kernel_args(), agent.fuzzy, rounds, max_steps, c.alpha,
+        c.gamma, c.epsilon, bool(task.settings.absorbing)))
+
+
 class SoccerLearner:
     """Q-learning on the (angle, distance) state; μ_i from greedy pymunk rollouts (eq. 3).
 
@@ -123,7 +137,6 @@ class SoccerLearner:
         self.task = task
         self.fuzzy = uses_fuzzy_features(method, features)
         self.config = q_config
-        self.rng = np.random.default_rng(seed)
         self.grid = task.grid
         self.n_features = self.grid.n_features
         self.agent = soccer_agent(task, q_config, self.fuzzy, seed)
@@ -156,14 +169,8 @@ class SoccerLearner:
             self.total_steps += learn_policy(self.agent, self.worlds, self.task, omega, c.rounds, c.max_steps,
                                              iteration=self.iteration).steps
             return
-        m = self.model
-        starts = np.array([self.task.space.state(p, b) for p, b in self.task.training_starts(c.rounds, self.iteration)],
-                          dtype=np.float64)
-        seed_kernels(int(self.rng.integers(2**31 - 1)))
-        self.total_steps += q_learning_model(
-            self.q, np.ascontiguousarray(omega, dtype=np.float64), starts, m.delta, m.touch, m.bearing,
-            m.n_angle, m.n_distance, *self.grid.kernel_args(), self.fuzzy, c.rounds, c.max_steps, c.alpha,
-            c.gamma, c.epsilon, bool(self.task.settings.absorbing))
+        self.total_steps += learn_policy_on_model(self.agent, self.model, self.task, omega, c.rounds, c.max_steps,
+                                                  self.iteration)
 
     def policy_key(self) -> bytes:
         if not self.fuzzy:
