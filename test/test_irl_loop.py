@@ -126,3 +126,72 @@ def test_observe_with_matched_override():
     loop = IrlLoop("dissimilarity", learner.offset + 0.2, lambda ev: False)
     record = loop.observe(learner.learn(loop.omega), matched=True)
     assert record.matched and loop.matched_at == 1 and loop.done
+
+
+# --------------------------------------------------------------------------- projection can stop moving
+class ScriptedLearner:
+    """Returns the μ of a script, one per call (a greedy path that repeats returns the same μ)."""
+
+    def __init__(self, mus):
+        self.mus, self.n_features = [np.asarray(m, dtype=float) for m in mus], len(mus[0])
+        self.calls = 0
+
+    def learn(self, omega):
+        mu = self.mus[min(self.calls, len(self.mus) - 1)]
+        self.calls += 1
+        return PolicyEvaluation(mu=mu, trajectory=[0], goal_reached=False, steps=0)
+
+
+MU_E = np.array([1.0, 0.5, 0.0])
+A, B = [0.2, 0.1, 0.7], [0.6, 0.0, 0.4]
+
+
+def test_projection_step_is_exactly_zero_when_the_path_repeats():
+    loop = IrlLoop("projection", MU_E, never, max_iterations=20)
+    learner = ScriptedLearner([A])  # the first policy's path, over and over: μ_i = μ̄₀ = μ₀
+    omegas = []
+    for _ in range(3):
+        loop.iterate(learner)
+        omegas.append(loop.omega.copy())
+    np.testing.assert_array_equal(omegas[0], MU_E - np.asarray(A))  # ω₁ = μ_E − μ̄₀
+    np.testing.assert_array_equal(omegas[1], omegas[0])
+    np.testing.assert_array_equal(omegas[2], omegas[0])
+    assert loop.unchanged_since == 2 and loop.stalled_at is None and not loop.done  # patience 0: never stops
+
+
+def test_stall_patience_ends_the_run_as_a_failure_and_names_the_first_still_iteration():
+    loop = IrlLoop("projection", MU_E, never, max_iterations=50, stall_patience=4)
+    learner = ScriptedLearner([A])
+    while not loop.done:
+        loop.iterate(learner)
+    # iteration 1's update moves ω from ω₀ = 0; iterations 2, 3, 4, 5 leave it as it is
+    assert loop.stalled_at == 2 and loop.iteration == 5 and loop.matched_at is None
+
+
+def test_a_move_resets_the_stall_count():
+    loop = IrlLoop("projection", MU_E, never, max_iterations=4, stall_patience=4)
+    learner = ScriptedLearner([A, A, A, B])  # still at 2 and 3, then a new path moves the projection
+    while not loop.done:
+        loop.iterate(learner)
+    assert loop.iteration == 4 and loop.stalled_at is None and loop.unchanged_since is None
+
+
+def test_stall_state_survives_a_checkpoint():
+    learner = ScriptedLearner([A])
+    a = IrlLoop("projection", MU_E, never, max_iterations=50, stall_patience=5)
+    for _ in range(3):
+        a.iterate(learner)
+    b = IrlLoop.from_state_dict(json.loads(json.dumps(a.state_dict())), never)
+    assert (b.stall_patience, b.unchanged_since, b.stalled_at) == (5, 2, None)
+    while not b.done:
+        b.iterate(learner)
+    assert b.stalled_at == 2 and b.iteration == 6
+
+
+def test_rules_that_always_move_never_stall():
+    for method in ("ensemble", "dissimilarity", "maxent"):
+        loop = IrlLoop(method, MU_E, never, max_iterations=30, stall_patience=2)
+        learner = ScriptedLearner([A])  # the same μ every time: Δμ ≠ 0, so these rules still step
+        while not loop.done:
+            loop.iterate(learner)
+        assert loop.stalled_at is None and loop.iteration == 30, method

@@ -219,3 +219,37 @@ def test_env_step_bumps_and_reaches_goal(tmp_path):
         env.step(4)
     img = MazeEnv(write(tmp_path, "m2.txt", "S#\n.G\n"), render_mode="rgb_array", cell_pixels=4).render()
     assert img.shape == (8, 8, 3) and img.dtype == np.uint8
+
+
+# --------------------------------------------------------------------------- generated mazes
+def test_random_maze_is_a_function_of_its_seed_and_keeps_its_promises():
+    from fuzzy_irl_ros.envs.maze import Maze, maze_text, random_maze
+
+    lengths = []
+    for seed in range(20):
+        m = random_maze(seed)
+        again = random_maze(seed)
+        assert np.array_equal(m.free, again.free) and (m.start, m.goal) == (again.start, again.goal)
+        dist = m.distances_to_goal()
+        moves = len(shortest_path(m)) - 1
+        assert moves == dist[m.start] and 30 <= moves <= 48
+        # the goal is as far from the start as any cell, unless that is beyond 48 moves
+        from_start = Maze(m.free, m.start, m.start).distances_to_goal()
+        assert moves == min(int(from_start.max()), 48)
+        assert m.free[m.start] and m.free[m.goal] and m.source == f"generated:seed={seed}"
+        back = parse_maze(maze_text(m))
+        assert np.array_equal(back.free, m.free) and (back.start, back.goal) == (m.start, m.goal)
+        lengths.append(moves)
+    assert len(set(lengths)) > 5  # not one path length for every maze
+    assert not np.array_equal(random_maze(0).free, random_maze(1).free)
+
+
+def test_random_maze_rejects_impossible_settings():
+    from fuzzy_irl_ros.envs.maze import random_maze
+
+    with pytest.raises(ValueError):
+        random_maze(0, obstacle_density=1.0)
+    with pytest.raises(ValueError):
+        random_maze(0, min_moves=10, max_moves=5)
+    with pytest.raises(ValueError, match="no start/goal pair"):
+        random_maze(0, shape=(3, 3), min_moves=20, max_moves=30)

@@ -12,7 +12,7 @@ import pytest
 from fuzzy_irl_ros.engine.loop import METHODS
 from fuzzy_irl_ros.engine.qlearning import QLearningConfig
 from fuzzy_irl_ros.engine.readings import get_reading
-from fuzzy_irl_ros.envs.maze import load_maze, shortest_path
+from fuzzy_irl_ros.envs.maze import load_maze, random_maze, shortest_path
 from fuzzy_irl_ros.experiments.maze import run_maze
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -103,3 +103,92 @@ def test_cli_experiment_outputs(small_map, tmp_path):
         assert png.is_file(), png
         data = png.read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 1000
+
+
+def _cli(args, cwd, timeout=300):
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    return subprocess.run([sys.executable, "-m", "fuzzy_irl_ros.cli", "experiment", "maze", *args, "--no-progress"],
+                          capture_output=True, text=True, cwd=cwd, env=env, timeout=timeout)
+
+
+def _table_rows(stdout, title):
+    lines = stdout.splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith(title))
+    header = next(i for i in range(start, len(lines)) if lines[i].startswith("| method |"))
+    rows = []
+    for line in lines[header + 2:]:
+        if not line.startswith("|"):
+            break
+        rows.append([c.strip() for c in line.split("|")[1:-1]])
+    return {r[0]: r for r in rows}
+
+
+def test_cli_generated_mazes_absorbing_goal_and_comparison(tmp_path):
+    json_path = tmp_path / "g.json"
+    proc = _cli(["--generated", "2", "--maze-seed", "5", "--seeds", "2", "--readings", "ours,extended",
+                 "--methods", "projection,fuzzy", "--max-iterations", "60", "--compare-with", "ours",
+                 "--jobs", "2", "--json", str(json_path)], tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "2 generated mazes (envs.maze.random_maze seeds 5–6" in proc.stdout
+    assert "### reading `extended` (Q warm-started each iteration, absorbing goal)" in proc.stdout
+    assert "### reading `ours` (Q warm-started each iteration)" in proc.stdout
+    doc = json.loads(json_path.read_text())
+    assert doc["generated"]["count"] == 2 and doc["generated"]["first_seed"] == 5
+    assert doc["generated"]["expert_moves"] == [len(shortest_path(random_maze(s))) - 1 for s in (5, 6)]
+    assert (doc["absorbing_goal"], doc["stall_patience"]) == ("reading", 50)
+    assert sorted({(r["reading"], r["method"], r["maze"], r["seed"]) for r in doc["runs"]}) == sorted(
+        (rd, m, f"generated:{g}", s) for rd in ("ours", "extended") for m in ("projection", "fuzzy")
+        for g in (5, 6) for s in (0, 1))
+    # each run is run_maze on its generated maze with the reading's absorbing goal
+    r = next(x for x in doc["runs"] if (x["reading"], x["method"], x["maze"], x["seed"]) == ("extended", "fuzzy", "generated:6", 1))
+    again = run_maze(random_maze(6), "fuzzy", 1, get_reading("extended"), QLearningConfig(), 60)
+    assert (again.iterations, again.matched) == (r["iterations"], r["matched"])
+    # the comparison table: the baseline row is `ours` projection, every `extended` method is against it
+    rows = _table_rows(proc.stdout, "### reading `extended` against projection of `ours` of this run")
+    assert list(rows) == ["projection (baseline)", "projection", "fuzzy"]
+    ours = _table_rows(proc.stdout, "### reading `ours` (")
+    assert rows["projection (baseline)"][3] == ours["projection"][3]
+    if rows["fuzzy"][3] != "—" and ours["projection"][3] != "—":
+        assert float(rows["fuzzy"][5]) == pytest.approx(float(rows["fuzzy"][3]) / float(ours["projection"][3]), abs=2e-3)
+
+
+def test_cli_absorbing_goal_flag_overrides_the_reading_and_compare_with_a_file(small_map, tmp_path):
+    base = tmp_path / "base.json"
+    assert _cli(["--map", str(small_map), "--seeds", "2", "--readings", "ours", "--methods", "projection",
+                 "--jobs", "1", "--json", str(base)], tmp_path).returncode == 0
+    out = tmp_path / "on.json"
+    proc = _cli(["--map", str(small_map), "--seeds", "2", "--readings", "ours", "--methods", "projection,fuzzy",
+                 "--absorbing-goal", "on", "--compare-with", f"{base}:ours", "--jobs", "1", "--json", str(out)],
+                tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "### reading `ours` (Q warm-started each iteration, absorbing goal)" in proc.stdout
+    assert f"against projection of `ours` of {base}" in proc.stdout
+    doc = json.loads(out.read_text())
+    assert doc["absorbing_goal"] == "on"
+    maze = load_maze(small_map)
+    on = get_reading("ours").with_options(absorbing_goal=True)
+    for r in doc["runs"]:
+        again = run_maze(maze, r["method"], r["seed"], on, QLearningConfig())
+        assert (again.iterations, again.matched) == (r["iterations"], r["matched"])
+    bad = _cli(["--map", str(small_map), "--seeds", "1", "--methods", "projection", "--readings", "ours",
+                "--compare-with", f"{base}:paper", "--jobs", "1"], tmp_path)
+    assert bad.returncode == 2 and "no projection runs of reading 'paper'" in bad.stderr
+
+
+def test_stalled_runs_are_reported_in_the_result_json_and_table(tmp_path):
+    from fuzzy_irl_ros.experiments.report import markdown_table, summarize, write_json
+
+    maze = load_maze(ROOT / "config" / "mazes" / "default_20x20.txt")
+    # `ours` projection seed 86 on the default map: ω still at iterations 92–100, then from 106 on
+    # (docs/method.md); a patience of 5 stops it at the first still stretch, the default at the second
+    r = run_maze(maze, "projection", 86, get_reading("ours"), QLearningConfig())
+    assert not r.matched and r.iterations is None and r.stalled_at == 106
+    assert run_maze(maze, "projection", 86, get_reading("ours"), QLearningConfig(), stall_patience=5).stalled_at == 92
+    ok = run_maze(maze, "projection", 0, get_reading("ours"), QLearningConfig(), 150, stall_patience=5)
+    assert ok.matched and ok.stalled_at is None
+    r.reading = ok.reading = "ours"
+    write_json([r, ok], tmp_path / "s.json", "maze", {})
+    runs = json.loads((tmp_path / "s.json").read_text())["runs"]
+    assert runs[0]["stalled_at"] == 106 and "stalled_at" not in runs[1]
+    row = markdown_table(summarize([r, ok], ["projection"]), 300).splitlines()[2]
+    assert row.startswith("| projection | 2 | 1 (1 stalled) |")

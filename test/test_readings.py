@@ -41,10 +41,10 @@ EXPECTED_OPTIONS = {
     },
 }
 
-EXPECTED_FIELDS = {  # name: (warm_start, ensemble_literal_squared, dissimilarity_scale)
-    "paper": (False, True, "rms"),
-    "ours": (True, False, "per_feature"),
-    "extended": (True, False, "normalized"),
+EXPECTED_FIELDS = {  # name: (warm_start, ensemble_literal_squared, dissimilarity_scale, absorbing_goal)
+    "paper": (False, True, "rms", False),
+    "ours": (True, False, "per_feature", False),
+    "extended": (True, False, "normalized", True),
 }
 
 
@@ -57,13 +57,13 @@ def test_the_three_readings_exist():
 def test_reading_fields(name):
     r = get_reading(name)
     assert r is READINGS[name] and r.name == name
-    assert (r.warm_start, r.ensemble_literal_squared, r.dissimilarity_scale) == EXPECTED_FIELDS[name]
+    assert (r.warm_start, r.ensemble_literal_squared, r.dissimilarity_scale, r.absorbing_goal) == EXPECTED_FIELDS[name]
     # shared by all readings: Algorithm 1's exact feature test, ω₀ = 0, w = 1.1, MaxEnt step 1
     assert (r.feature_match_atol, r.omega_init, r.fuzzy_width, r.maxent_learning_rate) == (1e-6, "zero", 1.1, 1.0)
     assert r.to_dict() == {
         "name": name, "warm_start": EXPECTED_FIELDS[name][0], "ensemble_literal_squared": EXPECTED_FIELDS[name][1],
         "dissimilarity_scale": EXPECTED_FIELDS[name][2], "feature_match_atol": 1e-6, "omega_init": "zero",
-        "fuzzy_width": 1.1, "maxent_learning_rate": 1.0,
+        "fuzzy_width": 1.1, "maxent_learning_rate": 1.0, "absorbing_goal": EXPECTED_FIELDS[name][3],
     }
 
 

@@ -246,3 +246,19 @@ def test_write_json_one_run(tmp_path):
                   "wall_s": 1.234568, "epsilon_iteration": 12}],
     }
     assert list(doc) == ["env", "map", "features", "runs"]
+
+
+def test_group_wins_counts_groups_by_mean_of_matched_runs_with_a_sign_test():
+    from types import SimpleNamespace as R
+
+    from fuzzy_irl_ros.experiments.report import group_wins, group_wins_table
+
+    base = [R(method="projection", iterations=i, matched=True, maze=g)
+            for g, i in [("a", 10), ("a", 20), ("b", 30), ("c", 5), ("d", 8), ("e", 9)]]
+    runs = [R(method="fuzzy", iterations=i, matched=i is not None and i < 50, maze=g)
+            for g, i in [("a", 12), ("a", 14), ("b", 29), ("c", 5), ("d", 100), ("e", None)]]
+    # a: 13 < 15 fewer; b: 29 < 30 fewer; c: tie; d: only a failure (100 ≥ 50 is unmatched); e: no matched run
+    [(method, n, fewer, more, p)] = group_wins(runs, ["fuzzy"], base)
+    assert (method, n, fewer, more) == ("fuzzy", 3, 2, 0)
+    assert p == pytest.approx(stats.binomtest(2, 2).pvalue) == pytest.approx(0.5)
+    assert group_wins_table([(method, n, fewer, more, p)]).splitlines()[2] == "| fuzzy | 3 | 2 | 0 | 0.5 |"

@@ -33,3 +33,26 @@ def tabular_feature_expectations(
 ) -> np.ndarray:
     """Eq. (3) for a tabular task: trajectories given as state indices into Φ (S, K)."""
     return feature_expectations((feature_matrix[np.asarray(p)] for p in state_paths), gamma)
+
+
+def absorbing_tail(phi_last, steps: int, gamma: float):
+    """Eq. (3)'s terms after an absorbing state x_T entered at step T = ``steps`` (it repeats forever):
+    Σ_{t>T} γ^t φ(x_T) = γ^{T+1}/(1−γ) · φ(x_T).
+
+    Linear in ``phi_last``, so an occupancy-weighted sum of φ (a stochastic policy's arrivals) works too.
+    """
+    return gamma ** (steps + 1) / (1.0 - gamma) * phi_last
+
+
+def absorbing_feature_expectations(phi, trajectories, absorbed, gamma: float, absorbing: bool = True) -> np.ndarray:
+    """Eq. (3) for episodes that may end in an absorbing state (the soccer touch, the maze goal): the mean
+    over trajectories of Σ_{t≤T} γ^t φ(x_t), plus :func:`absorbing_tail` for each trajectory that ended in
+    one (``absorbed``) when ``absorbing`` is on. ``phi`` maps a state to its feature vector."""
+    total = None
+    for states, hit in zip(trajectories, absorbed):
+        for t, x in enumerate(states):
+            f = gamma**t * phi(x)
+            total = f if total is None else total + f
+        if hit and absorbing:
+            total = total + absorbing_tail(phi(states[-1]), len(states) - 1, gamma)
+    return total / len(trajectories)

@@ -100,6 +100,11 @@ class IrlLoop:
 
     Iteration 1 evaluates the policy learned under ω₀; an iteration that matches ends the
     run without a further update (docs/method.md, "Counting iterations").
+
+    A rule whose update leaves ω exactly as it was has stopped moving (projection when the greedy path
+    repeats: μ̄ stays put). With ``stall_patience`` > 0 the run ends as a failure once that has
+    happened in that many consecutive iterations; ``stalled_at`` is then the first of them
+    (docs/method.md, "Projection can stop moving"). 0 never stops a run for it.
     """
 
     def __init__(
@@ -112,6 +117,7 @@ class IrlLoop:
         max_iterations: int = 300,
         epsilon: float = 1e-3,
         seed: int = 0,
+        stall_patience: int = 0,
     ):
         self.method = method
         self.rule_options = dict(rule_options or {})
@@ -127,6 +133,9 @@ class IrlLoop:
         self.matched_at: int | None = None
         self.epsilon_at: int | None = None
         self.history: list[IterationRecord] = []
+        self.stall_patience = int(stall_patience)
+        self.unchanged_since: int | None = None  # first iteration of the current run of updates that left ω as it was
+        self.stalled_at: int | None = None
         self.feature_range = FeatureRange()  # for the reported eq.-11 dissimilarity, whatever the rule
 
     @property
@@ -135,7 +144,7 @@ class IrlLoop:
 
     @property
     def done(self) -> bool:
-        return self.matched_at is not None or self.iteration >= self.max_iterations
+        return self.matched_at is not None or self.stalled_at is not None or self.iteration >= self.max_iterations
 
     def iterate(self, learner: PolicyLearner) -> IterationRecord:
         """One full iteration with an in-process learner."""
@@ -164,13 +173,24 @@ class IrlLoop:
         if is_match:
             self.matched_at = self.iteration
         else:
+            previous = self.omega
             self.omega, stats = self.rule.update(self.omega, self.mu_expert, mu)
+            self._track_stall(np.array_equal(previous, self.omega))
         record = IterationRecord(
             self.iteration, delta_norm, is_match, bool(evaluation.goal_reached), int(evaluation.steps), stats,
             dissim,
         )
         self.history.append(record)
         return record
+
+    def _track_stall(self, unchanged: bool) -> None:
+        if not unchanged:
+            self.unchanged_since = None
+            return
+        if self.unchanged_since is None:
+            self.unchanged_since = self.iteration
+        if self.stall_patience > 0 and self.iteration - self.unchanged_since + 1 >= self.stall_patience:
+            self.stalled_at = self.unchanged_since
 
     # ------------------------------------------------------------------ checkpointing
     def state_dict(self) -> dict:
@@ -187,6 +207,9 @@ class IrlLoop:
             "epsilon": self.epsilon,
             "history": [r.__dict__ for r in self.history],
             "feature_range": self.feature_range.state_dict(),
+            "stall_patience": self.stall_patience,
+            "unchanged_since": self.unchanged_since,
+            "stalled_at": self.stalled_at,
         }
 
     @classmethod
@@ -198,6 +221,7 @@ class IrlLoop:
             rule_options=state.get("rule_options"),
             max_iterations=state["max_iterations"],
             epsilon=state["epsilon"],
+            stall_patience=state.get("stall_patience", 0),
         )
         loop.rule.load_state_dict(state.get("rule_state", {}))
         loop.omega = np.asarray(state["omega"], dtype=np.float64)
@@ -206,4 +230,6 @@ class IrlLoop:
         loop.epsilon_at = state.get("epsilon_at")
         loop.history = [IterationRecord(**r) for r in state.get("history", [])]
         loop.feature_range.load_state_dict(state.get("feature_range", {}))
+        loop.unchanged_since = state.get("unchanged_since")
+        loop.stalled_at = state.get("stalled_at")
         return loop

@@ -4,7 +4,8 @@
 IRL iteration ("compute the optimal policy π_i"), Algorithm 1 step 5 as printed (D
 squared), eq. (11) as one scalar. ``ours`` is our best documented reading: Q warm-started
 across iterations, AdaBoost.M1's D update, per-feature dissimilarity. ``extended`` is our
-extension beyond the paper. All use the exact feature test of Algorithm 1 step 4 and ω₀ = 0.
+extension beyond the paper; only it makes the maze's goal absorbing (the readings before it keep
+their committed tables). All use the exact feature test of Algorithm 1 step 4 and ω₀ = 0.
 """
 
 from __future__ import annotations
@@ -22,6 +23,8 @@ class Reading:
     omega_init: str = "zero"
     fuzzy_width: float = 1.1  # triangle half-width in cells for the maze's fuzzy features (docs/method.md)
     maxent_learning_rate: float = 1.0
+    # the maze's goal repeats forever in μ and in the Q target (docs/method.md, "The maze's absorbing goal")
+    absorbing_goal: bool = False
 
     def rule_options(self, method: str) -> dict:
         """Options for :func:`fuzzy_irl_ros.engine.loop.make_rule`."""
@@ -46,7 +49,8 @@ READINGS = {
     # Our extension, reported beside the reproduction: eq. (11)'s normalised difference as the
     # step and a narrow fuzzy neighbour credit (docs/method.md, "Beyond the reproduction").
     "extended": Reading(
-        "extended", warm_start=True, ensemble_literal_squared=False, dissimilarity_scale="normalized"
+        "extended", warm_start=True, ensemble_literal_squared=False, dissimilarity_scale="normalized",
+        absorbing_goal=True,
     ),
 }
 

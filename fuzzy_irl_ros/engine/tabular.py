@@ -11,7 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .expectations import tabular_feature_expectations
+from .episodes import absorbing_target
+from .expectations import absorbing_feature_expectations, absorbing_tail, tabular_feature_expectations
 from .features import linear_reward
 from .loop import PolicyEvaluation
 from .qlearning import QLearningConfig, greedy_rollout_tabular, q_learning_tabular, seed_kernels
@@ -19,12 +20,18 @@ from .qlearning import QLearningConfig, greedy_rollout_tabular, q_learning_tabul
 
 @dataclass
 class TabularTask:
-    """A deterministic tabular MDP with a feature matrix Φ (S, K) and one start state."""
+    """A deterministic tabular MDP with a feature matrix Φ (S, K) and one start state.
+
+    With ``absorbing`` a terminal state is absorbing: entering it ends the round, and it repeats
+    forever — in μ (:func:`~.expectations.absorbing_tail`) and in the Q target
+    (:func:`~.episodes.absorbing_target`); off, it pays R once (docs/method.md, "The maze's absorbing goal").
+    """
 
     next_state: np.ndarray  # (S, A) int64
     terminal: np.ndarray  # (S,) bool
     start: int
     features: np.ndarray  # (S, K) float64, row s = φ(s)
+    absorbing: bool = False
 
     def __post_init__(self):
         self.next_state = np.ascontiguousarray(self.next_state, dtype=np.int64)
@@ -47,7 +54,18 @@ class TabularTask:
         return self.features.shape[1]
 
     def mu(self, path, gamma: float) -> np.ndarray:
-        return tabular_feature_expectations([path], self.features, gamma)
+        """Eq. (3) along one state path s_0 … s_T, with the absorbing tail if it ends in a terminal state."""
+        if not self.absorbing:
+            return tabular_feature_expectations([path], self.features, gamma)
+        return absorbing_feature_expectations(lambda s: self.features[s], [path], [bool(self.terminal[path[-1]])],
+                                              gamma)
+
+    def entry_reward(self, reward: np.ndarray, gamma: float) -> np.ndarray:
+        """What entering each state is worth in a Q target that has no successor value for terminal states:
+        R(s'), or for an absorbing terminal R(s')/(1−γ)."""
+        if not self.absorbing:
+            return reward
+        return np.where(self.terminal, absorbing_target(reward, gamma, True), reward)
 
 
 class TabularQLearner:
@@ -68,7 +86,7 @@ class TabularQLearner:
         c, task = self.config, self.task
         if not c.warm_start:
             self.q[:] = 0.0
-        reward = linear_reward(omega, task.features)
+        reward = task.entry_reward(linear_reward(omega, task.features), c.gamma)
         seed_kernels(int(self.rng.integers(2**31 - 1)))
         self.total_steps += q_learning_tabular(
             self.q, task.next_state, task.terminal, reward, task.start,
@@ -89,10 +107,12 @@ def soft_value_iteration(
 ):
     """Soft Bellman backup Q(s,a) = R(s') + γ V(s'), V(s) = log Σ_a exp Q(s,a) (Ziebart 2010, eq. 6.8).
 
-    Terminal states have V = 0 (the round ends there). ``v0`` warm-starts the sweeps (the
-    fixed point does not depend on it). Returns (Q, log-policy, V).
+    Terminal states have V = 0 (the round ends there); with ``task.absorbing`` entering one is worth
+    R(s')/(1−γ) (:meth:`TabularTask.entry_reward`). ``v0`` warm-starts the sweeps (the fixed point does
+    not depend on it). Returns (Q, log-policy, V).
     """
     nxt, term = task.next_state, task.terminal
+    reward = task.entry_reward(reward, gamma)
     v = np.zeros(task.n_states) if v0 is None else v0.copy()
     for _ in range(max_sweeps):
         q = reward[nxt] + gamma * np.where(term[nxt], 0.0, v[nxt])
@@ -107,13 +127,18 @@ def soft_value_iteration(
 
 
 def soft_feature_expectations(task: TabularTask, log_policy: np.ndarray, gamma: float, horizon: int) -> np.ndarray:
-    """μ of the stochastic soft-optimal policy: Σ_t γ^t Σ_s P(s_t = s) φ(s), t ≤ horizon (eq. 3)."""
+    """μ of the stochastic soft-optimal policy: Σ_t γ^t Σ_s P(s_t = s) φ(s), t ≤ horizon (eq. 3).
+
+    With ``task.absorbing`` the mass arriving in a terminal state at step t adds its absorbing tail.
+    """
     policy = np.exp(log_policy)
     occupancy = np.zeros(task.n_states)
     occupancy[task.start] = 1.0
     visitation = np.zeros(task.n_states)
     for t in range(horizon + 1):
         visitation += gamma**t * occupancy
+        if task.absorbing:
+            visitation += absorbing_tail(np.where(task.terminal, occupancy, 0.0), t, gamma)
         alive = np.where(task.terminal, 0.0, occupancy)
         occupancy = np.bincount(
             task.next_state.ravel(), weights=(alive[:, None] * policy).ravel(), minlength=task.n_states

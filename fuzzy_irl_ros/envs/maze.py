@@ -143,6 +143,45 @@ def load_maze(path: str | Path = DEFAULT_MAP) -> Maze:
     return parse_maze(text, str(path))
 
 
+def random_maze(seed: int, shape: tuple[int, int] = (20, 20), obstacle_density: float = 0.3,
+                min_moves: int = 30, max_moves: int = 48) -> Maze:
+    """A seeded random maze: each cell an obstacle with probability ``obstacle_density``, the start a random
+    free cell, the goal a random one of the free cells farthest from it, but at most ``max_moves`` moves away
+    (like the default map's corner-to-corner 41 moves; 48 leaves Table 1's 50-step rounds room to reach the
+    goal). Layouts whose start has no cell at least ``min_moves`` away are redrawn from the same generator, so
+    the maze is a function of the arguments alone."""
+    if not 0.0 <= obstacle_density < 1.0 or not 1 <= min_moves <= max_moves:
+        raise ValueError(f"random_maze: need 0 <= obstacle_density < 1 and 1 <= min_moves <= max_moves, got "
+                         f"{obstacle_density}, {min_moves}, {max_moves}")
+    rng = np.random.default_rng(seed)
+    for _ in range(10_000):
+        free = rng.random(shape) >= obstacle_density
+        cells = np.argwhere(free)
+        if len(cells) < 2:
+            continue
+        start = tuple(int(v) for v in cells[rng.integers(len(cells))])
+        dist = Maze(free, start, start).distances_to_goal()  # moves from the start (the moves are symmetric)
+        far = min(int(dist.max()), max_moves)
+        candidates = np.argwhere(dist == far)
+        if far >= min_moves:
+            goal = tuple(int(v) for v in candidates[rng.integers(len(candidates))])
+            return Maze(free, start, goal, f"generated:seed={seed}")
+    raise ValueError(f"random_maze: no start/goal pair {min_moves}–{max_moves} moves apart in 10000 layouts")
+
+
+def maze_text(maze: Maze) -> str:
+    """The map file text of ``maze`` (``parse_maze(maze_text(m))`` gives ``m`` back)."""
+    rows = []
+    for r in range(maze.shape[0]):
+        row = ["." if maze.free[r, c] else "#" for c in range(maze.shape[1])]
+        if r == maze.start[0]:
+            row[maze.start[1]] = "S"
+        if r == maze.goal[0]:
+            row[maze.goal[1]] = "G"
+        rows.append("".join(row))
+    return "\n".join(rows) + "\n"
+
+
 def shortest_path(maze: Maze) -> list[int]:
     """The expert demonstration: a shortest start→goal path, as cell indices.
 

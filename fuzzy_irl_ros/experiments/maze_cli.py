@@ -4,18 +4,20 @@ from __future__ import annotations
 
 import argparse
 import functools
+import json
 import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
 from ..engine.loop import FEATURE_MAPS, METHODS
 from ..engine.qlearning import QLearningConfig
 from ..engine.readings import READINGS, get_reading
-from ..envs.maze import DEFAULT_MAP, load_maze, shortest_path
+from ..envs.maze import DEFAULT_MAP, load_maze, random_maze, shortest_path
 from . import paper, plots, report
-from .maze import maze_features, run_maze
-from .runner import run_many
+from .maze import STALL_PATIENCE, maze_features, run_maze
+from .runner import add_backend_args, run_many
 
 
 
@@ -47,13 +49,24 @@ def int_at_least(low: int):
 positive_int = int_at_least(1)
 
 
+def positive_float(text):
+    """An argparse type: a number > 0, else one clear error."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not value > 0.0:
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {value}")
+    return value
+
+
 def add_common_options(p: argparse.ArgumentParser, default_methods: str) -> None:
     """Options shared by every experiment (maze, mountain car, soccer)."""
     p.add_argument("--methods", type=comma_list(METHODS), default=default_methods.split(","),
                    help=f"comma-separated IRL methods from {', '.join(METHODS)} (default {default_methods})")
     p.add_argument("--seeds", type=positive_int, default=100, help="seeds per method (default 100)")
     p.add_argument("--first-seed", type=int, default=0, help="first seed (default 0)")
-    p.add_argument("--jobs", type=positive_int, default=2, help="worker processes (default 2)")
+    add_backend_args(p, positive_int)  # --jobs, --backend, --address
     p.add_argument("--max-iterations", type=positive_int, default=300,
                    help="cap on IRL iterations; a run that has not matched by then is a failure (default 300)")
     p.add_argument("--epsilon", type=float, default=1e-3, help="also record the first iteration with ‖μ_E − μ_i‖₂ ≤ ε")
@@ -92,32 +105,83 @@ def add_parser(sub) -> None:
     p.add_argument("--max-steps", type=positive_int, default=50, help="steps per round (Table 1: 50)")
     p.add_argument("--fuzzy-width", type=float, default=None,
                    help="triangle half-width in cells of the fuzzy features (the fuzzy method, or --features fuzzy)")
+    p.add_argument("--absorbing-goal", choices=("reading", "on", "off"), default="reading",
+                   help="the goal repeats forever in μ and in the Q target: 'reading' (default) as each reading says "
+                        "(on in extended only), 'on' or 'off' for every reading (docs/method.md, "
+                        "\"The maze's absorbing goal\")")
+    p.add_argument("--maxent-learning-rate", type=positive_float, default=None,
+                   help="Adam step size of the maxent method (default: the reading's, 1.0)")
+    p.add_argument("--generated", type=int_at_least(0), default=0,
+                   help="run on this many generated 20×20 mazes instead of --map (envs.maze.random_maze, seeds "
+                        "--maze-seed, --maze-seed + 1, …), --seeds seeds on each; the table pools them")
+    p.add_argument("--maze-seed", type=int, default=0, help="first generator seed of --generated (default 0)")
+    p.add_argument("--compare-with", default=None, metavar="READING|FILE:READING",
+                   help="also print every reading's methods against projection of this reading of the run, or "
+                        "of READING in a runs.json written by --json (ratio and Welch p)")
+    p.add_argument("--stall-patience", type=int_at_least(0), default=STALL_PATIENCE,
+                   help=f"end a run as a failure ('stalled') once ω has not moved for this many consecutive "
+                        f"iterations (default {STALL_PATIENCE}; 0 never)")
     p.set_defaults(run=main)
 
 
-def _maze_job(method, seed, *, map_path, reading, q_config, max_iterations, epsilon, features="auto"):
+GENERATED = "generated:"  # map spec of a generated maze: "generated:<seed>" (envs.maze.random_maze)
+
+
+def load_map(spec: str):
+    """A map file, or the generated maze of a ``generated:<seed>`` spec."""
+    if spec.startswith(GENERATED):
+        return random_maze(int(spec[len(GENERATED):]))
+    return load_maze(spec)
+
+
+def _maze_job(method, seed, *, map_path, reading, q_config, max_iterations, epsilon, features="auto",
+              stall_patience=STALL_PATIENCE):
     # Runs in a worker: reload the map there (cheap) instead of pickling arrays per task.
-    return run_maze(load_maze(map_path), method, seed, reading, q_config, max_iterations, epsilon,
-                    features=features)
+    return run_maze(load_map(map_path), method, seed, reading, q_config, max_iterations, epsilon,
+                    features=features, stall_patience=stall_patience)
+
+
+def _baseline_runs(spec: str, this_run: list, readings) -> tuple[list, str]:
+    """Projection's runs to compare every method with: a reading of this run, or ``FILE:READING`` of a runs.json."""
+    if spec in readings:
+        return [r for r in this_run if r.reading == spec and r.method == "projection"], f"`{spec}` of this run"
+    path, _, reading = spec.rpartition(":")
+    doc = json.loads(Path(path).read_text())
+    runs = [SimpleNamespace(**r) for r in doc["runs"] if r["reading"] == reading and r["method"] == "projection"]
+    if not runs:
+        raise ValueError(f"--compare-with {spec}: no projection runs of reading {reading!r} in {path}")
+    return runs, f"`{reading}` of {path}"
 
 
 def main(args: argparse.Namespace) -> int:
-    maze = load_maze(args.map)
     try:
         q_config = QLearningConfig(alpha=args.alpha, gamma=args.gamma, epsilon=args.exploration,
                                    rounds=args.rounds, max_steps=args.max_steps)
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    expert = shortest_path(maze)
-    if len(expert) - 1 > q_config.max_steps:
-        print(f"warning: {args.map}: the expert path has {len(expert) - 1} moves, more than --max-steps "
-              f"{q_config.max_steps}; no round can reach the goal", file=sys.stderr)
+    if args.generated:
+        specs = [f"{GENERATED}{args.maze_seed + k}" for k in range(args.generated)]
+    else:
+        specs = [str(args.map)]
+    mazes = {spec: load_map(spec) for spec in specs}
+    moves = {spec: len(shortest_path(m)) - 1 for spec, m in mazes.items()}
+    for spec, n in moves.items():
+        if n > q_config.max_steps:
+            print(f"warning: {spec}: the expert path has {n} moves, more than --max-steps "
+                  f"{q_config.max_steps}; no round can reach the goal", file=sys.stderr)
     out = args.out
     if out:
         out.mkdir(parents=True, exist_ok=True)
-    print(f"maze {args.map} ({maze.shape[0]}×{maze.shape[1]}, expert path {len(expert) - 1} moves), "
-          f"{args.seeds} seeds × {', '.join(args.methods)}, cap {args.max_iterations} iterations")
+    maze = mazes[specs[0]]
+    if args.generated:
+        print(f"{args.generated} generated mazes (envs.maze.random_maze seeds {args.maze_seed}–"
+              f"{args.maze_seed + args.generated - 1}, {maze.shape[0]}×{maze.shape[1]}), expert paths "
+              f"{', '.join(str(moves[s]) for s in specs)} moves (mean {np.mean(list(moves.values())):.1f}), "
+              f"{args.seeds} seeds per maze × {', '.join(args.methods)}, cap {args.max_iterations} iterations")
+    else:
+        print(f"maze {args.map} ({maze.shape[0]}×{maze.shape[1]}, expert path {moves[specs[0]]} moves), "
+              f"{args.seeds} seeds × {', '.join(args.methods)}, cap {args.max_iterations} iterations")
     # Load the compiled kernels once before the workers fork, so no run's wall time pays for it.
     run_maze(maze, "projection", 0, get_reading("ours"), q_config, max_iterations=1)
     all_runs = []
@@ -125,25 +189,66 @@ def main(args: argparse.Namespace) -> int:
         reading = get_reading(name)
         if args.fuzzy_width is not None:
             reading = reading.with_options(fuzzy_width=args.fuzzy_width)
-        job = functools.partial(_maze_job, map_path=str(args.map), reading=reading, q_config=q_config,
-                                max_iterations=args.max_iterations, epsilon=args.epsilon, features=args.features)
+        if args.absorbing_goal != "reading":
+            reading = reading.with_options(absorbing_goal=args.absorbing_goal == "on")
+        if args.maxent_learning_rate is not None:
+            reading = reading.with_options(maxent_learning_rate=args.maxent_learning_rate)
         seeds = range(args.first_seed, args.first_seed + args.seeds)
-        runs = run_many(job, args.methods, seeds, args.jobs, desc=f"maze/{name}", progress=not args.no_progress)
-        for r in runs:
-            r.reading = name
+        runs = []
+        for spec in specs:
+            job = functools.partial(_maze_job, map_path=spec, reading=reading, q_config=q_config,
+                                    max_iterations=args.max_iterations, epsilon=args.epsilon, features=args.features,
+                                    stall_patience=args.stall_patience)
+            desc = f"maze/{name}" + (f"/{spec}" if args.generated else "")
+            for r in run_many(job, args.methods, seeds, args.jobs, desc=desc, progress=not args.no_progress,
+                              backend=args.backend, address=args.address):
+                r.reading = name
+                if args.generated:
+                    r.maze = spec
+                runs.append(r)
         all_runs += runs
         print(f"\n### reading `{name}` ({'Q warm-started' if reading.warm_start else 'Q re-learned from 0'} "
-              f"each iteration{features_note(args.features)})\n")
+              f"each iteration{', absorbing goal' if reading.absorbing_goal else ''}{features_note(args.features)})\n")
         print(report.markdown_table(report.summarize(runs, args.methods), args.max_iterations))
-        if out:
+        if args.generated and "projection" in args.methods and len(args.methods) > 1:
+            print("\nmaze by maze, mean iterations against projection of this reading:\n")
+            print(report.group_wins_table(report.group_wins(
+                runs, [m for m in args.methods if m != "projection"], [r for r in runs if r.method == "projection"])))
+        if out and not args.generated:
             _plots(maze, args, reading, q_config, runs, out / name)
+    if args.compare_with in READINGS and args.compare_with not in args.readings:
+        print(f"\n(--compare-with {args.compare_with}: that reading is not part of this run; no comparison)")
+    elif args.compare_with:
+        try:
+            base, where = _baseline_runs(args.compare_with, all_runs, args.readings)
+        except (OSError, ValueError, KeyError) as err:
+            print(f"error: {err}", file=sys.stderr)
+            return 2
+        label = "projection (baseline)"
+        base_runs = [SimpleNamespace(method=label, iterations=b.iterations, matched=b.matched, wall_s=b.wall_s)
+                     for b in base]
+        for name in args.readings:
+            if name == args.compare_with:
+                continue
+            mine = [r for r in all_runs if r.reading == name]
+            print(f"\n### reading `{name}` against projection of {where}\n")
+            print(report.markdown_table(report.summarize(mine + base_runs, [label] + list(args.methods),
+                                                         baseline=label), args.max_iterations))
+            if args.generated and all(hasattr(b, "maze") for b in base):
+                print(f"\nmaze by maze, mean iterations against projection of {where}:\n")
+                print(report.group_wins_table(report.group_wins(mine, args.methods, base)))
     print("\n" + paper.mean_sd_line("Table 2", paper.TABLE_2))
     if out:
         report.write_csv(all_runs, out / "runs.csv")
-        print(f"wrote {out}/runs.csv and plots under {out}/")
+        print(f"wrote {out}/runs.csv" + ("" if args.generated else f" and plots under {out}/"))
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        report.write_json(all_runs, args.json, "maze", {"map": str(args.map), "features": args.features})
+        where = ({"generated": {"count": args.generated, "first_seed": args.maze_seed,
+                                "generator": "envs.maze.random_maze", "expert_moves": [moves[s] for s in specs]}}
+                 if args.generated else {"map": str(args.map)})
+        report.write_json(all_runs, args.json, "maze", {**where, "features": args.features,
+                                                        "absorbing_goal": args.absorbing_goal,
+                                                        "stall_patience": args.stall_patience})
         print(f"wrote {args.json}")
     return 0
 
@@ -154,7 +259,7 @@ def _plots(maze, args, reading, q_config, runs, folder: Path) -> None:
                              f"maze, reading '{reading.name}', {args.seeds} seeds")
     seed = args.first_seed
     detail = {m: run_maze(maze, m, seed, reading, q_config, args.max_iterations, args.epsilon, keep_detail=True,
-                          features=args.features)
+                          features=args.features, stall_patience=args.stall_patience)
               for m in args.methods}
     plots.delta_mu_curves({m: d.delta_mu_norms for m, d in detail.items()}, folder / "delta_mu.png",
                           f"maze, reading '{reading.name}', seed {seed}")

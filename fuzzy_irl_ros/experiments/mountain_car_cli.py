@@ -109,7 +109,7 @@ def main(args: argparse.Namespace) -> int:
                                     max_iterations=args.max_iterations, epsilon=args.epsilon, dynamics=args.dynamics,
                                     features=args.features)
             runs = run_many(job, methods, seeds, args.jobs, desc=f"mountain-car/{name}/r{q_config.rounds}",
-                            progress=not args.no_progress)
+                            progress=not args.no_progress, backend=args.backend, address=args.address)
             for r in runs:
                 r.reading = name
                 r.rounds = q_config.rounds

@@ -24,6 +24,7 @@ class MethodSummary:
     mean_wall_s: float
     ratio: float | None  # mean iterations / projection's mean iterations
     p_value: float | None  # Welch t-test of iterations against projection
+    stalled: int = 0  # failures that ended because ω stopped moving (engine.loop.IrlLoop, stall_patience)
 
     @property
     def failures(self) -> int:
@@ -54,7 +55,8 @@ def summarize(runs: Sequence, methods: Sequence[str], baseline: str = "projectio
                     p = float(stats.ttest_ind(its, base, equal_var=False).pvalue)
         out.append(
             MethodSummary(method, len(mine), int(its.size), mean, sd,
-                          float(np.mean([r.wall_s for r in mine])) if mine else 0.0, ratio, p)
+                          float(np.mean([r.wall_s for r in mine])) if mine else 0.0, ratio, p,
+                          sum(getattr(r, "stalled_at", None) is not None for r in mine))
         )
     return out
 
@@ -71,7 +73,7 @@ def markdown_table(summaries: Sequence[MethodSummary], cap: int) -> str:
     ]
     for s in summaries:
         lines.append(
-            f"| {s.method} | {s.runs} | {s.failures} | {_fmt(s.mean, '.3f')} | {_fmt(s.sd, '.3f')} | "
+            f"| {s.method} | {s.runs} | {s.failures}{f' ({s.stalled} stalled)' if s.stalled else ''} | {_fmt(s.mean, '.3f')} | {_fmt(s.sd, '.3f')} | "
             f"{_fmt(s.ratio, '.3f')} | {_fmt(s.p_value, '.3g')} | {s.mean_wall_s:.3f} |"
         )
     return "\n".join(lines)
@@ -89,10 +91,48 @@ def write_csv(runs: Sequence, path: Path) -> None:
 
 
 def write_json(runs: Sequence, path: Path, env: str, extra: dict) -> None:
-    """``{"env", <extra>, "runs": [{"method", "seed", "iterations", "matched", "wall_s", ...}]}``."""
+    """``{"env", <extra>, "runs": [{"method", "seed", "iterations", "matched", "wall_s", ...}]}``; a run on a
+    generated maze also has ``maze``, one that ended because ω stopped moving ``stalled_at``."""
     doc = {"env": env, **extra, "runs": [
         {"reading": r.reading, "method": r.method, "seed": r.seed, "iterations": r.iterations, "matched": r.matched,
-         "wall_s": round(r.wall_s, 6), "epsilon_iteration": r.epsilon_iteration}
+         "wall_s": round(r.wall_s, 6), "epsilon_iteration": r.epsilon_iteration,
+         **({"maze": r.maze} if getattr(r, "maze", "") else {}),
+         **({"stalled_at": r.stalled_at} if getattr(r, "stalled_at", None) is not None else {})}
         for r in runs
     ]}
     Path(path).write_text(json.dumps(doc, indent=1) + "\n")
+
+
+def group_wins(runs: Sequence, methods: Sequence[str], baseline_runs: Sequence, group: str = "maze") -> list[tuple]:
+    """Per group of runs (``group``: the run attribute, e.g. the generated maze): in how many groups each
+    method's mean iterations over its matched runs are below the baseline's, and the two-sided sign test of
+    that count (ties and groups where either has no matched run are left out). Pooled Welch tests treat
+    every run as independent; this asks whether the difference holds maze by maze.
+
+    Returns ``[(method, groups compared, fewer, more, p)]``.
+    """
+    def means(rs):
+        by = {}
+        for r in rs:
+            if r.matched:
+                by.setdefault(getattr(r, group), []).append(r.iterations)
+        return {g: float(np.mean(v)) for g, v in by.items()}
+
+    base = means(baseline_runs)
+    out = []
+    for method in methods:
+        mine = means([r for r in runs if r.method == method])
+        common = [g for g in mine if g in base]
+        fewer = sum(mine[g] < base[g] for g in common)
+        more = sum(mine[g] > base[g] for g in common)
+        p = float(stats.binomtest(fewer, fewer + more).pvalue) if fewer + more else None
+        out.append((method, len(common), fewer, more, p))
+    return out
+
+
+def group_wins_table(rows: Sequence[tuple], what: str = "mazes") -> str:
+    lines = [f"| method | {what} compared | fewer iterations than the baseline | more | sign test p |",
+             "|---|---:|---:|---:|---:|"]
+    for method, n, fewer, more, p in rows:
+        lines.append(f"| {method} | {n} | {fewer} | {more} | {_fmt(p, '.2g')} |")
+    return "\n".join(lines)

@@ -22,6 +22,8 @@ class RunResult:
     omega: list[float] | None = None
     agent_path: list[int] | None = None
     reading: str = ""
+    maze: str = ""  # the map of a run on generated mazes ("generated:<seed>"); "" for the --map run
+    stalled_at: int | None = None  # the run ended as a failure because ω stopped moving from this iteration on
 
     @classmethod
     def from_loop(cls, method: str, seed: int, loop: IrlLoop, last: PolicyEvaluation, started: float,
@@ -35,7 +37,7 @@ class RunResult:
         return cls(
             method=method, seed=seed, iterations=loop.matched_at, matched=loop.matched_at is not None,
             epsilon_iteration=loop.epsilon_at, goal_reached=record.goal_reached, steps=record.steps,
-            wall_s=time.perf_counter() - started,
+            wall_s=time.perf_counter() - started, stalled_at=loop.stalled_at,
             delta_mu_norms=[r.delta_mu_norm for r in loop.history] if keep_detail else [],
             omega=loop.omega.tolist() if keep_detail else None,
             agent_path=(list(last.trajectory) if agent_path is None else list(agent_path)) if keep_detail else None,

@@ -1,7 +1,8 @@
-"""Seeds × methods across worker processes, with a progress bar."""
+"""Seeds × methods across worker processes (local fork pool, or Ray tasks), with a progress bar."""
 
 from __future__ import annotations
 
+import argparse
 import multiprocessing as mp
 import os
 import sys
@@ -9,39 +10,88 @@ from collections.abc import Callable, Sequence
 
 from tqdm import tqdm
 
+BACKENDS = ("local", "ray")
+LOCAL_JOBS = 2  # --jobs default of a local run
+
 
 def _call(args):
     job, method, seed = args
     return job(method, seed)
 
 
+class _BackendFlag(argparse.Action):
+    """--backend / --address: --address alone implies --backend ray; with --backend local it is an error.
+
+    Checked as each flag is parsed (either order), since argparse has no hook after a subcommand's parse.
+    """
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        setattr(namespace, self.dest, values)
+        if self.dest == "address" and namespace.backend is None:
+            namespace.backend = "ray"
+        if namespace.backend == "local" and namespace.address is not None:
+            parser.error("argument --address: only with --backend ray (a local run uses no Ray cluster)")
+
+
+def add_backend_args(p: argparse.ArgumentParser, jobs_type: Callable[[str], int]) -> None:
+    """--jobs, --backend and --address of every experiment CLI; ``jobs_type`` parses a whole number >= 1."""
+    p.add_argument("--jobs", type=jobs_type, default=None,
+                   help=f"local worker processes (default {LOCAL_JOBS}); with --backend ray the most tasks in "
+                        f"flight at once (default: no cap, Ray runs one per free CPU of the cluster)")
+    p.add_argument("--backend", choices=BACKENDS, default=None, action=_BackendFlag,
+                   help="where the (method, seed) runs execute: 'local' (default) a pool of forked processes; "
+                        "'ray' one Ray task per run, on a one-node Ray started for this command (loopback only) "
+                        "or on the cluster of --address")
+    p.add_argument("--address", default=None, action=_BackendFlag, metavar="ADDRESS",
+                   help="Ray cluster to run on (implies --backend ray): 'auto' (the cluster this machine "
+                        "started or joined with `ray start`) or HEAD:6379 (the head node's GCS port)")
+
+
 def run_many(
     job: Callable[[str, int], object],
     methods: Sequence[str],
     seeds: Sequence[int],
-    jobs: int = 1,
+    jobs: int | None = 1,
     desc: str = "runs",
     progress: bool = True,
+    backend: str | None = "local",
+    address: str | None = None,
 ) -> list:
     """Run ``job(method, seed)`` for every pair; results ordered by method then seed.
 
-    ``job`` must be picklable (a module-level function or a functools.partial of one)
-    when ``jobs > 1``. Workers are forked, so compiled kernels are shared.
+    ``backend`` "local" (or None): ``jobs`` worker processes (None: LOCAL_JOBS), forked so that the compiled
+    kernels the parent loaded are shared; ``job`` must be picklable (a module-level function or a
+    functools.partial of one) when there is more than one. "ray": one Ray task per pair
+    (experiments.ray_backend), on a Ray started for this process or on the cluster at ``address``;
+    ``jobs`` then caps the tasks in flight (None: no cap). The progress bar counts runs as they finish.
     """
-    tasks = [(job, m, s) for m in methods for s in seeds]
-    bar = tqdm(total=len(tasks), desc=desc, disable=not progress, file=sys.stderr, dynamic_ncols=True)
+    pairs = [(m, s) for m in methods for s in seeds]
+    bar = tqdm(total=len(pairs), desc=desc, disable=not progress, file=sys.stderr, dynamic_ncols=True)
     results = []
     try:
-        if jobs <= 1:
-            for t in tasks:
-                results.append(_call(t))
+        if backend == "ray":
+            from . import ray_backend
+
+            for r in ray_backend.run_tasks(job, pairs, address, max_in_flight=jobs):
+                results.append(r)
                 bar.update()
+        elif backend not in (None, "local"):
+            raise ValueError(f"unknown backend {backend!r}; choose from {', '.join(BACKENDS)}")
+        elif address is not None:
+            raise ValueError("address is for backend='ray' only")
         else:
-            ctx = mp.get_context("fork" if os.name == "posix" else "spawn")
-            with ctx.Pool(processes=jobs) as pool:
-                for r in pool.imap_unordered(_call, tasks, chunksize=max(1, len(tasks) // (jobs * 16))):
-                    results.append(r)
+            jobs = LOCAL_JOBS if jobs is None else jobs
+            tasks = [(job, m, s) for m, s in pairs]
+            if jobs <= 1:
+                for t in tasks:
+                    results.append(_call(t))
                     bar.update()
+            else:
+                ctx = mp.get_context("fork" if os.name == "posix" else "spawn")
+                with ctx.Pool(processes=jobs) as pool:
+                    for r in pool.imap_unordered(_call, tasks, chunksize=max(1, len(tasks) // (jobs * 16))):
+                        results.append(r)
+                        bar.update()
     finally:
         bar.close()
     order = {m: i for i, m in enumerate(methods)}

@@ -38,6 +38,7 @@ import numpy as np
 from numba import njit
 
 from ..engine.episodes import Rollout, Step, greedy_rollouts, train_rounds
+from ..engine.expectations import absorbing_feature_expectations
 from ..engine.features import FuzzyGrid
 from ..engine.fuzzy_q import GridQAgent
 from ..engine.loop import PolicyEvaluation
@@ -236,16 +237,9 @@ def touch_index_of(balls) -> int | None:
 
 
 def absorbing_mu(phi, trajectories, touched, gamma: float, absorbing: bool = True) -> np.ndarray:
-    """Eq. (3) with the absorbing touch: mean over trajectories of Σ_t γ^t φ(x_t); with ``absorbing``, a
-    trajectory that ends in a touch at step T adds Σ_{t>T} γ^t φ(x_T) = γ^{T+1}/(1−γ) φ(x_T)."""
-    total = None
-    for states, hit in zip(trajectories, touched):
-        for t, x in enumerate(states):
-            f = gamma**t * phi(x)
-            total = f if total is None else total + f
-        if hit and absorbing:
-            total = total + gamma ** len(states) / (1.0 - gamma) * phi(states[-1])
-    return total / len(trajectories)
+    """Eq. (3) with the absorbing touch: ``engine.expectations.absorbing_feature_expectations`` (a touch at step T
+    adds γ^{T+1}/(1−γ)·φ(x_T)), under the soccer task's name."""
+    return absorbing_feature_expectations(phi, trajectories, touched, gamma, absorbing)
 
 
 # ------------------------------------------------------------------ the match test
