@@ -17,13 +17,25 @@ run() {  # run NAME ARGS...: one experiment, log + outputs under runs/NAME
 }
 want() { [ $# -eq 0 ] || [[ " $* " == *" $NAME "* ]]; }
 ALL=("$@")
-for NAME in maze maze-fuzzy-features mountain-car mountain-car-fuzzy-features soccer-table4 soccer-fuzzy-features soccer-table5 soccer-table5-paper100; do
+for NAME in maze maze-fuzzy-features maze-absorbing maze-generated maze-maxent-steps mountain-car mountain-car-fuzzy-features soccer-table4 soccer-fuzzy-features soccer-table5 soccer-table5-paper100 soccer-goal soccer-goal-fuzzy-features soccer-goal-demos; do
   want "${ALL[@]}" || continue
   case $NAME in
     maze) run maze experiment maze --seeds "$SEEDS" --readings paper,ours,extended \
-            --methods projection,ensemble,dissimilarity,fuzzy,maxent ;;
+            --methods projection,ensemble,dissimilarity,fuzzy,maxent --absorbing-goal off ;;
     maze-fuzzy-features) run maze-fuzzy-features experiment maze --seeds "$SEEDS" --readings ours,extended \
-            --methods projection,ensemble,dissimilarity --features fuzzy ;;
+            --methods projection,ensemble,dissimilarity --features fuzzy --absorbing-goal off ;;
+    # the absorbing goal (reading extended) beside Table 2, against today's projection (runs/maze, `ours`)
+    maze-absorbing) run maze-absorbing experiment maze --seeds "$SEEDS" --readings extended \
+            --methods projection,ensemble,dissimilarity,fuzzy,maxent --compare-with runs/maze/runs.json:ours ;;
+    maze-generated) run maze-generated experiment maze --generated 20 --seeds "${GENERATED_SEEDS:-5}" \
+            --readings ours,extended --methods projection,ensemble,dissimilarity,fuzzy,maxent --compare-with ours ;;
+    # MaxEnt's Adam step size; soft value iteration has no random numbers, so one seed is every seed
+    maze-maxent-steps) for LR in 0.1 0.3 1 3 10 30 100; do
+            run maze-maxent-steps/default-lr$LR experiment maze --seeds 1 --readings ours,extended --methods maxent \
+              --maxent-learning-rate $LR
+            run maze-maxent-steps/generated-lr$LR experiment maze --generated 20 --seeds 1 --readings ours,extended \
+              --methods maxent --maxent-learning-rate $LR
+          done ;;
     mountain-car) run mountain-car experiment mountain-car --seeds "$SEEDS" --readings paper,ours ;;
     mountain-car-fuzzy-features) run mountain-car-fuzzy-features experiment mountain-car --seeds "$SEEDS" \
             --readings paper,ours --methods projection --features fuzzy ;;
@@ -34,5 +46,13 @@ for NAME in maze maze-fuzzy-features mountain-car mountain-car-fuzzy-features so
             --rounds 100,200,300,400,500 ;;
     soccer-table5-paper100) run soccer-table5-paper100 experiment soccer --seeds "$SEEDS" --readings paper \
             --rounds 100,200,300,400,500 ;;
+    # the goal-aware task (issue 9): the paper has no such table, so fewer seeds; README's tables were measured
+    # with GOAL_SEEDS=10 (soccer-goal), GOAL_SEEDS=5 (…-fuzzy-features), DEMOS_SEEDS=5 DEMOS_METHODS=fuzzy,cloning
+    soccer-goal) run soccer-goal experiment soccer --state goal --match score --seeds "${GOAL_SEEDS:-20}" \
+            --readings paper,ours --methods projection,fuzzy,cloning ;;
+    soccer-goal-fuzzy-features) run soccer-goal-fuzzy-features experiment soccer --state goal --match score \
+            --seeds "${GOAL_SEEDS:-20}" --readings ours --methods projection,ensemble,dissimilarity --features fuzzy ;;
+    soccer-goal-demos) run soccer-goal-demos experiment soccer --state goal --match score --demos 1,3,10,30 \
+            --seeds "${DEMOS_SEEDS:-10}" --readings ours --methods "${DEMOS_METHODS:-projection,fuzzy,cloning}" ;;
   esac
 done

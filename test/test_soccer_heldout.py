@@ -28,6 +28,7 @@ from fuzzy_irl_ros.tasks.soccer import (
     heldout_starts,
     outcome_shares,
     play_out,
+    same_start,
     scoring_match,
     steps_to_goal,
 )
@@ -270,3 +271,82 @@ def test_default_iterations_are_those_of_the_committed_code(tmp_path):
     runs_before = [{k: r[k] for k in keys} for r in json.loads(before.read_text())["runs"]]
     runs_after = [{k: r[k] for k in keys} for r in json.loads(after.read_text())["runs"]]
     assert len(runs_before) == 4 and runs_after == runs_before
+
+
+# ------------------------------------------------------------------ demonstrations vs performance (--demos list)
+DEMOS_ARGS = ["experiment", "soccer", "--seeds", "1", "--jobs", "1", "--readings", "ours", "--methods", "fuzzy,cloning",
+              "--max-iterations", "2", "--eval-starts", "3", "--no-progress"]
+RUN_KEYS = ("reading", "demos", "method", "seed", "iterations", "matched", "touched", "goals", "steps", "match_touch",
+            "match_score", "heldout_touched", "heldout_scored", "transfer_touched", "transfer_scored",
+            "expert_heldout_scored", "random_heldout_scored", "transfer_rounds")
+
+
+def test_demos_list_table_json_and_plot(tmp_path, capsys):
+    out, js = tmp_path / "out", tmp_path / "r.json"
+    assert cli_main([*DEMOS_ARGS, "--demos", "1,3", "--out", str(out), "--json", str(js)]) == 0
+    text = capsys.readouterr().out
+    rows = [line for line in text.splitlines() if line.startswith("| fuzzy |") or line.startswith("| cloning |")]
+    assert [tuple(c.strip() for c in row.split("|")[1:3]) for row in rows] == [
+        ("fuzzy", "1"), ("fuzzy", "3"), ("cloning", "1"), ("cloning", "3")]  # a row per (method, count)
+    assert all(len(row.split("|")) == 11 for row in rows)  # 9 columns
+    assert "| expert (scripted) | all |" in text  # both counts share the held-out stream from seed 1000000
+    assert "paper Table 4" not in text
+    doc = json.loads(js.read_text())
+    assert [(r["method"], r["demos"]) for r in doc["runs"]] == [("fuzzy", 1), ("cloning", 1), ("fuzzy", 3),
+                                                                 ("cloning", 3)]
+    assert doc["settings"]["n_demos"] == [1, 3]
+    assert doc["score_caps"] == {"1": [69], "3": [69, 80, 113]}
+    assert set(doc["heldout"]) == {"1", "3"} and doc["heldout"]["3"]["start_seeds"] == [1000000, 1000001, 1000002]
+    # each row's shares are those of its own runs
+    by = {(r["method"], r["demos"]): r for r in doc["runs"]}
+    for row in rows:
+        cells = [c.strip() for c in row.split("|")[1:-1]]
+        r = by[(cells[0], int(cells[1]))]
+        assert cells[3] == f"{r['heldout_scored']:.3f}" and cells[4] == f"{r['heldout_touched']:.3f}"
+        assert cells[6] == str(int(r["match_score"])) and cells[7] == str(int(not r["matched"]))
+    assert (out / "demos_vs_scoring.png").stat().st_size > 10_000
+    assert (out / "ours" / "demos-1" / "iterations.png").exists()
+    header = (out / "runs.csv").read_text().splitlines()[0].split(",")
+    assert "demos" in header
+
+
+def test_single_demos_count_gives_the_runs_of_the_default(tmp_path, capsys):
+    """``--demos 3`` is the default count: the same runs, tables and JSON as without the option, every run with
+    ``demos`` 3 (timings aside)."""
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    assert cli_main([*DEMOS_ARGS, "--json", str(a)]) == 0
+    text_a = capsys.readouterr().out
+    assert cli_main([*DEMOS_ARGS, "--demos", "3", "--json", str(b)]) == 0
+    text_b = capsys.readouterr().out
+    doc_a, doc_b = json.loads(a.read_text()), json.loads(b.read_text())
+    assert [{k: r[k] for k in RUN_KEYS} for r in doc_a["runs"]] == [{k: r[k] for k in RUN_KEYS} for r in doc_b["runs"]]
+    assert all(r["demos"] == 3 for r in doc_a["runs"])
+    assert {k: v for k, v in doc_a.items() if k != "runs"} == {k: v for k, v in doc_b.items() if k != "runs"}
+    assert doc_a["settings"]["n_demos"] == 3 and doc_a["score_caps"] == [69, 80, 113]
+
+    def untimed(text):  # the iterations table's last column is the wall time
+        return [line.rsplit("|", 2)[0] if line.startswith("| ") else line for line in text.splitlines()
+                if not line.startswith("wrote")]
+
+    assert untimed(text_a) == untimed(text_b)
+    assert "paper Table 4" in text_a and "demonstrations vs performance" not in text_a
+
+
+def test_demos_and_rounds_lists_together_are_refused(capsys):
+    assert cli_main([*DEMOS_ARGS, "--demos", "1,3", "--rounds", "10,20"]) == 2
+    assert "not both" in capsys.readouterr().err
+
+
+def test_heldout_starts_exclude_each_counts_demonstrations(monkeypatch):
+    """Each demonstration count has its own held-out starts (heldout_baselines is keyed by the settings), drawn
+    without any of that count's demonstration starts: a held-out stream started at seed 0 skips exactly the start
+    seeds the count's demonstrations came from."""
+    monkeypatch.setattr(soccer_experiment, "_BASELINES", {})
+    for n in (1, 3, 10):
+        settings = SoccerSettings(n_demos=n)
+        task = cached_task(CONFIG, settings)
+        base = heldout_baselines(CONFIG, settings, 2, seed=0)
+        demo_seeds = [d.seed for d in task.demos]
+        assert len(demo_seeds) == n and not set(base.starts.seeds) & set(demo_seeds)
+        assert base.starts.seeds == [s for s in range(max(demo_seeds) + 3) if s not in demo_seeds][:2]
+        assert not any(same_start(h, t) for h in base.starts.starts for t in task.starts)

@@ -79,3 +79,40 @@ def maze_reward_maps(
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def demos_vs_scoring(curves: dict[str, dict[str, Sequence[tuple[int, Sequence[float]]]]],
+                     expert: dict[int, float], path: Path, title: str) -> None:
+    """Held-out scored share against the number of demonstrations: one panel per reading, one line per method
+    (mean over seeds, error bars ± SD), the expert's share from the same held-out starts as a reference.
+
+    ``curves``: {reading: {method: [(count, shares of its runs), …]}}; ``expert``: {count: the expert's share}.
+    """
+    n = max(1, len(curves))
+    fig, axes = plt.subplots(1, n, figsize=(5.2 * n, 4.2), squeeze=False, sharey=True)
+    counts = sorted(expert) or sorted({d for per in curves.values() for pts in per.values() for d, _ in pts})
+    for ax, (reading, per_method) in zip(axes[0], curves.items()):
+        for method, points in per_method.items():
+            xs = [d for d, _ in points]
+            means = [float(np.mean(v)) for _, v in points]
+            sds = [float(np.std(v, ddof=1)) if len(v) > 1 else 0.0 for _, v in points]
+            ax.errorbar(xs, means, yerr=sds, marker="o", capsize=4, label=method)
+        if expert:
+            values = [expert[d] for d in counts]
+            if len(set(values)) == 1:  # the same held-out starts for every count: one level
+                ax.axhline(values[0], color="black", ls="--", lw=1.2, label=f"expert ({values[0]:.2f})")
+            else:
+                ax.plot(counts, values, "k--", lw=1.2, label="expert")
+        ax.set_xscale("log")
+        ax.set_xticks(counts, [str(d) for d in counts])
+        ax.minorticks_off()
+        ax.set_ylim(-0.03, 1.05)
+        ax.set_xlabel("demonstrations")
+        ax.set_title(f"reading '{reading}'")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, loc="best")
+    axes[0][0].set_ylabel("held-out starts scored (share)")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

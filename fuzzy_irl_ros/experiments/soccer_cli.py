@@ -1,10 +1,17 @@
-"""``fuzzy-irl experiment soccer``: Table 4 (projection vs fuzzy) and Table 5 (``--rounds`` list).
+"""``fuzzy-irl experiment soccer``: Table 4 (projection vs fuzzy), Table 5 (``--rounds`` list) and
+demonstrations vs performance (``--demos`` list).
 
 Same options and outputs as the maze (table, CSV, JSON with ``"env": "soccer"``, plots),
 plus the soccer task settings; see :mod:`fuzzy_irl_ros.experiments.soccer`. Every run's final
 greedy policy is also evaluated on ``--eval-starts`` held-out starts (with the expert, a random
 policy and the reward transfer); ``--match score`` stops runs on the scoring match instead of the
 frontal touch; ``--methods cloning`` adds the behaviour-cloning baseline.
+
+``--demos 1,3,10,30`` runs every method for every demonstration count (each count its own task: its
+demonstrations, caps and held-out starts, none of them one of its demonstration starts) and prints the
+held-out shares per (method, count), with the plot ``demos_vs_scoring.png``. Every run in the CSV and JSON
+has its ``demos``; with a list, the JSON's ``settings.n_demos`` is the list and ``score_caps`` and
+``heldout`` are keyed by the count (``"3"``); with one count they are as without the option.
 """
 
 from __future__ import annotations
@@ -22,11 +29,11 @@ from ..engine.loop import METHODS
 from ..engine.qlearning import QLearningConfig
 from ..engine.readings import get_reading
 from ..envs.soccer import DEFAULT_CONFIG_PATH, SoccerConfig
-from ..tasks.soccer import HELDOUT_SEED, MATCH_TESTS
+from ..tasks.soccer import DEFAULT_EXPLORING_STARTS, HELDOUT_SEED, MATCH_TESTS, STATE_SPACES
 from . import paper, plots, report
 from .maze_cli import add_common_options, add_q_learning_options, comma_list, features_note, int_at_least, positive_int
 from .runner import run_many
-from .soccer import DEFAULT_EVAL_STARTS, SoccerSettings, cached_model, cached_task, heldout_baselines, run_soccer
+from .soccer import DEFAULT_EVAL_STARTS, DEFAULT_ROUNDS, SoccerSettings, cached_model, cached_task, heldout_baselines, run_soccer
 
 DEFAULT_METHODS = "projection,fuzzy"
 TABLE5_METHODS = ["dissimilarity", "fuzzy"]
@@ -76,6 +83,16 @@ def add_soccer_options(p: argparse.ArgumentParser) -> None:
                         "ceil(--score-factor × the expert's steps to the goal)); both are reported")
     p.add_argument("--score-factor", type=positive_float, default=1.5,
                    help="scoring match: steps allowed to score as a multiple of the expert's (default 1.5)")
+    p.add_argument("--state", choices=STATE_SPACES, default="paper",
+                   help="the learner's state: 'paper' (default: the ball's angle and distance from the robot, the "
+                        "paper's 18 × 10 grid) or 'goal' (also the goal's bearing relative to the robot-ball line, "
+                        "--bearing-bins more cells per paper cell; docs/method.md)")
+    p.add_argument("--bearing-bins", type=positive_int, default=SoccerSettings.bearing_bins,
+                   help=f"state goal: bins of the goal's bearing (default {SoccerSettings.bearing_bins})")
+    p.add_argument("--exploring-starts", type=nonnegative_int, default=None,
+                   help="Q-learning also starts every other round from these many seeded random starts (exploring "
+                        f"starts; default {DEFAULT_EXPLORING_STARTS['paper']} with --state paper, "
+                        f"{DEFAULT_EXPLORING_STARTS['goal']} with --state goal)")
     p.add_argument("--cache-dir", type=Path, default=None, help="transition-model cache (default ~/.cache/fuzzy_irl_ros)")
 
 
@@ -88,6 +105,9 @@ def add_parser(sub) -> None:
                         f"cloning of the demonstrations, no IRL (default {DEFAULT_METHODS})")
     p.set_defaults(max_iterations=150)
     add_soccer_options(p)
+    p.add_argument("--demos", type=int_list, default=[3],
+                   help="expert demonstrations = evaluation starts (default 3); a list (e.g. 1,3,10,30) runs every "
+                        "method for each count and tabulates held-out scoring against it")
     p.add_argument("--eval-starts", type=nonnegative_int, default=DEFAULT_EVAL_STARTS,
                    help=f"held-out random starts (none a demonstration start) on which every run's final policy, the "
                         f"expert and a random policy are played out, and the reward transfer is trained; 0 = none "
@@ -96,19 +116,26 @@ def add_parser(sub) -> None:
                    help=f"start seed of held-out start 0 (then +1, …), also the random policy's seed "
                         f"(default {HELDOUT_SEED})")
     p.add_argument("--transfer-rounds", type=positive_int, default=None,
-                   help="Q-learning rounds of the reward-transfer learner (default: the run's --rounds)")
-    p.add_argument("--rounds", type=int_list, default=[100],
-                   help="Q-learning rounds per IRL iteration; a list (e.g. 100,200,300,400,500) gives Table 5, "
+                   help="Q-learning rounds of the reward-transfer learner (default: the run's whole budget, its "
+                        "iterations × --rounds)")
+    p.add_argument("--rounds", type=int_list, default=None,
+                   help="Q-learning rounds per IRL iteration (default "
+                        + ", ".join(f"{v} with --state {k}" for k, v in DEFAULT_ROUNDS.items())
+                        + "); a list (e.g. 100,200,300,400,500) gives Table 5, "
                         "and then the default methods become dissimilarity,fuzzy (default 100)")
     p.set_defaults(run=main)
 
 
-def settings_from(args) -> tuple[SoccerConfig, SoccerSettings]:
+def settings_from(args, n_demos: int | None = None) -> tuple[SoccerConfig, SoccerSettings]:
+    """The world and task settings of ``args``; ``n_demos`` overrides ``args.demos`` (the experiment's is a list)."""
     config = SoccerConfig.from_yaml(str(args.config))
-    settings = SoccerSettings(n_demos=args.demos, demo_seed=args.demo_seed, tolerance=args.tolerance,
+    settings = SoccerSettings(n_demos=args.demos if n_demos is None else n_demos, demo_seed=args.demo_seed, tolerance=args.tolerance,
                               fuzzy_width=args.fuzzy_width, learner=args.learner, angle_sub=args.model_resolution,
                               distance_sub=args.model_resolution, absorbing=not args.no_absorbing,
-                              match=args.match, score_factor=args.score_factor)
+                              match=args.match, score_factor=args.score_factor, state=args.state,
+                              bearing_bins=args.bearing_bins,
+                              exploring_starts=(DEFAULT_EXPLORING_STARTS[args.state] if args.exploring_starts is None
+                                                else args.exploring_starts))
     return config, settings
 
 
@@ -118,10 +145,10 @@ def _job(method, seed, *, config, settings, reading, q_config, max_iterations, e
                       features=features, eval_starts=eval_starts, eval_seed=eval_seed, transfer_rounds=transfer_rounds)
 
 
-FIELDS = ("reading", "rounds", "method", "seed", "iterations", "matched", "epsilon_iteration", "goal_reached",
+FIELDS = ("reading", "demos", "rounds", "method", "seed", "iterations", "matched", "epsilon_iteration", "goal_reached",
           "touched", "goals", "cell_agreement", "steps", "wall_s", "q_learning_s", "rollout_s",
           "match_touch", "match_score", "heldout_touched", "heldout_scored", "transfer_touched", "transfer_scored",
-          "expert_heldout_touched", "expert_heldout_scored", "random_heldout_touched", "random_heldout_scored",
+          "transfer_rounds", "expert_heldout_touched", "expert_heldout_scored", "random_heldout_touched", "random_heldout_scored",
           "heldout_s")
 
 
@@ -205,8 +232,17 @@ def table5(runs, methods, rounds_list, cap) -> str:
 
 
 def main(args: argparse.Namespace) -> int:
+    if args.rounds is None:
+        args.rounds = [DEFAULT_ROUNDS[args.state]]
+    demos_list = list(dict.fromkeys(args.demos))  # a count given twice would only repeat its runs
+    if len(demos_list) > 1 and len(args.rounds) > 1:
+        print("error: give a list to --demos or to --rounds, not both (one table varies one setting)", file=sys.stderr)
+        return 2
     try:
-        config, settings = settings_from(args)
+        config = None
+        per_count = {}
+        for d in demos_list:
+            config, per_count[d] = settings_from(args, n_demos=d)
         base_q = QLearningConfig(alpha=args.alpha, gamma=args.gamma, epsilon=args.exploration,
                                  rounds=args.rounds[0], max_steps=args.max_steps)
     except (ValueError, FileNotFoundError) as err:
@@ -218,8 +254,12 @@ def main(args: argparse.Namespace) -> int:
     if "maxent" in methods:
         print("error: maxent needs a known tabular model; not available for soccer (use the maze)", file=sys.stderr)
         return 2
-    task = cached_task(config, settings)  # build demos (and the model) once before forking workers
-    base = heldout_baselines(config, settings, args.eval_starts, args.eval_seed) if args.eval_starts else None
+    # build every count's demos and held-out baselines (and the model) once, before forking workers; each count's
+    # held-out starts exclude that count's demonstration starts (heldout_baselines is keyed by the settings)
+    tasks = {d: cached_task(config, st) for d, st in per_count.items()}
+    bases = {d: heldout_baselines(config, st, args.eval_starts, args.eval_seed) if args.eval_starts else None
+             for d, st in per_count.items()}
+    settings = per_count[demos_list[0]]
     if settings.learner == "model":
         model = cached_model(config, settings, args.cache_dir)
         print(f"transition model {model.key}: {model.n_angle}×{model.n_distance} fine cells "
@@ -227,27 +267,44 @@ def main(args: argparse.Namespace) -> int:
     out = args.out
     if out:
         out.mkdir(parents=True, exist_ok=True)
-    print(f"soccer: {len(task.starts)} demonstrations (start seeds {settings.demo_seed}…), expert steps to touch "
-          f"{task.expert_touch_steps}, match caps {task.caps}; learner {settings.learner}; "
-          f"{args.seeds} seeds × {', '.join(methods)}; rounds {args.rounds}; cap {args.max_iterations} iterations")
+    for d, task in tasks.items():
+        print(f"soccer: {len(task.starts)} demonstrations (start seeds {settings.demo_seed}…), expert steps to touch "
+              f"{task.expert_touch_steps}, match caps {task.caps}; learner {settings.learner}; "
+              f"{args.seeds} seeds × {', '.join(methods)}; rounds {args.rounds}; cap {args.max_iterations} iterations")
     all_runs = []
     for name in args.readings:
         reading = get_reading(name)
         runs = []
-        for rounds in args.rounds:
-            q_config = dataclasses.replace(base_q, rounds=rounds)
-            job = functools.partial(_job, config=config, settings=settings, reading=reading, q_config=q_config,
-                                    max_iterations=args.max_iterations, epsilon=args.epsilon, cache_dir=args.cache_dir,
-                                    features=args.features, eval_starts=args.eval_starts, eval_seed=args.eval_seed,
-                                    transfer_rounds=args.transfer_rounds)
-            seeds = range(args.first_seed, args.first_seed + args.seeds)
-            part = run_many(job, methods, seeds, args.jobs, desc=f"soccer/{name}/{rounds}", progress=not args.no_progress)
-            for r in part:
-                r.reading = name
-            runs += part
+        for d in demos_list:
+            for rounds in args.rounds:
+                q_config = dataclasses.replace(base_q, rounds=rounds)
+                job = functools.partial(_job, config=config, settings=per_count[d], reading=reading,
+                                        q_config=q_config, max_iterations=args.max_iterations, epsilon=args.epsilon,
+                                        cache_dir=args.cache_dir, features=args.features,
+                                        eval_starts=args.eval_starts, eval_seed=args.eval_seed,
+                                        transfer_rounds=args.transfer_rounds)
+                seeds = range(args.first_seed, args.first_seed + args.seeds)
+                desc = f"soccer/{name}/{rounds}" + (f"/demos {d}" if len(demos_list) > 1 else "")
+                part = run_many(job, methods, seeds, args.jobs, desc=desc, progress=not args.no_progress,
+                                backend=args.backend, address=args.address)
+                for r in part:
+                    r.reading = name
+                    r.demos = d
+                runs += part
         all_runs += runs
         print(f"\n### reading `{name}` ({'Q warm-started' if reading.warm_start else 'Q re-learned from 0'} "
               f"each iteration{features_note(args.features)})\n")
+        if len(demos_list) > 1:
+            print(demos_table(runs, methods, tasks, bases, args.max_iterations, settings.match))
+            if out:
+                for d in demos_list:
+                    folder = out / name / f"demos-{d}"
+                    folder.mkdir(parents=True, exist_ok=True)
+                    plots.iterations_boxplot([r for r in runs if r.demos == d], methods, args.max_iterations,
+                                             folder / "iterations.png",
+                                             f"soccer, reading '{name}', {d} demonstrations, {args.seeds} seeds")
+            continue
+        task, base = tasks[demos_list[0]], bases[demos_list[0]]
         if len(args.rounds) == 1:
             print(report.markdown_table(report.summarize(runs, methods), args.max_iterations))
         else:
@@ -259,16 +316,90 @@ def main(args: argparse.Namespace) -> int:
         if out:
             _plots(config, settings, task, args, reading, dataclasses.replace(base_q, rounds=args.rounds[0]),
                    methods, [r for r in runs if r.rounds == args.rounds[0]], out / name)
-    print("\n" + (paper.table5_line() if len(args.rounds) > 1 else paper.mean_sd_line("Table 4", paper.TABLE_4)))
+    if len(demos_list) > 1:
+        print("\n(the paper has no table of demonstrations against performance)")
+        if out and args.eval_starts:
+            plots.demos_vs_scoring(demos_curves(all_runs, methods, args.readings, demos_list),
+                                   {d: b.expert.scored for d, b in bases.items()}, out / "demos_vs_scoring.png",
+                                   f"soccer, state '{settings.state}', {args.eval_starts} held-out starts, "
+                                   f"{args.seeds} seeds")
+    else:
+        print("\n" + (paper.table5_line() if len(args.rounds) > 1 else paper.mean_sd_line("Table 4", paper.TABLE_4)))
     if out:
         write_csv(all_runs, out / "runs.csv")
         print(f"wrote {out}/runs.csv and plots under {out}/")
     if args.json:
-        write_json(all_runs, args.json, {"config": str(args.config), "features": args.features,
-                                         "settings": dataclasses.asdict(settings),
-                                         "score_caps": task.score_caps, "heldout": heldout_doc(base, args)})
+        if len(demos_list) == 1:
+            task, base = tasks[demos_list[0]], bases[demos_list[0]]
+            extra = {"settings": dataclasses.asdict(settings), "score_caps": task.score_caps,
+                     "heldout": heldout_doc(base, args)}
+        else:
+            extra = {"settings": {**dataclasses.asdict(settings), "n_demos": demos_list},
+                     "score_caps": {str(d): t.score_caps for d, t in tasks.items()},
+                     "heldout": {str(d): heldout_doc(b, args) for d, b in bases.items()}}
+        write_json(all_runs, args.json, {"config": str(args.config), "features": args.features, **extra})
         print(f"wrote {args.json}")
     return 0
+
+
+def demos_curves(runs, methods, readings, demos_list) -> dict:
+    """Per reading and method, the held-out scored shares of each demonstration count's runs, for the plot:
+    {reading: {method: [(count, [share per run]), …]}} (counts without held-out shares left out)."""
+    curves = {}
+    for name in readings:
+        per_method = {}
+        for m in methods:
+            points = []
+            for d in demos_list:
+                shares = [r.heldout_scored for r in runs
+                          if r.reading == name and r.method == m and r.demos == d and r.heldout_scored is not None]
+                if shares:
+                    points.append((d, shares))
+            if points:
+                per_method[m] = points
+        curves[name] = per_method
+    return curves
+
+
+def demos_table(runs, methods, tasks, bases, cap, match) -> str:
+    """Demonstrations vs performance: per method and demonstration count the held-out shares of the final
+    policies (mean ± SD over seeds), the scoring matches, the failures (no match of ``match`` within ``cap``
+    iterations) and the mean iterations of the matched runs; then the expert's and a random policy's shares."""
+    lines = [
+        "demonstrations vs performance: held-out shares of the final greedy policies (mean ± SD over seeds); "
+        f"match score = runs that score from every demonstration start within its cap; failures = no '{match}' "
+        f"match within {cap} iterations; iterations = mean ± SD of the matched runs",
+        "",
+        "| policy | demos | runs | held-out scored | held-out touched | transfer scored | match score | failures | "
+        "iterations |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for m in methods:
+        for d in tasks:
+            mine = [r for r in runs if r.method == m and r.demos == d]
+            if not mine:
+                continue
+            (s,) = report.summarize(mine, [m], baseline=m)
+            its = "—" if s.mean is None else f"{s.mean:.1f}" + ("" if s.sd is None else f" ± {s.sd:.1f}")
+            lines.append(f"| {m} | {d} | {len(mine)} | {_share([r.heldout_scored for r in mine])} | "
+                         f"{_share([r.heldout_touched for r in mine])} | {_share([r.transfer_scored for r in mine])} | "
+                         f"{sum(bool(r.match_score) for r in mine)} | {s.failures} | {its} |")
+    given = {d: b for d, b in bases.items() if b is not None}
+    if given:
+        # the held-out starts of two counts differ only if one count's demonstrations hit the held-out stream
+        same = len({tuple(b.starts.seeds) for b in given.values()}) == 1
+        for d, b in (given.items() if not same else [("all", next(iter(given.values())))]):
+            lines.append(f"| expert (scripted) | {d} | — | {b.expert.scored:.3f} | {b.expert.touched:.3f} | — | — | — "
+                         f"| — |")
+        for d, b in (given.items() if not same else [("all", next(iter(given.values())))]):
+            lines.append(f"| random (seed {b.seed}) | {d} | — | {b.random.scored:.3f} | {b.random.touched:.3f} | — | "
+                         f"— | — | — |")
+        b = next(iter(given.values()))
+        lines.append("")
+        lines.append(f"held-out: {len(b.starts.starts)} random starts (start seeds {b.starts.seeds[0]}…"
+                     f"{b.starts.seeds[-1]}{'' if same else ', per count'}), none a demonstration start of its count; "
+                     f"score caps per count: " + "; ".join(f"{d}: {t.score_caps}" for d, t in tasks.items()))
+    return "\n".join(lines)
 
 
 def heldout_doc(base, args) -> dict | None:
@@ -276,22 +407,25 @@ def heldout_doc(base, args) -> dict | None:
     if base is None:
         return None
     return {"starts": len(base.starts.starts), "seed": base.seed, "start_seeds": base.starts.seeds,
-            "transfer_rounds": args.transfer_rounds,  # None: each run's own --rounds
+            "transfer_rounds": args.transfer_rounds,  # None: each run's iterations × --rounds
             "expert": base.expert._asdict(), "random": {**base.random._asdict(), "seed": base.seed}}
 
 
 def reward_heatmaps(config, task, rewards: dict, paths: dict, path: Path, title: str) -> None:
-    """ω as an 18 × 10 map (angle rows × distance columns) with the agent's and expert's cell paths."""
+    """ω as an 18 × 10 map (angle rows × distance columns) with the agent's and expert's cell paths; for the
+    goal-aware state the slice of bearing bin 0 (robot, ball and goal lined up), paths projected onto it."""
     import matplotlib.pyplot as plt
 
     nd = config.n_distance_bins
+    per_paper_cell = task.space.n_cells // config.n_cells  # bearing bins, or 1
     n = len(rewards)
     fig, axes = plt.subplots(1, n, figsize=(4.0 * n, 5.2), squeeze=False)
     for ax, (method, w) in zip(axes[0], rewards.items()):
-        im = ax.imshow(np.asarray(w).reshape(config.n_angle_bins, nd), cmap="viridis", aspect="auto", origin="lower")
+        w = np.asarray(w).reshape(config.n_angle_bins, nd, per_paper_cell)[:, :, 0]
+        im = ax.imshow(w, cmap="viridis", aspect="auto", origin="lower")
         for cells, style, label in ((task.expert_cells[0], "-w", "expert"), (paths.get(method), "--r", "agent")):
             if cells:
-                ar, dc = np.divmod(np.asarray(cells), nd)
+                ar, dc = np.divmod(np.asarray(cells) // per_paper_cell, nd)
                 ax.plot(dc, ar, style, lw=2, alpha=0.85, label=label)
         ax.set_xlabel("distance bin")
         ax.set_ylabel("angle bin (20° each)")
@@ -319,5 +453,6 @@ def _plots(config, settings, task, args, reading, q_config, methods, runs, folde
                           f"soccer, reading '{reading.name}', seed {seed}")
     paths = {m: d.agent_path for m, d in detail.items()}
     reward_heatmaps(config, task, {m: d.omega for m, d in detail.items()}, paths, folder / "reward_map.png",
-                    f"learned ω (angle × distance), reading '{reading.name}', seed {seed}, start 0")
+                    f"learned ω (angle × distance{', bearing bin 0' if task.space.goal_aware else ''}), "
+                    f"reading '{reading.name}', seed {seed}, start 0")
 

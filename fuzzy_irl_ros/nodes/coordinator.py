@@ -124,6 +124,12 @@ PARAMS = (
     Param("checkpoint", "", "checkpoint JSON (empty: $ROS_HOME/fuzzy_irl_ros/<node>/checkpoint.json)",
           read_only=True),
     Param("resume", True, "resume the checkpoint's run if it is unfinished and has these settings", read_only=True),
+    Param("learners", 1, "learner answers that complete iteration 1 (later iterations: the learners that answered "
+          "the one before, plus any that joined); each learner has its own simulator (docs/method.md, \"Parallel "
+          "learners\")", low=1, high=1000, applies="at the next iteration"),
+    Param("learner_timeout_s", 30.0, "after an iteration's first answer, wait this long for the other learners' "
+          "answers, then go on without the missing ones (wall clock)", low=0.01, high=3600.0,
+          applies="at the next iteration"),
     Param("autostart", True, "start a run with these parameters once the demonstrations are complete (false: only "
           "an irl/run action goal starts one)", applies="at the next check"),
     Param("config", "", "soccer world YAML (the grid); empty = packaged config/soccer.yaml", read_only=True),
@@ -135,6 +141,20 @@ PARAMS = (
 RUN_SETTINGS = ("method", "reading", "fuzzy_features", "gamma", "tolerance", "front_bins", "demo_episodes",
                 "max_iterations", "epsilon", "seed", "match", "score_factor", "state", "bearing_bins",
                 "exploring_starts")
+
+
+def combined_evaluation(answers: dict, passes) -> PolicyEvaluation:
+    """One iteration's evaluation from the answers of several learners (name → PolicyEvaluation), each of which
+    trained its own Q on the same ω: μ_i is the mean of their μ — the feature expectation of the mixture that
+    picks one of their policies at random, eq. (3) being linear in the policy's state distribution — and the
+    rollout outcomes (what the match test reads) are those of the first learner, by name, whose policy passes
+    ``passes``, else of the first learner: the run matches as soon as one learner's policy does. One answer:
+    that answer."""
+    names = sorted(answers)
+    chosen = next((n for n in names if passes(answers[n])), names[0])
+    mu = np.mean([answers[n].mu for n in names], axis=0) if len(names) > 1 else answers[chosen].mu
+    ev = answers[chosen]
+    return PolicyEvaluation(mu, ev.trajectory, ev.goal_reached, ev.steps, info={**ev.info, "learner": chosen})
 
 
 def task_settings(settings: dict, n_demos: int) -> SoccerSettings:
@@ -197,6 +217,10 @@ class CoordinatorNode(FinishMixin, Node):
         self.origin = "parameters"  # what started the run: the parameters (autostart) or an irl/run goal
         self.episodes = None  # the resampled demonstration episodes the task came from
         self._goal = None  # (ServerGoalHandle, Future resolved with the run's final phase) of the irl/run goal
+        self.answers: dict = {}  # learner name -> PolicyEvaluation of its answer to the expected iteration
+        self._joined: set = set()  # learners that first answered the expected iteration: members from the next
+        self.members: set = set()  # the learners expected to answer the expected iteration (empty: any `learners`)
+        self._first_answer_at = None
         self._goal_settings = None  # run settings of a goal that waits for the demonstrations
         self._resume()
         self.create_subscription(FeatureExpectation, ifc.LEARNER_MU, self._on_learner_mu, ifc.LATCHED_STREAM)
@@ -314,6 +338,7 @@ class CoordinatorNode(FinishMixin, Node):
         self.origin = origin
         self.canceled = False
         self.last = None
+        self.answers, self.members, self._joined, self._first_answer_at = {}, set(), set(), None
         self.run = RunTask(secrets.token_hex(8), st["method"], float(st["gamma"]), bool(st["fuzzy_features"]), task)
         self.mu_expert = task.expert_mu(self.run.gamma, self.run.fuzzy)
         reading = get_reading(st["reading"])
@@ -363,16 +388,55 @@ class CoordinatorNode(FinishMixin, Node):
                               int(sum(msg.rollout_steps)),
                               info={"touched": touched, "touch_steps": [int(s) for s in msg.rollout_steps],
                                     "touch_cells": [int(c) for c in msg.rollout_final_cells],
-                                    "goal_steps": [None if int(g) < 0 else int(g) for g in msg.rollout_goal_steps]})
+                                    "goal_steps": [None if int(g) < 0 else int(g) for g in msg.rollout_goal_steps],
+                                    "learner_matched": bool(msg.matched)})
+        name = msg.learner or "learner"
+        if name in self.answers:
+            return  # its re-sent answer
+        if self.members and name not in self.members:
+            self.get_logger().info(f"learner {name} joined at iteration {expected}: its answers count from the next "
+                                   "iteration")
+            self._joined.add(name)
+            return
+        self.answers[name] = ev
+        if self._first_answer_at is None:
+            self._first_answer_at = time.monotonic()
+        self._complete_iteration_if_answered()
+
+    def _complete_iteration_if_answered(self, timed_out: bool = False) -> None:
+        """The expected iteration is complete when every member answered (iteration 1 or after a restart: any
+        ``learners`` learners), or ``learner_timeout_s`` after its first answer, without the missing ones."""
+        if not self.answers:
+            return
+        missing = self.members - set(self.answers)
+        enough = not missing if self.members else len(self.answers) >= int(self.params.learners)
+        if not enough and not timed_out:
+            return
+        if missing or (not self.members and len(self.answers) < int(self.params.learners)):
+            self.get_logger().warning(
+                f"iteration {self.loop.iteration + 1}: no answer from {', '.join(sorted(missing)) or 'the other learners'}"
+                f" within learner_timeout_s {float(self.params.learner_timeout_s):g} s; going on with "
+                f"{', '.join(sorted(self.answers))}")
+        answers, self.answers, self._first_answer_at = self.answers, {}, None
+        self.members = set(answers) | self._joined
+        self._joined = set()
+        self._count_iteration(answers)
+
+    def _count_iteration(self, answers: dict) -> None:
+        """One IRL iteration from the learners' answers (``combined_evaluation``): observe, checkpoint, publish."""
+        loop = self.loop
+        ev = combined_evaluation(answers, self.run.task.passes)
         rec = loop.observe(ev)
-        if rec.matched != bool(msg.matched):
-            self.get_logger().warning(f"iteration {rec.iteration}: the learner says matched={msg.matched}, the task's "
-                                      f"match test says {rec.matched}; counted as {rec.matched}")
+        if len(answers) == 1 and rec.matched != ev.info["learner_matched"]:
+            self.get_logger().warning(f"iteration {rec.iteration}: the learner says matched="
+                                      f"{ev.info['learner_matched']}, the task's match test says {rec.matched}; "
+                                      f"counted as {rec.matched}")
         self.last = rec
         self._save()
         self.get_logger().info(
             f"iteration {rec.iteration}: ‖Δμ‖={rec.delta_mu_norm:.4f} dissimilarity={rec.dissimilarity:.4f} "
-            f"matched={rec.matched} phase={self._phase()}")
+            f"matched={rec.matched} phase={self._phase()}"
+            + (f" ({len(answers)} learners: {', '.join(sorted(answers))})" if len(answers) > 1 else ""))
         self._set_omega_param()
         if not loop.done:
             self._publish_request()
@@ -498,6 +562,10 @@ class CoordinatorNode(FinishMixin, Node):
     def _on_retry_timer(self) -> None:
         """One IRL iteration is a request that is re-sent until its answer comes (a learner may have restarted)."""
         if self.loop is None or self.loop.done or self.canceled:
+            return
+        if (self._first_answer_at is not None
+                and time.monotonic() - self._first_answer_at >= float(self.params.learner_timeout_s)):
+            self._complete_iteration_if_answered(timed_out=True)
             return
         waited = time.monotonic() - self._request_sent
         if waited < float(self.params.request_retry_s):

@@ -367,6 +367,7 @@ class LearnerNode(FinishMixin, Node):
         msg.header.frame_id = ifc.FRAME_ID
         msg.source = self._FeatureExpectation.SOURCE_LEARNER
         msg.run_id = run.run_id
+        msg.learner = self.get_fully_qualified_name()
         msg.iteration = int(iteration)
         msg.mu = [float(v) for v in ev.mu]
         msg.episodes = len(info["touched"])
