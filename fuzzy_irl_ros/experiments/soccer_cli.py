@@ -31,7 +31,15 @@ from ..engine.readings import get_reading
 from ..envs.soccer import DEFAULT_CONFIG_PATH, SoccerConfig
 from ..tasks.soccer import DEFAULT_EXPLORING_STARTS, HELDOUT_SEED, MATCH_TESTS, STATE_SPACES
 from . import paper, plots, report
-from .maze_cli import add_common_options, add_q_learning_options, comma_list, features_note, int_at_least, positive_int
+from .maze_cli import (
+    add_common_options,
+    add_q_learning_options,
+    comma_list,
+    features_note,
+    int_at_least,
+    positive_float,
+    positive_int,
+)
 from .runner import run_many
 from .soccer import DEFAULT_EVAL_STARTS, DEFAULT_ROUNDS, SoccerSettings, cached_model, cached_task, heldout_baselines, run_soccer
 
@@ -42,16 +50,6 @@ SOCCER_METHODS = (*METHODS, "cloning")
 
 
 nonnegative_int = int_at_least(0)
-
-
-def positive_float(text):
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"expected a number > 0, got {value}")
-    return value
 
 
 def int_list(text):
