@@ -17,7 +17,7 @@ run() {  # run NAME ARGS...: one experiment, log + outputs under runs/NAME
 }
 want() { [ $# -eq 0 ] || [[ " $* " == *" $NAME "* ]]; }
 ALL=("$@")
-for NAME in maze maze-fuzzy-features maze-absorbing maze-generated maze-maxent-steps mountain-car mountain-car-fuzzy-features soccer-table4 soccer-fuzzy-features soccer-table5 soccer-table5-paper100 soccer-goal soccer-goal-fuzzy-features soccer-goal-demos; do
+for NAME in maze maze-fuzzy-features maze-absorbing maze-generated maze-maxent-steps mountain-car mountain-car-fuzzy-features soccer-table4 soccer-fuzzy-features soccer-table5 soccer-table5-paper100 soccer-goal soccer-goal-fuzzy-features soccer-goal-demos soccer-goal-demos-projection; do
   want "${ALL[@]}" || continue
   case $NAME in
     maze) run maze experiment maze --seeds "$SEEDS" --readings paper,ours,extended \
@@ -54,5 +54,7 @@ for NAME in maze maze-fuzzy-features maze-absorbing maze-generated maze-maxent-s
             --seeds "${GOAL_SEEDS:-20}" --readings ours --methods projection,ensemble,dissimilarity --features fuzzy ;;
     soccer-goal-demos) run soccer-goal-demos experiment soccer --state goal --match score --demos 1,3,10,30 \
             --seeds "${DEMOS_SEEDS:-10}" --readings ours --methods "${DEMOS_METHODS:-projection,fuzzy,cloning}" ;;
+    soccer-goal-demos-projection) run soccer-goal-demos-projection experiment soccer --state goal --match score \
+            --demos 1,3,10,30 --seeds "${DEMOS_SEEDS:-10}" --readings ours --methods projection ;;
   esac
 done
