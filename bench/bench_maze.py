@@ -4,7 +4,9 @@
     PYTHONPATH=. .venv/bin/python bench/bench_maze.py [--steps 2000000] [--seeds 5] [--skip-full]
 
 1. Environment steps/s of ``q_learning_tabular`` on the default 20×20 maze (one core, after
-   a warm-up call so compilation / cache loading is not timed).
+   a warm-up call so compilation / cache loading is not timed), beside its ceiling measured in the
+   same run: a bare numba loop that walks the same transition table with one random draw per step
+   and nothing else (:func:`bare_walk`), and the kernel's rate as a ratio to it.
 2. Milliseconds per IRL iteration per method (reading ``ours``), split into the Q-learning
    kernel (soft value iteration for maxent), the rest of the learner (greedy rollout, μ), and
    the update rule + loop bookkeeping.
@@ -22,6 +24,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
@@ -44,6 +47,34 @@ def pin_one_core() -> str:
         return f"pinned to CPU {cpu}"
     except (AttributeError, OSError):
         return "not pinned"
+
+
+@njit(cache=True)
+def bare_walk(next_state, terminal, start, steps):
+    """The ceiling of a tabular Q-learning step: the random walk on the transition table alone (one draw of
+    numba's RNG, one table read per step, a restart at a terminal state), no values read or written."""
+    n_actions = next_state.shape[1]
+    s = start
+    visited = 0
+    for _ in range(steps):
+        s = next_state[s, int(np.random.random() * n_actions)]
+        visited += s
+        if terminal[s]:
+            s = start
+    return visited
+
+
+def bench_ceiling(maze, total_steps: int) -> float:
+    """Steps/s of :func:`bare_walk` on the same maze, best of 3."""
+    task = maze_task(maze, OneHotFeatures(maze.n_cells).matrix())
+    seed_kernels(0)
+    bare_walk(task.next_state, task.terminal, task.start, 10)
+    best = 0.0
+    for _ in range(3):
+        t0 = time.perf_counter()
+        bare_walk(task.next_state, task.terminal, task.start, total_steps)
+        best = max(best, total_steps / (time.perf_counter() - t0))
+    return best
 
 
 def bench_kernel(maze, total_steps: int) -> tuple[float, int]:
@@ -152,8 +183,10 @@ def main(argv=None) -> int:
 
     affinity = pin_one_core()
     rate, steps = bench_kernel(maze, args.steps)
+    ceiling = bench_ceiling(maze, steps)
     print(f"\n1. q_learning_tabular ({affinity}): {rate / 1e6:.1f} M steps/s "
-          f"(best of 3 × {steps:,} steps; one IRL iteration is ≤ 10,000 steps → ≥ {10_000 / rate * 1e3:.3f} ms)")
+          f"(best of 3 × {steps:,} steps; one IRL iteration is ≤ 10,000 steps → ≥ {10_000 / rate * 1e3:.3f} ms); "
+          f"ceiling, the bare random walk on the same table: {ceiling / 1e6:.1f} M steps/s → ratio {rate / ceiling:.2f}")
 
     print(f"\n2. cost per IRL iteration, reading 'ours', {args.seeds} seeds per method (one core)")
     print("| method | runs matched | iterations | kernel ms/it | rest of learn ms/it | update+loop ms/it | total ms/it |")
