@@ -12,7 +12,8 @@
   batch from the state callback (the DDS bound), ``BatchClient`` steps synchronously from a
   worker thread while an executor spins in another (what a learner node does);
 * realtime: the simulator at ``rate_hz`` 50; period error of the robot-pose arrival times
-  at the client (p50/p99 of |dt - 20 ms|, so it includes DDS delivery jitter);
+  at the client (p50/p99 of |dt - 20 ms|, so it includes DDS delivery jitter), beside its ceiling in
+  the same run: a bare rclpy node that only publishes from a 50 Hz steady timer;
 * bag: BagWriter raw writes and BagReader reads (PoseStamped), and the same bag through
   the recorder node is not measured here (see docs in recorder.py).
 
@@ -229,13 +230,39 @@ def bench_batch_inprocess(preset: str, worlds: int, steps: int = 4000) -> float:
     return worlds * rounds / (time.perf_counter() - t)
 
 
-def bench_realtime(seconds: float, rate_hz: float = 50.0) -> dict:
-    sim = start_sim("-p", "mode:=realtime", "-p", f"rate_hz:={rate_hz}")
+BARE_TIMER = """
+import sys, rclpy
+from rclpy.clock import Clock, ClockType
+from geometry_msgs.msg import PoseStamped
+from fuzzy_irl_ros.nodes import interfaces as ifc
+rclpy.init()
+node = rclpy.create_node("bare_timer")
+pub = node.create_publisher(PoseStamped, sys.argv[1], ifc.RELIABLE_STREAM)
+msg = PoseStamped()
+node.create_timer(1.0 / float(sys.argv[2]), lambda: pub.publish(msg), clock=Clock(clock_type=ClockType.STEADY_TIME))
+try:
+    rclpy.spin(node)
+except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+    pass
+"""
+
+
+def start_bare_timer(topic: str, rate_hz: float):
+    """The ceiling of the real-time simulator: a bare rclpy node whose steady-clock timer publishes an empty
+    PoseStamped at ``rate_hz`` and does nothing else (same QoS, same executor kind as the simulator)."""
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [os.path.dirname(os.path.dirname(
+        os.path.abspath(__file__))), os.environ.get("PYTHONPATH")])))
+    return subprocess.Popen([sys.executable, "-c", BARE_TIMER, topic, str(rate_hz)], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def period_errors(proc, topic: str, seconds: float, rate_hz: float) -> dict:
+    """|Δt − 1/rate| of the arrival times of ``topic`` at an in-process subscriber (ms), over ``seconds``."""
     node = rclpy.create_node("bench_rt")
     ex = SingleThreadedExecutor()
     ex.add_node(node)
     arrivals = []
-    node.create_subscription(PoseStamped, ifc.ROBOT_POSE, lambda m: arrivals.append(time.perf_counter()),
+    node.create_subscription(PoseStamped, topic, lambda m: arrivals.append(time.perf_counter()),
                              ifc.RELIABLE_STREAM)
     try:
         deadline = time.monotonic() + 30
@@ -248,12 +275,20 @@ def bench_realtime(seconds: float, rate_hz: float = 50.0) -> dict:
     finally:
         ex.shutdown()
         node.destroy_node()
-        stop(sim)
+        stop(proc)
     a = np.array(arrivals)
     d = np.diff(a)
     err = np.abs(d - 1.0 / rate_hz) * 1e3
     return {"rate": (len(a) - 1) / (a[-1] - a[0]), "p50": float(np.percentile(err, 50)),
             "p99": float(np.percentile(err, 99)), "max": float(err.max()), "n": len(a)}
+
+
+def bench_realtime(seconds: float, rate_hz: float = 50.0) -> tuple[dict, dict]:
+    """Period errors of the real-time simulator's robot pose, and of its ceiling (:func:`start_bare_timer`)."""
+    sim = period_errors(start_sim("-p", "mode:=realtime", "-p", f"rate_hz:={rate_hz}"), ifc.ROBOT_POSE,
+                        seconds, rate_hz)
+    bare = period_errors(start_bare_timer("/bench/bare_timer", rate_hz), "/bench/bare_timer", seconds, rate_hz)
+    return sim, bare
 
 
 def bench_bag(n: int) -> tuple[float, float, float]:
@@ -291,6 +326,7 @@ def main() -> int:
     ap.add_argument("--batch-steps", type=int, default=8000, help="world steps per batched measurement")
     ap.add_argument("--worlds", type=int, nargs="+", default=[1, 8, 32])
     ap.add_argument("--only-batch", action="store_true", help="skip realtime and bag")
+    ap.add_argument("--only-realtime", action="store_true", help="skip lockstep, batched lockstep and bag")
     ap.add_argument("--bag-messages", type=int, default=50_000)
     args = ap.parse_args()
     rclpy.init()
@@ -298,7 +334,7 @@ def main() -> int:
         load = os.getloadavg()[0]
         print(f"== ROS graph bench (domain {os.environ['ROS_DOMAIN_ID']}, LOCALHOST, {os.cpu_count()} cpus, "
               f"load {load:.1f})")
-        for preset in ("config", "fast"):
+        for preset in () if args.only_realtime else ("config", "fast"):
             sps, phys = bench_lockstep(preset, args.steps)
             print(f"lockstep  preset={preset:<7} {sps:8,.0f} steps/s over DDS   (physics alone {phys:7,.0f} steps/s)",
                   flush=True)
@@ -312,9 +348,13 @@ def main() -> int:
                       f"{ip:7,.0f} steps/s)", flush=True)
         if args.only_batch:
             return 0
-        rt = bench_realtime(args.seconds)
-        print(f"realtime  50 Hz: {rt['rate']:.2f} Hz, period error p50 {rt['p50']:.2f} ms, "
-              f"p99 {rt['p99']:.2f} ms, max {rt['max']:.2f} ms ({rt['n']} poses)")
+        rt, bare = bench_realtime(args.seconds)
+        for label, r in (("simulator", rt), ("bare rclpy timer (ceiling)", bare)):
+            print(f"realtime  50 Hz, {label}: {r['rate']:.2f} Hz, period error p50 {r['p50']:.2f} ms, "
+                  f"p99 {r['p99']:.2f} ms, max {r['max']:.2f} ms ({r['n']} poses)", flush=True)
+        print(f"realtime  p99 ratio simulator / ceiling: {rt['p99'] / bare['p99']:.2f}")
+        if args.only_realtime:
+            return 0
         wr, rd, rd2 = bench_bag(args.bag_messages)
         print(f"bag       PoseStamped x{args.bag_messages}: write {wr:,.0f} msg/s, read raw {rd:,.0f} msg/s, "
               f"read+deserialize {rd2:,.0f} msg/s")

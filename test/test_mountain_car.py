@@ -58,18 +58,24 @@ def test_step_equals_gymnasium_step():
     verify_against_gymnasium(DYN, n=200)
 
 
-def test_compiled_learner_equals_gymnasium_step_learner():
-    """Same seed → the kernel path and the env.unwrapped.step path learn the identical Q."""
-    for fuzzy in (False, True):
-        task = MountainCarTask(MountainCarSetup(n_starts=2, position_cells=6, velocity_cells=6), fuzzy, 200, 0.99)
-        grid, slots = task.grid.kernel_args(fuzzy), task.grid.slots(fuzzy)
-        omega = np.random.default_rng(1).normal(size=task.n_features)
-        q1, q2 = np.zeros((task.n_features, 3)), np.zeros((task.n_features, 3))
-        seed_kernels(7)
-        n1 = mc_q_learning(q1, omega, task.starts, 4, 200, 0.1, 0.99, 0.05, DYN.as_tuple(), grid, slots)
-        seed_kernels(7)
-        n2 = python_q_learning(q2, omega, task.starts, 4, 200, 0.1, 0.99, 0.05, DYN.gymnasium_env(), grid, slots)
-        assert n1 == n2 and np.array_equal(q1, q2)
+@pytest.mark.parametrize("absorbing", [False, True])
+@pytest.mark.parametrize("fuzzy_q", [False, True])
+@pytest.mark.parametrize("fuzzy", [False, True])
+def test_compiled_learner_equals_gymnasium_step_learner(fuzzy, fuzzy_q, absorbing):
+    """Same seed → the kernel path and the env.unwrapped.step path learn the identical Q, for every pairing of
+    feature map (reward) and Q-learner, with the goal absorbing or not."""
+    task = MountainCarTask(MountainCarSetup(n_starts=2, position_cells=6, velocity_cells=6), fuzzy, 200, 0.99)
+    grid, slots = task.grid.kernel_args(fuzzy_q), task.grid.slots(fuzzy_q)
+    reward = task.grid.kernel_args(fuzzy), task.grid.slots(fuzzy)
+    omega = np.random.default_rng(1).normal(size=task.n_features)
+    q1, q2 = np.zeros((task.n_features, 3)), np.zeros((task.n_features, 3))
+    seed_kernels(7)
+    n1 = mc_q_learning(q1, omega, task.starts, 4, 200, 0.1, 0.99, 0.05, DYN.as_tuple(), grid, slots, *reward,
+                       absorbing)
+    seed_kernels(7)
+    n2 = python_q_learning(q2, omega, task.starts, 4, 200, 0.1, 0.99, 0.05, DYN.gymnasium_env(), grid, slots,
+                           *reward, absorbing)
+    assert n1 == n2 and np.array_equal(q1, q2)
 
 
 def test_start_states_are_gymnasium_reset_distribution():
@@ -167,3 +173,90 @@ def test_bad_options_exit_2():
                      "--max-steps", "50"]) == 2  # the expert needs ~120 steps
     with pytest.raises(SystemExit):
         cli_main(["experiment", "mountain-car", "--rounds", "0"])
+
+
+# ------------------------------------------------------------------ the absorbing goal (reading extended)
+@pytest.mark.parametrize("fuzzy", [False, True])
+def test_absorbing_mu_adds_exactly_the_tail(fuzzy):
+    """With the absorbing goal, μ of a trajectory that reaches the goal at step T is the plain μ plus
+    γ^{T+1}/(1−γ)·φ(s_T); a trajectory that did not reach it gets no tail; μ_E is the mean of both terms."""
+    setup = MountainCarSetup(n_starts=2)
+    plain = MountainCarTask(setup, fuzzy, 200, 0.99)
+    absorbing = MountainCarTask(setup, fuzzy, 200, 0.99, absorbing=True)
+    fg = plain.grid.fuzzy_grid()
+
+    def phi(x):
+        if fuzzy:
+            return fg.phi(tuple(x))
+        out = np.zeros(plain.n_features)
+        out[fg.crisp_cell(tuple(x))] = 1.0
+        return out
+
+    tails = []
+    for states in plain.expert_states:
+        t = len(states) - 1
+        tail = 0.99 ** (t + 1) / (1 - 0.99) * phi(states[-1])
+        tails.append(tail)
+        np.testing.assert_allclose(absorbing.mu_of(states) - plain.mu_of(states), tail, rtol=1e-12, atol=1e-12)
+        assert np.array_equal(absorbing.mu_of(states, reached_goal=False), plain.mu_of(states))
+        assert tail.sum() == pytest.approx(0.99 ** (t + 1) * 100)  # φ(s_T) weighed by up to 100
+    np.testing.assert_allclose(absorbing.mu_expert - plain.mu_expert, np.mean(tails, axis=0), rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("dynamics", ["compiled", "gymnasium"])
+def test_absorbing_goal_q_target(dynamics):
+    """Entering the goal: the Q target is R(x')/(1−γ) with the absorbing goal, R(x') without (α = 1, one step)."""
+    task = MountainCarTask(MountainCarSetup(n_starts=1), False, 200, 0.99)
+    start = np.array([[0.49, 0.02]])  # every action reaches the goal in one step
+    omega = np.arange(task.n_features, dtype=np.float64) + 1.0
+    g = task.grid
+    out = {}
+    for absorbing in (False, True):
+        q = np.zeros((task.n_features, 3))
+        seed_kernels(0)
+        args = (q, omega, start, 1, 5, 1.0, 0.99, 0.0)
+        grids = (g.kernel_args(False), g.slots(False), g.kernel_args(False), g.slots(False), absorbing)
+        if dynamics == "compiled":
+            steps = mc_q_learning(*args, DYN.as_tuple(), *grids)
+        else:
+            steps = python_q_learning(*args, DYN.gymnasium_env(), *grids)
+        assert steps == 1
+        (a,) = np.flatnonzero(q.any(axis=0))
+        p, v, done = gym_step(0.49, 0.02, int(a), *DYN.as_tuple())
+        assert done
+        out[absorbing] = q[g.fuzzy_grid().crisp_cell((0.49, 0.02)), a], omega[g.fuzzy_grid().crisp_cell((p, v))]
+    assert out[False][0] == out[False][1]
+    assert out[True][0] == pytest.approx(out[True][1] / (1 - 0.99), rel=1e-12)
+
+
+#: ‖Δμ‖ of the first three iterations of one run per (reading, method), seed 1, one start, measured before the
+#: absorbing goal and the Q-learner option existed: paper and ours must not move
+PINNED = {
+    ("paper", "projection"): (37.13389876938502, 6.997948994858447, 21.62836531438098),
+    ("paper", "fuzzy"): (29.425866460674744, 35.999041188744464, 5.8327700343027145),
+    ("ours", "projection"): (37.13389876938502, 6.997948994858447, 63.47289066300122),
+    ("ours", "fuzzy"): (29.425866460674744, 35.999041188744464, 21.842043053944952),
+}
+
+
+def test_paper_and_ours_are_unaffected_by_the_absorbing_goal():
+    setup = MountainCarSetup(n_starts=1)
+    for (reading, method), pinned in PINNED.items():
+        assert not get_reading(reading).absorbing_goal
+        r = run_mountain_car(method, 1, get_reading(reading), MOUNTAIN_CAR_Q, setup, max_iterations=3, keep_detail=True)
+        assert r.delta_mu_norms == pytest.approx(list(pinned), rel=1e-12), (reading, method)
+
+
+def test_extended_makes_the_goal_absorbing():
+    """Under extended the expert's μ_E carries the tail (so iteration 1's ‖Δμ‖ differs from the same reading
+    without it); the run goes through."""
+    setup = MountainCarSetup(n_starts=1)
+    ext = get_reading("extended")
+    assert ext.absorbing_goal
+    a = run_mountain_car("projection", 1, ext, MOUNTAIN_CAR_Q, setup, max_iterations=3, keep_detail=True)
+    b = run_mountain_car("projection", 1, ext.with_options(absorbing_goal=False), MOUNTAIN_CAR_Q, setup,
+                         max_iterations=3, keep_detail=True)
+    assert a.delta_mu_norms[0] != b.delta_mu_norms[0]
+    plain = MountainCarTask(setup, False, 200, 0.99)
+    tail = MountainCarTask(setup, False, 200, 0.99, absorbing=True).mu_expert - plain.mu_expert
+    assert tail.sum() == pytest.approx(0.99 ** (plain.expert_steps[0] + 1) * 100)

@@ -23,28 +23,28 @@ EXPECTED_OPTIONS = {
         "ensemble": {"atol": 1e-6, "literal_squared": True},
         "dissimilarity": {"scale": "rms", "omega_init": "zero"},
         "fuzzy": {"scale": "rms", "omega_init": "zero"},
-        "maxent": {"learning_rate": 1.0},
+        "maxent": {"learning_rate": 3.0},
     },
     "ours": {
         "projection": {},
         "ensemble": {"atol": 1e-6, "literal_squared": False},
         "dissimilarity": {"scale": "per_feature", "omega_init": "zero"},
         "fuzzy": {"scale": "per_feature", "omega_init": "zero"},
-        "maxent": {"learning_rate": 1.0},
+        "maxent": {"learning_rate": 3.0},
     },
     "extended": {
         "projection": {},
         "ensemble": {"atol": 1e-6, "literal_squared": False},
         "dissimilarity": {"scale": "normalized", "omega_init": "zero"},
         "fuzzy": {"scale": "normalized", "omega_init": "zero"},
-        "maxent": {"learning_rate": 1.0},
+        "maxent": {"learning_rate": 30.0},
     },
 }
 
-EXPECTED_FIELDS = {  # name: (warm_start, ensemble_literal_squared, dissimilarity_scale, absorbing_goal)
-    "paper": (False, True, "rms", False),
-    "ours": (True, False, "per_feature", False),
-    "extended": (True, False, "normalized", True),
+EXPECTED_FIELDS = {  # name: (warm_start, ensemble_literal_squared, dissimilarity_scale, absorbing_goal, maxent step)
+    "paper": (False, True, "rms", False, 3.0),
+    "ours": (True, False, "per_feature", False, 3.0),
+    "extended": (True, False, "normalized", True, 30.0),
 }
 
 
@@ -57,14 +57,23 @@ def test_the_three_readings_exist():
 def test_reading_fields(name):
     r = get_reading(name)
     assert r is READINGS[name] and r.name == name
-    assert (r.warm_start, r.ensemble_literal_squared, r.dissimilarity_scale, r.absorbing_goal) == EXPECTED_FIELDS[name]
-    # shared by all readings: Algorithm 1's exact feature test, ω₀ = 0, w = 1.1, MaxEnt step 1
-    assert (r.feature_match_atol, r.omega_init, r.fuzzy_width, r.maxent_learning_rate) == (1e-6, "zero", 1.1, 1.0)
+    assert (r.warm_start, r.ensemble_literal_squared, r.dissimilarity_scale, r.absorbing_goal) == EXPECTED_FIELDS[name][:4]
+    # shared by all readings: Algorithm 1's exact feature test, ω₀ = 0, w = 1.1
+    assert (r.feature_match_atol, r.omega_init, r.fuzzy_width) == (1e-6, "zero", 1.1)
+    assert r.maxent_learning_rate is None and r.maxent_step() == EXPECTED_FIELDS[name][4]
     assert r.to_dict() == {
         "name": name, "warm_start": EXPECTED_FIELDS[name][0], "ensemble_literal_squared": EXPECTED_FIELDS[name][1],
         "dissimilarity_scale": EXPECTED_FIELDS[name][2], "feature_match_atol": 1e-6, "omega_init": "zero",
-        "fuzzy_width": 1.1, "maxent_learning_rate": 1.0, "absorbing_goal": EXPECTED_FIELDS[name][3],
+        "fuzzy_width": 1.1, "maxent_learning_rate": None, "absorbing_goal": EXPECTED_FIELDS[name][3],
     }
+
+
+@pytest.mark.parametrize("name", ["paper", "ours", "extended"])
+def test_maxent_step_follows_the_goal_unless_set(name):
+    r = get_reading(name)
+    assert r.with_options(absorbing_goal=False).rule_options("maxent") == {"learning_rate": 3.0}
+    assert r.with_options(absorbing_goal=True).rule_options("maxent") == {"learning_rate": 30.0}
+    assert r.with_options(maxent_learning_rate=0.5).rule_options("maxent") == {"learning_rate": 0.5}
 
 
 @pytest.mark.parametrize("name", ["paper", "ours", "extended"])
@@ -95,7 +104,7 @@ def test_make_rule_carries_reading_options(name, method):
         assert rule.scale == scale and rule.omega_init == "zero" and rule.name == method
     else:
         assert type(rule) is MaxEntRule
-        assert rule.learning_rate == 1.0  # the reading's, not MaxEntRule's default 0.1
+        assert rule.learning_rate == EXPECTED_FIELDS[name][4]  # the reading's, not MaxEntRule's default 0.1
     assert rule.initial_omega(3, np.random.default_rng(0)).tolist() == [0.0, 0.0, 0.0]
 
 

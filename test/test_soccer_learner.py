@@ -34,10 +34,11 @@ class NumbaRandomAgent(GridQAgent):
 
 
 @pytest.mark.parametrize("state", ["paper", "goal"])
-@pytest.mark.parametrize("fuzzy", [False, True])
-def test_compiled_model_learner_is_the_engine_loop(model, state, fuzzy):
+@pytest.mark.parametrize("fuzzy,fuzzy_features", [(False, False), (True, True), (False, True), (True, False)])
+def test_compiled_model_learner_is_the_engine_loop(model, state, fuzzy, fuzzy_features):
     """q_learning_model (compiled) and engine.episodes.train_rounds on ModelWorlds give the same Q for a seed, in
-    the paper's state and in the goal-aware one (whose bearing the model turns)."""
+    the paper's state and in the goal-aware one (whose bearing the model turns), for every pairing of Q-learner
+    (``fuzzy``) and feature map in the reward (``fuzzy_features``)."""
     task = cached_task(CONFIG, SoccerSettings(state=state))
     grid = task.grid
     n = grid.n_features
@@ -52,11 +53,12 @@ def test_compiled_model_learner_is_the_engine_loop(model, state, fuzzy):
     q_kernel = np.zeros((n, 4))
     seed_kernels(11)
     steps = q_learning_model(q_kernel, omega, starts_rel, model.delta, model.touch, model.bearing, model.n_angle,
-                             model.n_distance, *grid.kernel_args(), fuzzy, cfg.rounds, cfg.max_steps, cfg.alpha,
-                             cfg.gamma, cfg.epsilon, True)
+                             model.n_distance, *grid.kernel_args(), fuzzy, fuzzy_features, cfg.rounds, cfg.max_steps,
+                             cfg.alpha, cfg.gamma, cfg.epsilon, True)
     agent = NumbaRandomAgent(grid, 4, cfg, fuzzy, 0, cell_of=task.space.cell)
     seed_kernels(11)
-    stats = learn_policy(agent, ModelWorlds(model, space=task.space), task, omega, cfg.rounds, cfg.max_steps)
+    stats = learn_policy(agent, ModelWorlds(model, space=task.space), task, omega, cfg.rounds, cfg.max_steps,
+                         fuzzy_features=fuzzy_features)
     assert stats.steps == steps
     assert np.count_nonzero(q_kernel) > 20
     assert np.allclose(agent.q, q_kernel, rtol=1e-12, atol=1e-12)

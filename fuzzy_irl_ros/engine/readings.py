@@ -4,13 +4,19 @@
 IRL iteration ("compute the optimal policy π_i"), Algorithm 1 step 5 as printed (D
 squared), eq. (11) as one scalar. ``ours`` is our best documented reading: Q warm-started
 across iterations, AdaBoost.M1's D update, per-feature dissimilarity. ``extended`` is our
-extension beyond the paper; only it makes the maze's goal absorbing (the readings before it keep
-their committed tables). All use the exact feature test of Algorithm 1 step 4 and ω₀ = 0.
+extension beyond the paper; only it makes the goal absorbing (the maze's goal and the mountain car's;
+the readings before it keep their committed tables). All use the exact feature test of Algorithm 1 step 4 and ω₀ = 0.
 """
 
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, replace
+
+
+#: MaxEnt's best Adam step by whether the maze's goal is absorbing: of the grid 0.1 … 100 measured on the default
+#: map and 20 generated mazes, the best on the generated mazes and within one iteration of the best on the default
+#: map (docs/method.md, "MaxEnt's step size"; runs/maze-maxent-steps).
+MAXENT_BEST_STEP = {False: 3.0, True: 30.0}
 
 
 @dataclass(frozen=True)
@@ -22,8 +28,9 @@ class Reading:
     feature_match_atol: float = 1e-6
     omega_init: str = "zero"
     fuzzy_width: float = 1.1  # triangle half-width in cells for the maze's fuzzy features (docs/method.md)
-    maxent_learning_rate: float = 1.0
-    # the maze's goal repeats forever in μ and in the Q target (docs/method.md, "The maze's absorbing goal")
+    # MaxEnt's Adam step; None: the best measured step for this reading's goal (MAXENT_BEST_STEP)
+    maxent_learning_rate: float | None = None
+    # the goal (maze, mountain car) repeats forever in μ and in the Q target (docs/method.md, "The maze's absorbing goal")
     absorbing_goal: bool = False
 
     def rule_options(self, method: str) -> dict:
@@ -33,8 +40,14 @@ class Reading:
         if method in ("dissimilarity", "fuzzy"):
             return {"scale": self.dissimilarity_scale, "omega_init": self.omega_init}
         if method == "maxent":
-            return {"learning_rate": self.maxent_learning_rate}
+            return {"learning_rate": self.maxent_step()}
         return {}
+
+    def maxent_step(self) -> float:
+        """MaxEnt's Adam step size: ``maxent_learning_rate`` if set, else the best for the goal (MAXENT_BEST_STEP)."""
+        if self.maxent_learning_rate is not None:
+            return float(self.maxent_learning_rate)
+        return MAXENT_BEST_STEP[self.absorbing_goal]
 
     def to_dict(self) -> dict:
         return asdict(self)

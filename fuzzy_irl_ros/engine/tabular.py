@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from .episodes import absorbing_target
 from .expectations import absorbing_feature_expectations, absorbing_tail, tabular_feature_expectations
@@ -109,21 +110,50 @@ def soft_value_iteration(
 
     Terminal states have V = 0 (the round ends there); with ``task.absorbing`` entering one is worth
     R(s')/(1−γ) (:meth:`TabularTask.entry_reward`). ``v0`` warm-starts the sweeps (the fixed point does
-    not depend on it). Returns (Q, log-policy, V).
+    not depend on it). Sweeps until V moves by less than ``tol``. Returns (Q, log-policy, V).
     """
-    nxt, term = task.next_state, task.terminal
-    reward = task.entry_reward(reward, gamma)
-    v = np.zeros(task.n_states) if v0 is None else v0.copy()
-    for _ in range(max_sweeps):
-        q = reward[nxt] + gamma * np.where(term[nxt], 0.0, v[nxt])
-        m = q.max(axis=1)
-        v_new = m + np.log(np.exp(q - m[:, None]).sum(axis=1))
-        if np.max(np.abs(v_new - v)) < tol:
-            v = v_new
-            break
-        v = v_new
-    q = reward[nxt] + gamma * np.where(term[nxt], 0.0, v[nxt])
+    reward = np.ascontiguousarray(task.entry_reward(reward, gamma), dtype=np.float64)
+    v = np.zeros(task.n_states) if v0 is None else np.array(v0, dtype=np.float64)
+    q = np.empty(task.next_state.shape)
+    _soft_bellman_sweeps(task.next_state, task.terminal, reward, gamma, v, q, tol, max_sweeps)
     return q, q - v[:, None], v
+
+
+@njit(cache=True)
+def _soft_backup(next_state, terminal, reward, gamma, v, q):
+    """One soft Bellman backup of every Q(s, a) from V (terminal successors have no value)."""
+    for s in range(next_state.shape[0]):
+        for a in range(next_state.shape[1]):
+            s2 = next_state[s, a]
+            q[s, a] = reward[s2] + gamma * (0.0 if terminal[s2] else v[s2])
+
+
+@njit(cache=True)
+def _soft_bellman_sweeps(next_state, terminal, reward, gamma, v, q, tol, max_sweeps):
+    """Sweeps of :func:`soft_value_iteration` in place on ``v``; leaves in ``q`` the backup of the final V.
+
+    Compiled because the numpy form spent 0.13 ms of array overhead per sweep of a 400-state maze and
+    MaxEnt needs about 150 sweeps per IRL iteration.
+    """
+    n_states, n_actions = next_state.shape
+    v_new = np.empty(n_states)
+    for _ in range(max_sweeps):
+        _soft_backup(next_state, terminal, reward, gamma, v, q)
+        change = 0.0
+        for s in range(n_states):
+            m = q[s, 0]
+            for a in range(1, n_actions):
+                if q[s, a] > m:
+                    m = q[s, a]
+            total = 0.0
+            for a in range(n_actions):
+                total += np.exp(q[s, a] - m)
+            v_new[s] = m + np.log(total)
+            change = max(change, abs(v_new[s] - v[s]))
+        v[:] = v_new
+        if change < tol:
+            break
+    _soft_backup(next_state, terminal, reward, gamma, v, q)
 
 
 def soft_feature_expectations(task: TabularTask, log_policy: np.ndarray, gamma: float, horizon: int) -> np.ndarray:

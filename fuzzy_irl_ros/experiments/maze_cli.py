@@ -11,7 +11,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from ..engine.loop import FEATURE_MAPS, METHODS
+from ..engine.loop import FEATURE_MAPS, METHODS, Q_LEARNERS
 from ..engine.qlearning import QLearningConfig
 from ..engine.readings import READINGS, get_reading
 from ..envs.maze import DEFAULT_MAP, load_maze, random_maze, shortest_path
@@ -80,12 +80,25 @@ def add_common_options(p: argparse.ArgumentParser, default_methods: str) -> None
                         "(and the membership-weighted Q-learner where there is one) for the fuzzy method and one-hot "
                         "cells for the others; 'onehot' or 'fuzzy' forces that map for all methods, so the feature "
                         "map and the update rule can be measured separately (e.g. projection with fuzzy features; "
-                        "fuzzy with onehot is the dissimilarity rule)")
+                        "fuzzy with onehot is the dissimilarity rule); where there is a --q-learner option, its "
+                        "'auto' Q-learner follows this choice")
 
 
-def features_note(features: str) -> str:
-    """The table header's mention of a forced feature map ("" for the paper's pairing, ``auto``)."""
-    return "" if features == "auto" else f", {features} features for every method"
+def add_q_learner_option(p: argparse.ArgumentParser) -> None:
+    """``--q-learner`` (engine.loop.Q_LEARNERS), for the experiments that have a membership-weighted Q-learner
+    (mountain car, soccer; the maze's Q is tabular on its cells, so the maze does not offer it)."""
+    p.add_argument("--q-learner", choices=Q_LEARNERS, default="auto",
+                   help="Q-learner for every method, separate from the feature map: 'auto' (default) follows the "
+                        "feature map (the membership-weighted Q-learner where Φ is fuzzy — the fuzzy method, or "
+                        "--features fuzzy — and tabular Q over the crisp cells where it is one-hot); 'crisp' forces "
+                        "tabular Q over the cells (the cell containing x, weight 1), 'fuzzy' the membership-weighted "
+                        "Q(x,a) = Σ_c m_c(x) Q[c,a]. The reward R = ω·φ and μ always use the feature map")
+
+
+def features_note(features: str, q_learner: str = "auto") -> str:
+    """The table header's mention of a forced feature map and Q-learner ("" for the paper's pairing, ``auto``)."""
+    note = "" if features == "auto" else f", {features} features for every method"
+    return note + ("" if q_learner == "auto" else f", {q_learner} Q-learner for every method")
 
 
 def add_q_learning_options(p: argparse.ArgumentParser, *, alpha: float, gamma: float, note: str) -> None:
@@ -110,7 +123,8 @@ def add_parser(sub) -> None:
                         "(on in extended only), 'on' or 'off' for every reading (docs/method.md, "
                         "\"The maze's absorbing goal\")")
     p.add_argument("--maxent-learning-rate", type=positive_float, default=None,
-                   help="Adam step size of the maxent method (default: the reading's, 1.0)")
+                   help="Adam step size of the maxent method (default: the best measured step for the goal, "
+                        "3 not absorbing, 30 absorbing)")
     p.add_argument("--generated", type=int_at_least(0), default=0,
                    help="run on this many generated 20×20 mazes instead of --map (envs.maze.random_maze, seeds "
                         "--maze-seed, --maze-seed + 1, …), --seeds seeds on each; the table pools them")

@@ -5,14 +5,18 @@ Every decision is documented in docs/method.md ("Mountain car"); in short:
 * dynamics: gymnasium's ``MountainCarEnv`` (eq. 13), goal = gymnasium's (position ≥ 0.5 and
   velocity ≥ 0) unless ``goal_position`` is given; every episode is capped at ``max_steps``.
 * features: a position × velocity grid; one-hot crisp cells for projection / ensemble /
-  dissimilarity, triangular memberships (§3.3) and the membership-weighted Q-learner for
-  ``fuzzy`` (``features="onehot"`` / ``"fuzzy"`` forces one map for every method, see
-  engine.loop.uses_fuzzy_features).
+  dissimilarity, triangular memberships (§3.3) for ``fuzzy`` (``features="onehot"`` / ``"fuzzy"``
+  forces one map for every method, see engine.loop.uses_fuzzy_features).
+* Q-learner: tabular over the crisp cells or membership-weighted over the memberships; by default
+  (``q_learner="auto"``) the one that goes with the feature map, ``"crisp"`` / ``"fuzzy"`` forces one
+  (engine.loop.uses_fuzzy_q_learner). The reward R(x') = ω·φ(x') always uses the feature map.
 * demonstrations: the energy-pumping expert from ``n_starts`` start states drawn from
   gymnasium's reset distribution with ``start_seed`` (the same for every IRL seed).
 * Q-learning (Algorithm 1 step 2): ε-greedy, round r starts at start state r mod n_starts,
-  reward R(s') = ω·φ(s') on entering s', no successor value at the goal.
-* μ_i: the mean over the start states of Σ_t γ^t φ(s_t) along the greedy rollout.
+  reward R(s') = ω·φ(s') on entering s', no successor value at the goal; with the absorbing goal
+  (``Reading.absorbing_goal``, reading ``extended``) the goal repeats forever: target R(s')/(1−γ).
+* μ_i: the mean over the start states of Σ_t γ^t φ(s_t) along the greedy rollout, plus, with the
+  absorbing goal and a rollout that reached it, γ^{T+1}/(1−γ)·φ(s_T) (engine.expectations.absorbing_tail).
 * matched: the greedy policy reaches the goal from every start state, and from each its
   number of steps is within ``step_tolerance`` of the expert's (``match="steps"``), or its
   crisp-cell sequence with repeats collapsed equals the expert's (``match="cells"``).
@@ -26,7 +30,9 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 from numba import njit
 
-from ..engine.loop import IrlLoop, PolicyEvaluation, uses_fuzzy_features
+from ..engine.episodes import absorbing_target
+from ..engine.expectations import absorbing_tail
+from ..engine.loop import IrlLoop, PolicyEvaluation, uses_fuzzy_features, uses_fuzzy_q_learner
 from ..engine.features import linear_reward_active
 from ..engine.qlearning import (
     QLearningConfig,
@@ -92,11 +98,14 @@ def collapse_repeats(cells) -> tuple[int, ...]:
 
 
 class MountainCarTask:
-    """Dynamics, grid, start states and the expert's demonstrations for one feature kind."""
+    """Dynamics, grid, start states and the expert's demonstrations for one feature map (``fuzzy``: memberships,
+    else one-hot cells); with ``absorbing`` the goal repeats forever in μ (docs/method.md, "The maze's absorbing
+    goal", which applies here too)."""
 
-    def __init__(self, setup: MountainCarSetup, fuzzy: bool, max_steps: int, gamma: float):
+    def __init__(self, setup: MountainCarSetup, fuzzy: bool, max_steps: int, gamma: float, absorbing: bool = False):
         self.setup = setup
         self.fuzzy = bool(fuzzy)
+        self.absorbing = bool(absorbing)
         self.max_steps = int(max_steps)
         self.gamma = float(gamma)
         self.dynamics = MountainCarDynamics.from_gymnasium(goal_position=setup.goal_position)
@@ -117,9 +126,19 @@ class MountainCarTask:
     def n_features(self) -> int:
         return self.grid.n_features
 
-    def mu_of(self, states: np.ndarray) -> np.ndarray:
-        """Σ_t γ^t φ(s_t) along one trajectory (eq. 3 for one rollout)."""
-        return _discounted_features(np.ascontiguousarray(states), self.gamma, self.n_features,
+    def mu_of(self, states: np.ndarray, reached_goal: bool = True) -> np.ndarray:
+        """Σ_t γ^t φ(s_t) along one trajectory (eq. 3 for one rollout); with the absorbing goal and a trajectory
+        that ends in it (``reached_goal``) plus the tail γ^{T+1}/(1−γ)·φ(s_T) (engine.expectations.absorbing_tail)."""
+        states = np.ascontiguousarray(states)
+        mu = _discounted_features(states, self.gamma, self.n_features, self.grid.kernel_args(self.fuzzy),
+                                  self.grid.slots(self.fuzzy))
+        if self.absorbing and reached_goal:
+            mu = mu + absorbing_tail(self.phi(states[-1]), states.shape[0] - 1, self.gamma)
+        return mu
+
+    def phi(self, state) -> np.ndarray:
+        """φ(x) of one state (position, velocity) under the task's feature map."""
+        return _discounted_features(np.array([state], dtype=np.float64).reshape(1, 2), 1.0, self.n_features,
                                     self.grid.kernel_args(self.fuzzy), self.grid.slots(self.fuzzy))
 
     def reward_map(self, omega: np.ndarray, n: int = 120) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -186,18 +205,23 @@ def _reward_lattice(omega, ps, vs, grid, slots):
 
 
 @njit(cache=True)
-def mc_q_learning(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon, dyn, grid, slots):
+def mc_q_learning(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon, dyn, grid, slots, reward_grid,
+                  reward_slots, absorbing):
     """ε-greedy Q-learning on gymnasium's mountain car dynamics over the grid (Algorithm 1, step 2).
 
-    Q(x, ·) = Σ_c m_c(x) Q[c, ·] (one slot of weight 1 for crisp cells, i.e. tabular Q-learning);
-    target R(x') + γ max_b Q(x', b), R(x') = Σ_c m_c(x') ω_c, no successor value at the goal;
+    Q(x, ·) = Σ_c m_c(x) Q[c, ·] over the Q-learner's cells ``grid``/``slots`` (``kernel_args(fuzzy Q)``: one slot
+    of weight 1 for crisp cells, i.e. tabular Q-learning); target R(x') + γ max_b Q(x', b), R(x') = Σ_c φ_c(x') ω_c
+    under the feature map ``reward_grid``/``reward_slots`` (``kernel_args(fuzzy Φ)``, the same as ``grid`` in the
+    paper's pairing), no successor value at the goal, and with ``absorbing`` the goal's target R(x')/(1−γ);
     the membership-weighted update Q[c, a] += α m_c(x) (target − Q(x, a)) (engine ``fuzzy_q_update_active``).
     Round r starts at starts[r mod n]. ``q`` is updated in place; returns the number of steps.
     """
     force, gravity, min_p, max_p, max_v, goal_p, goal_v = dyn
+    own_reward = reward_grid != grid  # the feature map differs from the Q-learner's cells
     cells, weights = np.empty(slots, dtype=np.int64), np.empty(slots)
     cells2, weights2 = np.empty(slots, dtype=np.int64), np.empty(slots)
-    m = max(1, int(round(np.sqrt(slots))))
+    cells_r, weights_r = np.empty(reward_slots, dtype=np.int64), np.empty(reward_slots)
+    m = max(1, int(round(np.sqrt(max(slots, reward_slots)))))
     sc, sw = np.zeros((2, m), dtype=np.int64), np.zeros((2, m))
     values = np.empty(q.shape[1])
     steps = 0
@@ -210,7 +234,13 @@ def mc_q_learning(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon, dy
             a = epsilon_greedy(values, epsilon)
             p, v, done = gym_step(p, v, a, force, gravity, min_p, max_p, max_v, goal_p, goal_v)
             n2 = _features(p, v, grid, cells2, weights2, sc, sw)
-            target = linear_reward_active(omega, cells2, weights2, n2)
+            if own_reward:
+                n_r = _features(p, v, reward_grid, cells_r, weights_r, sc, sw)
+                target = linear_reward_active(omega, cells_r, weights_r, n_r)
+            else:
+                target = linear_reward_active(omega, cells2, weights2, n2)
+            if done and absorbing:
+                target = target / (1.0 - gamma)  # engine.episodes.absorbing_target, inlined for numba
             if not done:
                 fuzzy_action_values_into(q, cells2, weights2, n2, values)
                 target += gamma * max_value(values)
@@ -247,13 +277,16 @@ def mc_greedy_rollout(q, p, v, max_steps, dyn, grid, slots):
     return states[:n], done
 
 
-def python_q_learning(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon, env, grid, slots):
+def python_q_learning(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon, env, grid, slots, reward_grid,
+                      reward_slots, absorbing):
     """:func:`mc_q_learning` step for step, but every transition is gymnasium's ``env.unwrapped.step``,
     and the per-step Q arithmetic is engine.qlearning's ``fuzzy_action_values`` / ``epsilon_greedy`` /
     ``fuzzy_q_update``. Same numba RNG stream, so with the same seed it yields the same Q as the kernel.
     """
-    cells, weights, sc, sw = feature_scratch(slots)
+    cells, weights, _, _ = feature_scratch(slots)
     cells2, weights2, _, _ = feature_scratch(slots)
+    cells_r, weights_r, sc, sw = feature_scratch(max(slots, reward_slots))  # scratch for either grid
+    own_reward = reward_grid != grid
     steps = 0
     for r in range(rounds):
         p, v = float(starts[r % len(starts), 0]), float(starts[r % len(starts), 1])
@@ -262,8 +295,14 @@ def python_q_learning(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon
             a = int(epsilon_greedy(fuzzy_action_values(q, cells[:n], weights[:n]), epsilon))
             p, v, done = gymnasium_step(env, p, v, a)
             n2 = _features(p, v, grid, cells2, weights2, sc, sw)
-            target = linear_reward_active(omega, cells2, weights2, n2)
-            if not done:
+            if own_reward:
+                n_r = _features(p, v, reward_grid, cells_r, weights_r, sc, sw)
+                target = linear_reward_active(omega, cells_r, weights_r, n_r)
+            else:
+                target = linear_reward_active(omega, cells2, weights2, n2)
+            if done:
+                target = absorbing_target(target, gamma, absorbing)
+            else:
                 target += gamma * float(np.max(fuzzy_action_values(q, cells2[:n2], weights2[:n2])))
             fuzzy_q_update(q, cells[:n], weights[:n], a, target, alpha)
             steps += 1
@@ -292,9 +331,12 @@ class MountainCarQLearner:
 
     ``dynamics="compiled"`` runs :func:`mc_q_learning` (gymnasium's step transcribed, checked bit for
     bit against ``MountainCarEnv.step`` here); ``"gymnasium"`` calls ``env.unwrapped.step`` per step.
+    ``fuzzy_q``: the membership-weighted Q-learner (True) or tabular Q over the crisp cells (False); None = the
+    task's feature map (the paper's pairing). The reward and μ always use the task's feature map.
     """
 
-    def __init__(self, task: MountainCarTask, config: QLearningConfig, seed: int, dynamics: str = "compiled"):
+    def __init__(self, task: MountainCarTask, config: QLearningConfig, seed: int, dynamics: str = "compiled",
+                 fuzzy_q: bool | None = None):
         if dynamics not in DYNAMICS:
             raise ValueError(f"dynamics must be one of {DYNAMICS}, got {dynamics!r}")
         self.task = task
@@ -305,8 +347,11 @@ class MountainCarQLearner:
         self.q = np.zeros((task.n_features, 3))
         self.total_steps = 0
         self.q_seconds = 0.0
-        self._grid = task.grid.kernel_args(task.fuzzy)
-        self._slots = task.grid.slots(task.fuzzy)
+        self.fuzzy_q = task.fuzzy if fuzzy_q is None else bool(fuzzy_q)
+        self._grid = task.grid.kernel_args(self.fuzzy_q)  # the Q-learner's cells
+        self._slots = task.grid.slots(self.fuzzy_q)
+        self._reward_grid = task.grid.kernel_args(task.fuzzy)  # the feature map's, for R = ω·φ
+        self._reward_slots = task.grid.slots(task.fuzzy)
         self._dyn = task.dynamics.as_tuple()
         if dynamics == "compiled":
             verify_against_gymnasium(task.dynamics, n=16)
@@ -323,10 +368,12 @@ class MountainCarQLearner:
         started = time.perf_counter()
         if self._env is None:
             self.total_steps += mc_q_learning(self.q, omega, task.starts, c.rounds, c.max_steps, c.alpha, c.gamma,
-                                              c.epsilon, self._dyn, self._grid, self._slots)
+                                              c.epsilon, self._dyn, self._grid, self._slots, self._reward_grid,
+                                              self._reward_slots, task.absorbing)
         else:
             self.total_steps += python_q_learning(self.q, omega, task.starts, c.rounds, c.max_steps, c.alpha,
-                                                  c.gamma, c.epsilon, self._env, self._grid, self._slots)
+                                                  c.gamma, c.epsilon, self._env, self._grid, self._slots,
+                                                  self._reward_grid, self._reward_slots, task.absorbing)
         self.q_seconds += time.perf_counter() - started
         return self.evaluate()
 
@@ -348,7 +395,7 @@ class MountainCarQLearner:
         cells = [task.grid.crisp_cells(s) for s in states]
         steps = [len(s) - 1 for s in states]
         return PolicyEvaluation(
-            mu=np.mean([task.mu_of(s) for s in states], axis=0),
+            mu=np.mean([task.mu_of(s, done) for s, done in rolls], axis=0),
             trajectory=[int(x) for x in np.concatenate(cells)],
             goal_reached=all(done for _, done in rolls),
             steps=int(sum(steps)),
@@ -377,11 +424,14 @@ def run_mountain_car(
     dynamics: str = "compiled",
     task: MountainCarTask | None = None,
     features: str = "auto",
+    q_learner: str = "auto",
 ) -> RunResult:
     """One IRL run of ``method`` on the mountain car, deterministic for ``seed``.
 
-    ``features`` (engine.loop.FEATURE_MAPS) picks crisp cells or fuzzy memberships, and with them
-    the tabular or the membership-weighted Q-learner; ``auto`` = fuzzy for the ``fuzzy`` method only.
+    ``features`` (engine.loop.FEATURE_MAPS) picks crisp cells or fuzzy memberships for R = ω·φ and μ
+    (``auto`` = fuzzy for the ``fuzzy`` method only); ``q_learner`` (engine.loop.Q_LEARNERS) the tabular or the
+    membership-weighted Q-learner (``auto`` = the one that goes with the feature map). ``reading.absorbing_goal``
+    makes the goal absorbing in μ_E, μ_i and the Q target.
 
     With ``keep_detail`` the result also carries ``agent_states`` (the greedy trajectories of the
     last iteration, one (T+1, 2) array per start state) as an extra attribute.
@@ -391,9 +441,10 @@ def run_mountain_car(
     started = time.perf_counter()
     q_config = QLearningConfig(**{**q_config.to_dict(), "warm_start": reading.warm_start})
     fuzzy = uses_fuzzy_features(method, features)
-    if task is None or task.fuzzy != fuzzy:
-        task = MountainCarTask(setup, fuzzy, q_config.max_steps, q_config.gamma)
-    learner = MountainCarQLearner(task, q_config, seed=seed, dynamics=dynamics)
+    fuzzy_q = uses_fuzzy_q_learner(method, q_learner, features)
+    if task is None or task.fuzzy != fuzzy or task.absorbing != reading.absorbing_goal:
+        task = MountainCarTask(setup, fuzzy, q_config.max_steps, q_config.gamma, reading.absorbing_goal)
+    learner = MountainCarQLearner(task, q_config, seed=seed, dynamics=dynamics, fuzzy_q=fuzzy_q)
     loop = IrlLoop(method, task.mu_expert, task.matcher(), rule_options=reading.rule_options(method),
                    max_iterations=max_iterations, epsilon=epsilon, seed=seed)
     evaluation = run_until_done(loop, learner)

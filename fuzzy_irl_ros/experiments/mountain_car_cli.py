@@ -17,7 +17,7 @@ from ..engine.loop import uses_fuzzy_features
 from ..engine.qlearning import QLearningConfig
 from ..engine.readings import get_reading
 from . import paper, plots, report
-from .maze_cli import add_common_options, add_q_learning_options, features_note, positive_int
+from .maze_cli import add_common_options, add_q_learner_option, add_q_learning_options, features_note, positive_int
 from .mountain_car import DYNAMICS, MATCH_MODES, MountainCarSetup, MountainCarTask, run_mountain_car
 from .runner import run_many
 
@@ -37,6 +37,7 @@ def positive_int_list(text):
 def add_parser(sub) -> None:
     p = sub.add_parser("mountain-car", help="the mountain car of §4.2 (paper Table 3)")
     add_common_options(p, "projection,fuzzy")
+    add_q_learner_option(p)
     add_q_learning_options(p, alpha=0.1, gamma=0.99, note="; docs/method.md, Mountain car")
     p.add_argument("--rounds", type=positive_int_list, default=[100],
                    help="Q-learning rounds per IRL iteration (default 100); a comma list (e.g. 100,200,300,400,500) "
@@ -61,9 +62,10 @@ def add_parser(sub) -> None:
     p.set_defaults(run=main)
 
 
-def _job(method, seed, *, reading, q_config, setup, max_iterations, epsilon, dynamics, features="auto"):
+def _job(method, seed, *, reading, q_config, setup, max_iterations, epsilon, dynamics, features="auto",
+         q_learner="auto"):
     return run_mountain_car(method, seed, reading, q_config, setup, max_iterations, epsilon, dynamics=dynamics,
-                            features=features)
+                            features=features, q_learner=q_learner)
 
 
 def _setup(args) -> MountainCarSetup:
@@ -100,6 +102,7 @@ def main(args: argparse.Namespace) -> int:
           + f"; {args.seeds} seeds × {', '.join(methods)}, rounds {','.join(map(str, args.rounds))} × ≤ "
             f"{args.max_steps} steps, cap {args.max_iterations} iterations")
     all_runs = []
+    note = features_note(args.features, args.q_learner)
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     for name in args.readings:
         reading = get_reading(name)
@@ -107,7 +110,7 @@ def main(args: argparse.Namespace) -> int:
         for q_config in configs:
             job = functools.partial(_job, reading=reading, q_config=q_config, setup=setup,
                                     max_iterations=args.max_iterations, epsilon=args.epsilon, dynamics=args.dynamics,
-                                    features=args.features)
+                                    features=args.features, q_learner=args.q_learner)
             runs = run_many(job, methods, seeds, args.jobs, desc=f"mountain-car/{name}/r{q_config.rounds}",
                             progress=not args.no_progress, backend=args.backend, address=args.address)
             for r in runs:
@@ -120,14 +123,15 @@ def main(args: argparse.Namespace) -> int:
             its = sum(len(r.delta_mu_norms) or (r.iterations or args.max_iterations) for r in runs)
             wall = sum(r.wall_s for r in runs)
             print(f"\n### reading `{name}` ({'Q warm-started' if reading.warm_start else 'Q re-learned from 0'} "
-                  f"each iteration), {q_config.rounds} rounds per iteration{features_note(args.features)}\n")
+                  f"each iteration{', absorbing goal' if reading.absorbing_goal else ''}), {q_config.rounds} rounds "
+                  f"per iteration{note}\n")
             print(report.markdown_table(report.summarize(runs, methods), args.max_iterations))
             print(f"\n{steps / max(q_s, 1e-12) / 1e6:.2f} M Q-steps/s, {wall / max(its, 1) * 1e3:.1f} ms per IRL "
                   f"iteration (mean over {its} iterations)")
             if out and not table5:
                 _plots(args, reading, q_config, setup, runs, methods, out / name)
         if table5:
-            print(f"\n### Table-5-style: iterations to match, reading `{name}`{features_note(args.features)}\n")
+            print(f"\n### Table-5-style: iterations to match, reading `{name}`{note}\n")
             print(table5_markdown(per_rounds, args.max_iterations))
             if out:
                 _plots(args, reading, configs[-1], setup, per_rounds[configs[-1].rounds], methods, out / name)
@@ -140,7 +144,10 @@ def main(args: argparse.Namespace) -> int:
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         report.write_json(all_runs, args.json, "mountain-car",
-                          {"features": args.features, "setup": setup.to_dict(),
+                          {"features": args.features,
+                           # only when forced: the tables measured before the option have no such key
+                           **({} if args.q_learner == "auto" else {"q_learner": args.q_learner}),
+                           "setup": setup.to_dict(),
                            "q_learning": [c.to_dict() for c in configs],
                            "dynamics": args.dynamics, "expert_steps": task.expert_steps,
                            "start_states": task.starts.tolist()})
@@ -168,7 +175,8 @@ def _plots(args, reading, q_config, setup, runs, methods, folder: Path) -> None:
                              f"mountain car, reading '{reading.name}', {args.seeds} seeds")
     seed = args.first_seed
     detail = {m: run_mountain_car(m, seed, reading, q_config, setup, args.max_iterations, args.epsilon,
-                                  keep_detail=True, dynamics=args.dynamics, features=args.features) for m in methods}
+                                  keep_detail=True, dynamics=args.dynamics, features=args.features,
+                                  q_learner=args.q_learner) for m in methods}
     plots.delta_mu_curves({m: d.delta_mu_norms for m, d in detail.items()}, folder / "delta_mu.png",
                           f"mountain car, reading '{reading.name}', seed {seed}")
     reward_maps(detail, setup, q_config, folder / "reward_map.png",

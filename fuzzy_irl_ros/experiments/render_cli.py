@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..engine.loop import FEATURE_MAPS, METHODS, uses_fuzzy_features
+from ..engine.loop import FEATURE_MAPS, METHODS, Q_LEARNERS, uses_fuzzy_q_learner
 from ..engine.qlearning import QLearningConfig
 from ..engine.readings import READINGS, get_reading
 
@@ -28,6 +28,9 @@ def add_parser(sub) -> None:
     p.add_argument("--method", choices=METHODS, default="fuzzy", help="IRL method (default fuzzy)")
     p.add_argument("--features", choices=FEATURE_MAPS, default="auto",
                    help="feature map: 'auto' (default) = fuzzy for the fuzzy method only, else forced for any method")
+    p.add_argument("--q-learner", choices=Q_LEARNERS, default="auto",
+                   help="Q-learner: 'auto' (default) = the one that goes with the feature map, 'crisp' (tabular over "
+                        "the cells) or 'fuzzy' (membership-weighted) forced")
     p.add_argument("--seed", type=int, default=0, help="IRL seed (default 0)")
     p.add_argument("--reading", choices=tuple(READINGS), default="ours", help="decision set (default ours)")
     p.add_argument("--start", type=int, default=0, help="which demonstration start to draw (default 0)")
@@ -65,21 +68,22 @@ def main(args: argparse.Namespace) -> int:
         doc = json.loads(args.policy.read_text())
         q, method = np.asarray(doc["q"]), doc["method"]
         features = doc.get("features", "auto")  # policies written before --features: the paper's pairing
+        q_learner = doc.get("q_learner", "auto")  # … and before --q-learner: the Q-learner of the feature map
         print(f"loaded policy {args.policy} ({method}" + ("" if features == "auto" else f", {features} features")
-              + ")")
+              + ("" if q_learner == "auto" else f", {q_learner} Q-learner") + ")")
     else:
         q_config = QLearningConfig(alpha=args.alpha, gamma=args.gamma, epsilon=args.exploration,
                                    rounds=rounds, max_steps=args.max_steps)
         r = run_soccer(config, settings, args.method, args.seed, get_reading(args.reading), q_config,
                        args.max_iterations, keep_detail=True, outcome=False, cache_dir=args.cache_dir,
-                       features=args.features)
-        q, method, features = np.asarray(r.q), args.method, args.features
+                       features=args.features, q_learner=args.q_learner)
+        q, method, features, q_learner = np.asarray(r.q), args.method, args.features, args.q_learner
         print(f"{method}, seed {args.seed}, reading {args.reading}: "
               f"{'matched at iteration ' + str(r.iterations) if r.matched else 'no match within the cap'}")
         (args.out / "policy.json").write_text(json.dumps({"method": method, "features": features,
-                                                          "seed": args.seed, "q": r.q,
+                                                          "q_learner": q_learner, "seed": args.seed, "q": r.q,
                                                           "omega": r.omega, "iterations": r.iterations}))
-    agent = soccer_agent(task, QLearningConfig(), uses_fuzzy_features(method, features), args.seed)
+    agent = soccer_agent(task, QLearningConfig(), uses_fuzzy_q_learner(method, q_learner, features), args.seed)
     if agent.q.shape != np.shape(q):
         print(f"error: the policy's Q has shape {np.shape(q)}, this task's is {agent.q.shape} (--state?)",
               file=sys.stderr)

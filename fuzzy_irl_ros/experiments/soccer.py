@@ -145,8 +145,8 @@ def heldout_shares(agent, worlds, task: SoccerTask, starts) -> Shares:
 
 
 def transfer_shares(task: SoccerTask, method: str, q_config: QLearningConfig, seed: int,
-                    model: TransitionModel | None, features: str, omega, starts) -> Shares:
-    """Reward transfer: a fresh Q-learner of the run's kind (``method``, ``features``, the task's learner, Q from
+                    model: TransitionModel | None, features: str, omega, starts, q_learner: str = "auto") -> Shares:
+    """Reward transfer: a fresh Q-learner of the run's kind (``method``, ``features``, ``q_learner``, the task's learner, Q from
     zero, ``q_config``'s rounds and settings) trained once on R = ω·φ with ``omega`` alone, round r from
     ``starts[r mod N]``; the shares of ``starts`` from which its greedy policy touches and scores
     (``heldout_shares``)."""
@@ -154,7 +154,7 @@ def transfer_shares(task: SoccerTask, method: str, q_config: QLearningConfig, se
     transfer_task = dataclasses.replace(task, starts=list(starts),
                                         settings=dataclasses.replace(task.settings, exploring_starts=0))
     q_config = dataclasses.replace(q_config, warm_start=False)
-    learner = SoccerLearner(transfer_task, method, q_config, seed, model, features=features)
+    learner = SoccerLearner(transfer_task, method, q_config, seed, model, features=features, q_learner=q_learner)
     learner.train(np.asarray(omega, dtype=np.float64))
     return heldout_shares(learner.agent, learner.worlds, transfer_task, starts)
 
@@ -185,10 +185,13 @@ def run_soccer(
     eval_starts: int = 0,
     eval_seed: int = HELDOUT_SEED,
     transfer_rounds: int | None = None,
+    q_learner: str = "auto",
 ) -> SoccerRunResult:
     """One IRL run of ``method`` on the soccer task, deterministic for ``seed``.
 
-    ``features`` (engine.loop.FEATURE_MAPS): crisp or fuzzy features and Q; ``auto`` = fuzzy for ``fuzzy`` only.
+    ``features`` (engine.loop.FEATURE_MAPS): one-hot or fuzzy features in R = ω·φ and μ, ``auto`` = fuzzy for
+    ``fuzzy`` only; ``q_learner`` (engine.loop.Q_LEARNERS): tabular or membership-weighted Q, ``auto`` = the one
+    that goes with the feature map.
     ``settings.match`` picks the match test that stops the run ("touch" or "score"); both are reported for the
     final policy. With ``outcome`` and ``eval_starts`` > 0 the final policy is also evaluated on that many
     held-out starts (:func:`heldout_baselines`, seed ``eval_seed``), with the reward transfer
@@ -202,7 +205,7 @@ def run_soccer(
     q_config = QLearningConfig(**{**q_config.to_dict(), "warm_start": reading.warm_start})
     task = cached_task(config, settings)
     model = cached_model(config, settings, cache_dir) if settings.learner == "model" else None
-    learner = SoccerLearner(task, method, q_config, seed, model, features=features)
+    learner = SoccerLearner(task, method, q_config, seed, model, features=features, q_learner=q_learner)
     mu_expert = task.expert_mu(q_config.gamma, learner.fuzzy)
     score_match = _ScoreMatch(learner, task)
     matcher = task.matches if settings.match == "touch" else (lambda ev: score_match())
@@ -227,7 +230,8 @@ def run_soccer(
         mine = heldout_shares(learner.agent, learner.worlds, task, base.starts.starts)
         t_rounds = transfer_rounds if transfer_rounds is not None else len(loop.history) * q_config.rounds
         t_config = dataclasses.replace(q_config, rounds=t_rounds)
-        transfer = transfer_shares(task, method, t_config, seed, model, features, learner.omega, base.starts.starts)
+        transfer = transfer_shares(task, method, t_config, seed, model, features, learner.omega, base.starts.starts,
+                                   q_learner)
         result.transfer_rounds = t_rounds
         _add_heldout(result, base, mine, transfer, t0)
     return result

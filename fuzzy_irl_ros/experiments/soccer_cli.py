@@ -33,6 +33,7 @@ from ..tasks.soccer import DEFAULT_EXPLORING_STARTS, HELDOUT_SEED, MATCH_TESTS, 
 from . import paper, plots, report
 from .maze_cli import (
     add_common_options,
+    add_q_learner_option,
     add_q_learning_options,
     comma_list,
     features_note,
@@ -98,6 +99,7 @@ def add_parser(sub) -> None:
     p = sub.add_parser("soccer", help="the robot soccer game of §4.3–4.4 (paper Tables 4–5)",
                        conflict_handler="resolve")  # --methods below replaces the common one (adds cloning)
     add_common_options(p, DEFAULT_METHODS)
+    add_q_learner_option(p)
     p.add_argument("--methods", type=comma_list(SOCCER_METHODS), default=DEFAULT_METHODS.split(","),
                    help=f"comma-separated methods from {', '.join(SOCCER_METHODS)}; cloning = tabular behaviour "
                         f"cloning of the demonstrations, no IRL (default {DEFAULT_METHODS})")
@@ -138,9 +140,10 @@ def settings_from(args, n_demos: int | None = None) -> tuple[SoccerConfig, Socce
 
 
 def _job(method, seed, *, config, settings, reading, q_config, max_iterations, epsilon, cache_dir, features="auto",
-         eval_starts=0, eval_seed=HELDOUT_SEED, transfer_rounds=None):
+         eval_starts=0, eval_seed=HELDOUT_SEED, transfer_rounds=None, q_learner="auto"):
     return run_soccer(config, settings, method, seed, reading, q_config, max_iterations, epsilon, cache_dir=cache_dir,
-                      features=features, eval_starts=eval_starts, eval_seed=eval_seed, transfer_rounds=transfer_rounds)
+                      features=features, eval_starts=eval_starts, eval_seed=eval_seed, transfer_rounds=transfer_rounds,
+                      q_learner=q_learner)
 
 
 FIELDS = ("reading", "demos", "rounds", "method", "seed", "iterations", "matched", "epsilon_iteration", "goal_reached",
@@ -280,7 +283,7 @@ def main(args: argparse.Namespace) -> int:
                                         q_config=q_config, max_iterations=args.max_iterations, epsilon=args.epsilon,
                                         cache_dir=args.cache_dir, features=args.features,
                                         eval_starts=args.eval_starts, eval_seed=args.eval_seed,
-                                        transfer_rounds=args.transfer_rounds)
+                                        transfer_rounds=args.transfer_rounds, q_learner=args.q_learner)
                 seeds = range(args.first_seed, args.first_seed + args.seeds)
                 desc = f"soccer/{name}/{rounds}" + (f"/demos {d}" if len(demos_list) > 1 else "")
                 part = run_many(job, methods, seeds, args.jobs, desc=desc, progress=not args.no_progress,
@@ -291,7 +294,7 @@ def main(args: argparse.Namespace) -> int:
                 runs += part
         all_runs += runs
         print(f"\n### reading `{name}` ({'Q warm-started' if reading.warm_start else 'Q re-learned from 0'} "
-              f"each iteration{features_note(args.features)})\n")
+              f"each iteration{features_note(args.features, args.q_learner)})\n")
         if len(demos_list) > 1:
             print(demos_table(runs, methods, tasks, bases, args.max_iterations, settings.match))
             if out:
@@ -335,7 +338,8 @@ def main(args: argparse.Namespace) -> int:
             extra = {"settings": {**dataclasses.asdict(settings), "n_demos": demos_list},
                      "score_caps": {str(d): t.score_caps for d, t in tasks.items()},
                      "heldout": {str(d): heldout_doc(b, args) for d, b in bases.items()}}
-        write_json(all_runs, args.json, {"config": str(args.config), "features": args.features, **extra})
+        forced = {} if args.q_learner == "auto" else {"q_learner": args.q_learner}  # the tables before it have none
+        write_json(all_runs, args.json, {"config": str(args.config), "features": args.features, **forced, **extra})
         print(f"wrote {args.json}")
     return 0
 
@@ -445,7 +449,8 @@ def _plots(config, settings, task, args, reading, q_config, methods, runs, folde
     if not methods:
         return
     detail = {m: run_soccer(config, settings, m, seed, reading, q_config, args.max_iterations, args.epsilon,
-                            keep_detail=True, outcome=False, cache_dir=args.cache_dir, features=args.features)
+                            keep_detail=True, outcome=False, cache_dir=args.cache_dir, features=args.features,
+                            q_learner=args.q_learner)
               for m in methods}
     plots.delta_mu_curves({m: d.delta_mu_norms for m, d in detail.items()}, folder / "delta_mu.png",
                           f"soccer, reading '{reading.name}', seed {seed}")

@@ -210,16 +210,23 @@ def soccer_phi(state, grid: FuzzyGrid, space: StateSpace, fuzzy: bool) -> np.nda
 
 
 def soccer_agent(task: "SoccerTask", q_config: QLearningConfig, fuzzy: bool, seed: int) -> GridQAgent:
-    """The task's Q-learner: membership-weighted over the task's grid if ``fuzzy``, else tabular over its cells."""
+    """The task's Q-learner: membership-weighted over the task's grid if ``fuzzy``, else tabular over its cells
+    (``fuzzy`` is the Q-learner's choice, engine.loop.uses_fuzzy_q_learner; the feature map is the caller's)."""
     return GridQAgent(task.grid, N_ACTIONS, q_config, fuzzy, seed, cell_of=task.space.cell)
 
 
-def linear_reward_of(agent: GridQAgent, omega: np.ndarray):
-    """R(x) = ω·φ(x) (eq. 1) under the agent's feature view."""
+def linear_reward_of(agent: GridQAgent, omega: np.ndarray, task: "SoccerTask | None" = None,
+                     fuzzy_features: bool | None = None):
+    """R(x) = ω·φ(x) (eq. 1): φ the agent's own active cells (the paper's pairing, feature map = Q-learner's
+    cells) unless ``fuzzy_features`` names another feature map of ``task`` (:meth:`SoccerTask.active`)."""
     omega = np.asarray(omega, dtype=np.float64)
+    if fuzzy_features is None or bool(fuzzy_features) == agent.fuzzy:
+        active = agent.active
+    else:
+        active = lambda x: task.active(x, bool(fuzzy_features))  # noqa: E731
 
     def reward(x) -> float:
-        cells, weights = agent.active(x)
+        cells, weights = active(x)
         return float(weights @ omega[cells])
 
     return reward
@@ -338,6 +345,13 @@ class SoccerTask:
 
     def phi(self, x, fuzzy: bool) -> np.ndarray:
         return soccer_phi(x, self.grid, self.space, fuzzy)
+
+    def active(self, x, fuzzy: bool) -> tuple[np.ndarray, np.ndarray]:
+        """φ(x)'s nonzero entries as (cells, weights): the memberships over the grid, or the crisp cell with weight 1
+        (what ``GridQAgent.active`` gives for the same choice)."""
+        if fuzzy:
+            return self.grid.memberships(tuple(float(v) for v in x))
+        return np.array([self.space.cell(x)]), np.ones(1)
 
     def expert_mu(self, gamma: float, fuzzy: bool) -> np.ndarray:
         """μ_E: eq. (3) over the demonstrations up to and including the first touch, plus the absorbing tail."""
@@ -532,19 +546,22 @@ class ModelWorlds:
 
 # ------------------------------------------------------------------ one IRL iteration's policy
 def learn_policy(agent: GridQAgent, worlds, task: SoccerTask, omega: np.ndarray, rounds: int, max_steps: int,
-                 check=None, iteration: int = 1):
+                 check=None, iteration: int = 1, fuzzy_features: bool | None = None):
     """Algorithm 1 step 2 on this task: ``rounds`` ε-greedy Q-learning rounds under R = ω·φ from the
     task's training starts of IRL iteration ``iteration`` (:meth:`SoccerTask.training_starts`: without exploring
-    starts, round r from demonstration start r mod k), each until the touch or ``max_steps``."""
-    return train_rounds(agent, worlds, linear_reward_of(agent, omega), task.training_starts(rounds, iteration), rounds,
-                        max_steps, agent.config.gamma, task.settings.absorbing, check)
+    starts, round r from demonstration start r mod k), each until the touch or ``max_steps``. φ is the feature
+    map ``fuzzy_features`` (None: the agent's own, the paper's pairing)."""
+    return train_rounds(agent, worlds, linear_reward_of(agent, omega, task, fuzzy_features),
+                        task.training_starts(rounds, iteration), rounds, max_steps, agent.config.gamma,
+                        task.settings.absorbing, check)
 
 
-def evaluate_policy(agent: GridQAgent, worlds, task: SoccerTask, check=None) -> PolicyEvaluation:
+def evaluate_policy(agent: GridQAgent, worlds, task: SoccerTask, check=None,
+                    fuzzy_features: bool | None = None) -> PolicyEvaluation:
     """Algorithm 1 step 3 on this task: greedy rollouts from every demonstration start (each to the touch or
-    its match cap) → μ_i and the match inputs."""
+    its match cap) → μ_i (under the feature map ``fuzzy_features``; None: the agent's own) and the match inputs."""
     rolls = greedy_rollouts(agent, worlds, task.starts, task.caps, check=check)
-    return task.evaluation(rolls, agent.config.gamma, agent.fuzzy)
+    return task.evaluation(rolls, agent.config.gamma, agent.fuzzy if fuzzy_features is None else fuzzy_features)
 
 
 def play_out(agent: GridQAgent, worlds, task: SoccerTask, starts: Sequence, steps: int) -> list[Rollout]:

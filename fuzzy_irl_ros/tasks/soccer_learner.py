@@ -14,7 +14,7 @@ import numpy as np
 from numba import njit
 
 from ..engine.features import linear_reward_active, membership_buffers, memberships_into
-from ..engine.loop import PolicyEvaluation, uses_fuzzy_features
+from ..engine.loop import PolicyEvaluation, uses_fuzzy_features, uses_fuzzy_q_learner
 from ..engine.qlearning import (
     QLearningConfig,
     epsilon_greedy,
@@ -62,20 +62,24 @@ def learner_features(a, d, b, fuzzy, lows, highs, counts, wrap, width, cells, we
 
 @njit(cache=True)
 def q_learning_model(q, omega, starts, delta, touch, bearing, fine_a, fine_d, lows, highs, counts, wrap, width,
-                     fuzzy, rounds, max_steps, alpha, gamma, epsilon, absorbing):
-    """ε-greedy (membership-weighted if fuzzy) Q-learning on the measured model: the compiled twin of
+                     fuzzy, fuzzy_features, rounds, max_steps, alpha, gamma, epsilon, absorbing):
+    """ε-greedy (membership-weighted if ``fuzzy``) Q-learning on the measured model: the compiled twin of
     ``engine.episodes.train_rounds`` on one :class:`~fuzzy_irl_ros.tasks.soccer.ModelWorlds` world (the same
     schedule, targets and random draws; ``test_soccer_learner.py`` checks that both give the same Q).
 
     ``lows`` … ``width`` are the learner grid (``task.grid.kernel_args()``): 2-D for the paper's state, 3-D for
     the goal-aware one, whose bearing turns by −``bearing`` (the model's Δψ) each step. Round r starts at
-    ``starts[r % len(starts)]`` (learner states) with the robot at rest; the reward on entering x' is ω·φ(x');
-    touching the ball ends the round (target R/(1−γ) if ``absorbing``). Returns the number of steps taken.
+    ``starts[r % len(starts)]`` (learner states) with the robot at rest; the reward on entering x' is ω·φ(x'),
+    φ the fuzzy memberships if ``fuzzy_features`` else the one-hot cell (the Q-learner's own cells when the two
+    flags agree, the paper's pairing); touching the ball ends the round (target R/(1−γ) if ``absorbing``). Returns
+    the number of steps taken.
     """
     dmax = highs[1]
     goal = counts.shape[0] == 3
+    own_reward = fuzzy_features != fuzzy  # the feature map is not the Q-learner's cells
     c0, w0, sc, sw = membership_buffers(counts.shape[0], width)
     c1, w1, _, _ = membership_buffers(counts.shape[0], width)
+    c2, w2, _, _ = membership_buffers(counts.shape[0], width)
     v = np.zeros(q.shape[1])
     steps = 0
     for r in range(rounds):
@@ -90,7 +94,11 @@ def q_learning_model(q, omega, starts, delta, touch, bearing, fine_a, fine_d, lo
             a2, d2, done = _model_step(a, d, prev, act, delta, touch, fine_a, fine_d, dmax)
             b2 = turned_bearing(b, bearing[polar_cell(a, d, fine_a, fine_d, dmax), prev, act]) if goal else 0.0
             n1 = learner_features(a2, d2, b2, fuzzy, lows, highs, counts, wrap, width, c1, w1, sc, sw)
-            reward = linear_reward_active(omega, c1, w1, n1)
+            if own_reward:
+                n2 = learner_features(a2, d2, b2, fuzzy_features, lows, highs, counts, wrap, width, c2, w2, sc, sw)
+                reward = linear_reward_active(omega, c2, w2, n2)
+            else:
+                reward = linear_reward_active(omega, c1, w1, n1)
             target = reward
             if done and absorbing:
                 target = reward / (1.0 - gamma)  # R(x') + γ R(x') + … in the absorbing touch state
@@ -110,36 +118,41 @@ def q_learning_model(q, omega, starts, delta, touch, bearing, fine_a, fine_d, lo
 
 
 def learn_policy_on_model(agent, model: TransitionModel, task: SoccerTask, omega, rounds: int, max_steps: int,
-                          iteration: int = 1) -> int:
+                          iteration: int = 1, fuzzy_features: bool | None = None) -> int:
     """Algorithm 1 step 2 on the measured model: ``tasks.soccer.learn_policy``'s rounds (the same training starts
     of IRL iteration ``iteration``, targets and schedule) run by the compiled :func:`q_learning_model` on the
-    agent's Q, its ε-greedy draws seeded from the agent's RNG. Returns the number of steps taken."""
+    agent's Q, its ε-greedy draws seeded from the agent's RNG; R = ω·φ under the feature map ``fuzzy_features``
+    (None: the agent's own cells, the paper's pairing). Returns the number of steps taken."""
     c = agent.config
     starts = np.array([task.space.state(p, b) for p, b in task.training_starts(rounds, iteration)], dtype=np.float64)
     seed_kernels(int(agent.rng.integers(2**31 - 1)))
     return int(q_learning_model(
         agent.q, np.ascontiguousarray(omega, dtype=np.float64), starts, model.delta, model.touch, model.bearing,
-        model.n_angle, model.n_distance, *task.grid.kernel_args(), agent.fuzzy, rounds, max_steps, c.alpha,
+        model.n_angle, model.n_distance, *task.grid.kernel_args(), agent.fuzzy,
+        agent.fuzzy if fuzzy_features is None else bool(fuzzy_features), rounds, max_steps, c.alpha,
         c.gamma, c.epsilon, bool(task.settings.absorbing)))
 
 
 class SoccerLearner:
     """Q-learning on the (angle, distance) state; μ_i from greedy pymunk rollouts (eq. 3).
 
-    Crisp (one-hot) Q for projection/ensemble/dissimilarity, membership-weighted Q for fuzzy;
-    ``features`` ("onehot" / "fuzzy", engine.loop.FEATURE_MAPS) forces one for any method.
+    The feature map (φ in R = ω·φ and μ; :attr:`fuzzy`) is one-hot for projection/ensemble/dissimilarity and the
+    memberships for fuzzy, ``features`` ("onehot" / "fuzzy", engine.loop.FEATURE_MAPS) forces one for any method;
+    the Q-learner (:attr:`fuzzy_q`) is tabular or membership-weighted, by default (``q_learner="auto"``,
+    engine.loop.Q_LEARNERS) the one that goes with the feature map, ``"crisp"`` / ``"fuzzy"`` forces one.
     The rollouts are deterministic given the greedy policy, so they are cached on the
     greedy action table (the policy often does not change between IRL iterations).
     """
 
     def __init__(self, task: SoccerTask, method: str, q_config: QLearningConfig, seed: int,
-                 model: TransitionModel | None = None, features: str = "auto"):
+                 model: TransitionModel | None = None, features: str = "auto", q_learner: str = "auto"):
         self.task = task
-        self.fuzzy = uses_fuzzy_features(method, features)
+        self.fuzzy = uses_fuzzy_features(method, features)  # the feature map
+        self.fuzzy_q = uses_fuzzy_q_learner(method, q_learner, features)  # the Q-learner
         self.config = q_config
         self.grid = task.grid
         self.n_features = self.grid.n_features
-        self.agent = soccer_agent(task, q_config, self.fuzzy, seed)
+        self.agent = soccer_agent(task, q_config, self.fuzzy_q, seed)
         self.q = self.agent.q
         self.model = model
         self.worlds = PymunkWorlds(task.config, space=task.space)
@@ -167,22 +180,22 @@ class SoccerLearner:
         self.iteration += 1
         if self.task.settings.learner == "pymunk":
             self.total_steps += learn_policy(self.agent, self.worlds, self.task, omega, c.rounds, c.max_steps,
-                                             iteration=self.iteration).steps
+                                             iteration=self.iteration, fuzzy_features=self.fuzzy).steps
             return
         self.total_steps += learn_policy_on_model(self.agent, self.model, self.task, omega, c.rounds, c.max_steps,
-                                                  self.iteration)
+                                                  self.iteration, fuzzy_features=self.fuzzy)
 
     def policy_key(self) -> bytes:
-        if not self.fuzzy:
+        if not self.fuzzy_q:
             return np.argmax(self.q, axis=1).astype(np.int8).tobytes()
-        return self.q.tobytes()  # fuzzy: greedy depends on Q values between cell centres
+        return self.q.tobytes()  # fuzzy Q: greedy depends on Q values between cell centres
 
     def evaluate(self) -> PolicyEvaluation:
         """μ_i and the match inputs of the current greedy policy (cached on the policy)."""
         key = self.policy_key()
         hit = self._cache.get(key)
         if hit is None:
-            hit = evaluate_policy(self.agent, self.worlds, self.task)
+            hit = evaluate_policy(self.agent, self.worlds, self.task, fuzzy_features=self.fuzzy)
             self.rollout_steps += hit.steps
             if len(self._cache) > 64:
                 self._cache.clear()
