@@ -260,3 +260,37 @@ def test_extended_makes_the_goal_absorbing():
     plain = MountainCarTask(setup, False, 200, 0.99)
     tail = MountainCarTask(setup, False, 200, 0.99, absorbing=True).mu_expert - plain.mu_expert
     assert tail.sum() == pytest.approx(0.99 ** (plain.expert_steps[0] + 1) * 100)
+
+
+def test_fresh_probe_leaves_the_run_unchanged_and_finds_the_lag():
+    """Seed 0, fuzzy, `ours`: a learner from zero under the run's own ω matches long before the warm-started run
+    (measured: run 36, fresh first at 13), and the probe does not change the run."""
+    setup, reading = MountainCarSetup(), get_reading("ours")
+    plain = run_mountain_car("fuzzy", 0, reading, MOUNTAIN_CAR_Q, setup, keep_detail=True)
+    probed = run_mountain_car("fuzzy", 0, reading, MOUNTAIN_CAR_Q, setup, keep_detail=True, probe_fresh=True)
+    assert probed.iterations == plain.iterations and probed.delta_mu_norms == plain.delta_mu_norms
+    assert probed.omega == plain.omega
+    first = probed.probe["fresh_first_match"]
+    assert first is not None and first < probed.iterations
+    assert 0.0 < probed.probe["fresh_match_share"] < 1.0
+    assert not hasattr(plain, "probe")
+
+
+def test_fresh_probe_record():
+    from fuzzy_irl_ros.experiments.fresh_probe import FreshProbeRecord, fresh_seed
+
+    rec = FreshProbeRecord([False, False, True, True], [3.0, 2.0, 1.0, 1.0], [4.0, 4.0, 2.0, 2.0])
+    assert rec.first_fresh_match == 3
+    assert rec.summary() == {"fresh_first_match": 3, "fresh_match_share": 0.5, "fresh_gap_mean": 1.75,
+                             "own_gap_mean": 3.0}
+    assert FreshProbeRecord([False]).first_fresh_match is None
+    assert len({fresh_seed(s, i) for s in range(5) for i in range(1, 301)}) == 1500
+
+
+def test_cli_probe_fresh_prints_the_table_and_writes_json(tmp_path, capsys):
+    rc = cli_main(["experiment", "mountain-car", "--seeds", "1", "--jobs", "1", "--no-progress", "--readings", "ours",
+                   "--methods", "fuzzy", "--max-iterations", "3", "--probe-fresh", "--json", str(tmp_path / "r.json")])
+    assert rc == 0
+    assert "Fresh-learner probe" in capsys.readouterr().out
+    run = json.loads((tmp_path / "r.json").read_text())["runs"][0]
+    assert set(run["probe"]) == {"fresh_first_match", "fresh_match_share", "fresh_gap_mean", "own_gap_mean"}

@@ -56,6 +56,7 @@ from ..envs.mountain_car import (
     state_features,
     verify_against_gymnasium,
 )
+from .fresh_probe import FreshLearnerProbe, fresh_seed
 from .results import RunResult, run_until_done
 
 MATCH_MODES = ("steps", "cells")
@@ -425,6 +426,7 @@ def run_mountain_car(
     task: MountainCarTask | None = None,
     features: str = "auto",
     q_learner: str = "auto",
+    probe_fresh: bool = False,
 ) -> RunResult:
     """One IRL run of ``method`` on the mountain car, deterministic for ``seed``.
 
@@ -434,7 +436,9 @@ def run_mountain_car(
     makes the goal absorbing in μ_E, μ_i and the Q target.
 
     With ``keep_detail`` the result also carries ``agent_states`` (the greedy trajectories of the
-    last iteration, one (T+1, 2) array per start state) as an extra attribute.
+    last iteration, one (T+1, 2) array per start state) as an extra attribute. With ``probe_fresh`` every
+    iteration's ω is also learned by a learner from zero (experiments.fresh_probe); the result's ``probe``
+    attribute summarises it, and the run itself is unchanged.
     """
     if method == "maxent":
         raise ValueError("maxent needs a known tabular model; not available for the mountain car")
@@ -447,8 +451,17 @@ def run_mountain_car(
     learner = MountainCarQLearner(task, q_config, seed=seed, dynamics=dynamics, fuzzy_q=fuzzy_q)
     loop = IrlLoop(method, task.mu_expert, task.matcher(), rule_options=reading.rule_options(method),
                    max_iterations=max_iterations, epsilon=epsilon, seed=seed)
-    evaluation = run_until_done(loop, learner)
+    probe = None
+    if probe_fresh:
+        from_zero = QLearningConfig(**{**q_config.to_dict(), "warm_start": False})
+        probe = FreshLearnerProbe(
+            learner, lambda i: MountainCarQLearner(task, from_zero, seed=fresh_seed(seed, i), dynamics=dynamics,
+                                                   fuzzy_q=fuzzy_q),
+            task.matcher(), task.mu_expert)
+    evaluation = run_until_done(loop, probe or learner)
     result = RunResult.from_loop(method, seed, loop, evaluation, started, keep_detail)
+    if probe is not None:
+        result.probe = probe.record.summary()
     if keep_detail:
         result.agent_states = evaluation.info["states"]
     result.q_steps = learner.total_steps

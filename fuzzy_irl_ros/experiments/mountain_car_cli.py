@@ -17,6 +17,7 @@ from ..engine.loop import uses_fuzzy_features
 from ..engine.qlearning import QLearningConfig
 from ..engine.readings import get_reading
 from . import paper, plots, report
+from .fresh_probe import probe_table
 from .maze_cli import add_common_options, add_q_learner_option, add_q_learning_options, features_note, positive_int
 from .mountain_car import DYNAMICS, MATCH_MODES, MountainCarSetup, MountainCarTask, run_mountain_car
 from .runner import run_many
@@ -59,13 +60,17 @@ def add_parser(sub) -> None:
     p.add_argument("--dynamics", choices=DYNAMICS, default="compiled",
                    help="'compiled': gymnasium's step transcribed to numba, verified bit for bit against it (default); "
                         "'gymnasium': call MountainCarEnv.step every step (~40× slower)")
+    p.add_argument("--probe-fresh", action="store_true",
+                   help="also learn every iteration's ω with Q from zero and report when that fresh learner would "
+                        "first have matched (why warm starting changes the count; docs/method.md); the runs "
+                        "themselves are unchanged")
     p.set_defaults(run=main)
 
 
 def _job(method, seed, *, reading, q_config, setup, max_iterations, epsilon, dynamics, features="auto",
-         q_learner="auto"):
+         q_learner="auto", probe_fresh=False):
     return run_mountain_car(method, seed, reading, q_config, setup, max_iterations, epsilon, dynamics=dynamics,
-                            features=features, q_learner=q_learner)
+                            features=features, q_learner=q_learner, probe_fresh=probe_fresh)
 
 
 def _setup(args) -> MountainCarSetup:
@@ -110,7 +115,8 @@ def main(args: argparse.Namespace) -> int:
         for q_config in configs:
             job = functools.partial(_job, reading=reading, q_config=q_config, setup=setup,
                                     max_iterations=args.max_iterations, epsilon=args.epsilon, dynamics=args.dynamics,
-                                    features=args.features, q_learner=args.q_learner)
+                                    features=args.features, q_learner=args.q_learner,
+                                    probe_fresh=args.probe_fresh)
             runs = run_many(job, methods, seeds, args.jobs, desc=f"mountain-car/{name}/r{q_config.rounds}",
                             progress=not args.no_progress, backend=args.backend, address=args.address)
             for r in runs:
@@ -128,6 +134,9 @@ def main(args: argparse.Namespace) -> int:
             print(report.markdown_table(report.summarize(runs, methods), args.max_iterations))
             print(f"\n{steps / max(q_s, 1e-12) / 1e6:.2f} M Q-steps/s, {wall / max(its, 1) * 1e3:.1f} ms per IRL "
                   f"iteration (mean over {its} iterations)")
+            if args.probe_fresh:
+                print(f"\nFresh-learner probe: each iteration's ω also learned by Q from 0 (experiments.fresh_probe)\n")
+                print(probe_table(runs, methods))
             if out and not table5:
                 _plots(args, reading, q_config, setup, runs, methods, out / name)
         if table5:
