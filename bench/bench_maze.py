@@ -1,12 +1,15 @@
 #!/usr/bin/env python3
 """Maze benchmark: Q-learning kernel speed, cost per IRL iteration per method, full experiment time.
 
-    PYTHONPATH=. .venv/bin/python bench/bench_maze.py [--steps 2000000] [--seeds 5] [--skip-full]
+    PYTHONPATH=. .venv/bin/python bench/bench_maze.py [--steps 2000000] [--seeds 5] [--skip-full] [--kernel-only]
 
 1. Environment steps/s of ``q_learning_tabular`` on the default 20×20 maze (one core, after
    a warm-up call so compilation / cache loading is not timed), beside its ceiling measured in the
    same run: a bare numba loop that walks the same transition table with one random draw per step
-   and nothing else (:func:`bare_walk`), and the kernel's rate as a ratio to it.
+   and nothing else (:func:`bare_walk`), drawn as the kernel draws (engine.qlearning.numba_random,
+   ``np.random.random()`` inlined), and the kernel's rate as a ratio to it. Also the same walk with
+   ``np.random.random()`` itself, i.e. a call per draw (:func:`bare_walk_np_call`; the ceiling before
+   the kernel's draws were inlined).
 2. Milliseconds per IRL iteration per method (reading ``ours``), split into the Q-learning
    kernel (soft value iteration for maxent), the rest of the learner (greedy rollout, μ), and
    the update rule + loop bookkeeping.
@@ -32,7 +35,7 @@ sys.path.insert(0, str(ROOT))
 from fuzzy_irl_ros.engine import tabular  # noqa: E402
 from fuzzy_irl_ros.engine.features import OneHotFeatures  # noqa: E402
 from fuzzy_irl_ros.engine.loop import METHODS, IrlLoop, exact_path_match  # noqa: E402
-from fuzzy_irl_ros.engine.qlearning import QLearningConfig, q_learning_tabular, seed_kernels  # noqa: E402
+from fuzzy_irl_ros.engine.qlearning import QLearningConfig, numba_random, q_learning_tabular, seed_kernels  # noqa: E402
 from fuzzy_irl_ros.engine.readings import get_reading  # noqa: E402
 from fuzzy_irl_ros.envs.maze import DEFAULT_MAP, load_maze, shortest_path  # noqa: E402
 from fuzzy_irl_ros.experiments.maze import maze_features, maze_task  # noqa: E402
@@ -52,7 +55,22 @@ def pin_one_core() -> str:
 @njit(cache=True)
 def bare_walk(next_state, terminal, start, steps):
     """The ceiling of a tabular Q-learning step: the random walk on the transition table alone (one draw of
-    numba's RNG, one table read per step, a restart at a terminal state), no values read or written."""
+    numba's RNG as the kernel draws, one table read per step, a restart at a terminal state), no values read or
+    written."""
+    n_actions = next_state.shape[1]
+    s = start
+    visited = 0
+    for _ in range(steps):
+        s = next_state[s, int(numba_random() * n_actions)]
+        visited += s
+        if terminal[s]:
+            s = start
+    return visited
+
+
+@njit(cache=True)
+def bare_walk_np_call(next_state, terminal, start, steps):
+    """:func:`bare_walk` drawing with ``np.random.random()`` (a call per draw, which numba does not inline)."""
     n_actions = next_state.shape[1]
     s = start
     visited = 0
@@ -64,15 +82,15 @@ def bare_walk(next_state, terminal, start, steps):
     return visited
 
 
-def bench_ceiling(maze, total_steps: int) -> float:
-    """Steps/s of :func:`bare_walk` on the same maze, best of 3."""
+def bench_ceiling(maze, total_steps: int, walk=bare_walk) -> float:
+    """Steps/s of ``walk`` (:func:`bare_walk`) on the same maze, best of 3."""
     task = maze_task(maze, OneHotFeatures(maze.n_cells).matrix())
     seed_kernels(0)
-    bare_walk(task.next_state, task.terminal, task.start, 10)
+    walk(task.next_state, task.terminal, task.start, 10)
     best = 0.0
     for _ in range(3):
         t0 = time.perf_counter()
-        bare_walk(task.next_state, task.terminal, task.start, total_steps)
+        walk(task.next_state, task.terminal, task.start, total_steps)
         best = max(best, total_steps / (time.perf_counter() - t0))
     return best
 
@@ -173,6 +191,7 @@ def main(argv=None) -> int:
     p.add_argument("--full-seeds", type=int, default=100, help="seeds per method of the full experiment")
     p.add_argument("--jobs", type=int, default=2, help="worker processes of the full experiment")
     p.add_argument("--skip-full", action="store_true", help="skip the full experiment")
+    p.add_argument("--kernel-only", action="store_true", help="only the kernel speed (part 1)")
     args = p.parse_args(argv)
 
     maze = load_maze(DEFAULT_MAP)
@@ -184,9 +203,14 @@ def main(argv=None) -> int:
     affinity = pin_one_core()
     rate, steps = bench_kernel(maze, args.steps)
     ceiling = bench_ceiling(maze, steps)
+    np_call = bench_ceiling(maze, steps, bare_walk_np_call)
     print(f"\n1. q_learning_tabular ({affinity}): {rate / 1e6:.1f} M steps/s "
           f"(best of 3 × {steps:,} steps; one IRL iteration is ≤ 10,000 steps → ≥ {10_000 / rate * 1e3:.3f} ms); "
           f"ceiling, the bare random walk on the same table: {ceiling / 1e6:.1f} M steps/s → ratio {rate / ceiling:.2f}")
+    print(f"   the same walk with a np.random.random() call per draw: {np_call / 1e6:.1f} M steps/s "
+          f"(ratio {rate / np_call:.2f})")
+    if args.kernel_only:
+        return 0
 
     print(f"\n2. cost per IRL iteration, reading 'ours', {args.seeds} seeds per method (one core)")
     print("| method | runs matched | iterations | kernel ms/it | rest of learn ms/it | update+loop ms/it | total ms/it |")

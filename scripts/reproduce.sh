@@ -17,7 +17,7 @@ run() {  # run NAME ARGS...: one experiment, log + outputs under runs/NAME
 }
 want() { [ $# -eq 0 ] || [[ " $* " == *" $NAME "* ]]; }
 ALL=("$@")
-for NAME in maze maze-fuzzy-features maze-absorbing maze-generated maze-maxent-steps mountain-car mountain-car-fuzzy-features soccer-table4 soccer-fuzzy-features soccer-table5 soccer-table5-paper100 soccer-goal soccer-goal-fuzzy-features soccer-goal-demos soccer-goal-demos-projection; do
+for NAME in maze maze-fuzzy-features maze-absorbing maze-generated maze-maxent-steps mountain-car mountain-car-fuzzy-features mountain-car-decomposition mountain-car-warm-start soccer-table4 soccer-fuzzy-features soccer-decomposition soccer-table5 soccer-table5-paper100 soccer-goal soccer-goal-fuzzy-features soccer-goal-demos soccer-goal-demos-projection; do
   want "${ALL[@]}" || continue
   case $NAME in
     maze) run maze experiment maze --seeds "$SEEDS" --readings paper,ours,extended \
@@ -36,10 +36,29 @@ for NAME in maze maze-fuzzy-features maze-absorbing maze-generated maze-maxent-s
             run maze-maxent-steps/generated-lr$LR experiment maze --generated 20 --seeds 1 --readings ours,extended \
               --methods maxent --maxent-learning-rate $LR
           done ;;
-    mountain-car) run mountain-car experiment mountain-car --seeds "$SEEDS" --readings paper,ours ;;
+    mountain-car) run mountain-car experiment mountain-car --seeds "$SEEDS" --readings paper,ours,extended \
+            --methods projection,ensemble,dissimilarity,fuzzy ;;
     mountain-car-fuzzy-features) run mountain-car-fuzzy-features experiment mountain-car --seeds "$SEEDS" \
             --readings paper,ours --methods projection --features fuzzy ;;
-    soccer-table4) run soccer-table4 experiment soccer --seeds "$SEEDS" --readings paper,ours ;;
+    # feature map × Q-learner × update rule (fuzzy = dissimilarity once Φ and the Q-learner are forced); the
+    # one-hot/crisp corner is Table 3 itself
+    mountain-car-decomposition) run mountain-car-decomposition/features-fuzzy-q-fuzzy experiment mountain-car --seeds "${DECOMPOSITION_SEEDS:-20}" \
+              --readings paper,ours --methods projection,ensemble,dissimilarity --features fuzzy --q-learner fuzzy
+          run mountain-car-decomposition/features-fuzzy-q-crisp experiment mountain-car --seeds "${DECOMPOSITION_SEEDS:-20}" \
+              --readings paper,ours --methods projection,ensemble,dissimilarity --features fuzzy --q-learner crisp
+          run mountain-car-decomposition/features-onehot-q-fuzzy experiment mountain-car --seeds "${DECOMPOSITION_SEEDS:-20}" \
+              --readings paper,ours --methods projection,ensemble,dissimilarity --features onehot --q-learner fuzzy ;;
+    # why warm starting slows the fuzzy method: each iteration's ω also learned from zero (docs/method.md)
+    mountain-car-warm-start) run mountain-car-warm-start experiment mountain-car --seeds "${PROBE_SEEDS:-20}" \
+            --readings ours --methods projection,fuzzy --probe-fresh ;;
+    soccer-table4) run soccer-table4 experiment soccer --seeds "$SEEDS" --readings paper,ours,extended \
+            --methods projection,ensemble,dissimilarity,fuzzy ;;
+    soccer-decomposition) run soccer-decomposition/features-fuzzy-q-fuzzy experiment soccer --seeds "${DECOMPOSITION_SEEDS:-20}" \
+              --readings paper,ours --methods projection,ensemble,dissimilarity --features fuzzy --q-learner fuzzy
+          run soccer-decomposition/features-fuzzy-q-crisp experiment soccer --seeds "${DECOMPOSITION_SEEDS:-20}" \
+              --readings paper,ours --methods projection,ensemble,dissimilarity --features fuzzy --q-learner crisp
+          run soccer-decomposition/features-onehot-q-fuzzy experiment soccer --seeds "${DECOMPOSITION_SEEDS:-20}" \
+              --readings paper,ours --methods projection,ensemble,dissimilarity --features onehot --q-learner fuzzy ;;
     soccer-fuzzy-features) run soccer-fuzzy-features experiment soccer --seeds "$SEEDS" --readings paper,ours \
             --methods projection --features fuzzy ;;
     soccer-table5) run soccer-table5 experiment soccer --seeds "${TABLE5_SEEDS:-20}" --readings paper,ours \

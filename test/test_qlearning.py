@@ -1,7 +1,23 @@
-"""Tabular and fuzzy Q-learning kernels (engine/qlearning.py) and TabularQLearner (engine/tabular.py)."""
+"""Tabular and fuzzy Q-learning kernels (engine/qlearning.py) and TabularQLearner (engine/tabular.py).
+
+``test/data/qlearning_tabular_reference.npz`` freezes ``q_learning_tabular``: the Q table and the step
+count of recorded runs (several numba seeds, ε from 0 to 1, the default maze and small random tables full
+of ties), so a rewrite of the kernel must make the same numba RNG draws and the same arithmetic, bit for
+bit. It was recorded with the kernel as of commit 51a7577 (whose helpers drew with ``np.random.random()``
+and ``np.random.randint``, before ``numba_random`` / ``numba_randint``) by running this file as a script::
+
+    PYTHONPATH=. .venv/bin/python test/test_qlearning.py --write
+
+The inputs (transition table, terminal flags, reward, initial Q, start) are stored with the results, so
+the reference depends neither on the maze file nor on NumPy's RNG streams.
+"""
+
+import os
+import sys
 
 import numpy as np
 import pytest
+from numba import njit
 
 from fuzzy_irl_ros.engine.features import OneHotFeatures
 from fuzzy_irl_ros.engine.qlearning import (
@@ -10,12 +26,16 @@ from fuzzy_irl_ros.engine.qlearning import (
     fuzzy_action_values,
     fuzzy_q_update,
     greedy_rollout_tabular,
+    numba_randint,
+    numba_random,
     q_learning_tabular,
     seed_kernels,
 )
 from fuzzy_irl_ros.engine.tabular import TabularQLearner, TabularTask
 
 LEFT, RIGHT, STAY = 0, 1, 2
+
+REFERENCE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "qlearning_tabular_reference.npz")
 
 
 def corridor(n=8):
@@ -177,6 +197,42 @@ def test_epsilon_greedy_ties_are_uniform_and_epsilon_explores():
     assert 0.2 < np.mean(picks == 0) < 0.3
 
 
+@njit
+def _np_random_draws(seed, ns):
+    np.random.seed(seed)
+    out = np.empty((ns.shape[0], 2))
+    for i in range(ns.shape[0]):
+        out[i, 0] = np.random.random()
+        out[i, 1] = np.random.randint(ns[i])
+    return out
+
+
+@njit
+def _inlined_draws(seed, ns):
+    np.random.seed(seed)
+    out = np.empty((ns.shape[0], 2))
+    for i in range(ns.shape[0]):
+        out[i, 0] = numba_random()
+        out[i, 1] = numba_randint(ns[i])
+    return out
+
+
+@njit
+def _inlined_randint(n):
+    return numba_randint(n)
+
+
+def test_inlined_draws_are_numbas_np_random_draws():
+    """numba_random / numba_randint continue numba's np.random stream exactly as np.random.random / randint do."""
+    rng = np.random.default_rng(0)
+    ns = np.concatenate([[1, 2, 3, 4, 5, 7, 8, 9, 1000, 2**31 - 1, 2**31, 2**31 + 1, 2**32, 2**32 + 3, 2**62],
+                         rng.integers(1, 12, size=3000), rng.integers(1, 2**40, size=500)]).astype(np.int64)
+    for seed in (0, 1, 12345):
+        np.testing.assert_array_equal(_inlined_draws(seed, ns), _np_random_draws(seed, ns))
+    with pytest.raises(ValueError):
+        _inlined_randint(0)
+
+
 def test_config_validation_and_table_1_defaults():
     c = QLearningConfig()
     assert (c.alpha, c.gamma, c.epsilon, c.rounds, c.max_steps) == (0.7, 0.9, 0.05, 200, 50)
@@ -191,3 +247,129 @@ def test_tabular_task_checks_shapes():
         TabularTask(np.zeros((3, 2), dtype=np.int64), np.zeros(4, dtype=bool), 0, np.eye(3))
     with pytest.raises(ValueError):
         TabularTask(np.zeros((3, 2), dtype=np.int64), np.zeros(3, dtype=bool), 0, np.eye(4))
+
+
+# --------------------------------------------------------------------------- frozen reference of q_learning_tabular
+def _reference_problems() -> dict:
+    """name → (next_state, terminal, reward, q0, start): the inputs of the recorded runs."""
+    from fuzzy_irl_ros.envs.maze import DEFAULT_MAP, load_maze, shortest_path
+    from fuzzy_irl_ros.experiments.maze import maze_task
+
+    maze = load_maze(DEFAULT_MAP)
+    task = maze_task(maze, OneHotFeatures(maze.n_cells).matrix())
+    rng = np.random.default_rng(20240601)
+    goal = np.zeros(task.n_states)
+    goal[np.flatnonzero(task.terminal)] = 1.0
+    problems = {
+        # the benchmark's reward (bench/bench_maze.py): rounds seldom end at the goal
+        "maze_normal": (task.next_state, task.terminal, np.random.default_rng(0).normal(0.0, 0.1, task.n_states),
+                        np.zeros((task.n_states, task.n_actions)), task.start),
+        # +1 on entering the goal, from 8 moves before it: all ties until the goal's value spreads; rounds end
+        # at the goal
+        "maze_goal": (task.next_state, task.terminal, goal, np.zeros((task.n_states, task.n_actions)),
+                      int(shortest_path(maze)[-9])),
+    }
+    for n_states, n_actions in ((25, 5), (12, 2), (9, 7), (6, 1)):
+        nxt = rng.integers(0, n_states, size=(n_states, n_actions)).astype(np.int64)
+        terminal = np.zeros(n_states, dtype=bool)
+        terminal[rng.choice(n_states, size=max(1, n_states // 8), replace=False)] = True
+        start = int(np.flatnonzero(~terminal)[0])
+        # zero reward and Q: every choice is an all-way tie, forever
+        problems[f"ties_zero_{n_states}x{n_actions}"] = (nxt, terminal, np.zeros(n_states),
+                                                        np.zeros((n_states, n_actions)), start)
+        # dyadic rewards and Q with α = γ = 0.5 (see _reference_runs): updates stay exact, ties recur
+        problems[f"ties_dyadic_{n_states}x{n_actions}"] = (
+            nxt, terminal, rng.integers(-1, 2, size=n_states).astype(np.float64),
+            rng.integers(0, 3, size=(n_states, n_actions)).astype(np.float64), start)
+    return problems
+
+
+def _reference_runs() -> list:
+    """(run name, problem, seed, epsilon, rounds, max_steps, alpha, gamma) of every recorded run."""
+    runs = []
+    for problem in ("maze_normal", "maze_goal"):  # the Table 1 settings
+        for seed in (0, 1):
+            for eps in (0.0, 0.05, 1.0):
+                runs.append((problem, seed, eps, 200, 50, 0.7, 0.9))
+    for problem in sorted(p for p in _reference_problems() if p.startswith("ties_")):
+        alpha, gamma = (0.5, 0.5) if "dyadic" in problem else (0.7, 0.9)
+        for seed in (0, 3, 11):
+            for eps in (0.0, 0.05, 0.5, 1.0):
+                runs.append((problem, seed, eps, 40, 30, alpha, gamma))
+    return [(f"{p}_seed{seed}_eps{eps}", p, seed, eps, *rest) for p, seed, eps, *rest in runs]
+
+
+def _run_reference(problem, seed, eps, rounds, max_steps, alpha, gamma, problems):
+    nxt, terminal, reward, q0, start = problems[problem]
+    q = np.array(q0, dtype=np.float64)
+    seed_kernels(seed)
+    steps = q_learning_tabular(q, nxt, terminal, reward, start, rounds, max_steps, alpha, gamma, eps)
+    return q, steps
+
+
+def write_reference(path: str = REFERENCE) -> None:
+    """Per problem: its inputs, and its runs stacked (ints: seed, rounds, max_steps, steps; floats: ε, α, γ; q)."""
+    problems = _reference_problems()
+    runs = _reference_runs()
+    out = {"problems": np.array(sorted(problems))}
+    for name, (nxt, terminal, reward, q0, start) in problems.items():
+        mine = [r for r in runs if r[1] == name]
+        results = [_run_reference(*r[1:], problems) for r in mine]
+        out.update({
+            f"{name}.next_state": nxt, f"{name}.terminal": terminal, f"{name}.reward": reward, f"{name}.q0": q0,
+            f"{name}.start": np.int64(start),
+            f"{name}.ints": np.array([(seed, rounds, max_steps, steps) for (_, _, seed, _, rounds, max_steps, _, _),
+                                      (_, steps) in zip(mine, results)], dtype=np.int64),
+            f"{name}.floats": np.array([(eps, alpha, gamma) for _, _, _, eps, _, _, alpha, gamma in mine]),
+            f"{name}.q": np.array([q for q, _ in results]),
+        })
+    np.savez_compressed(path, **out)
+
+
+def load_reference(path: str = REFERENCE):
+    """(problems as in :func:`_reference_problems`, runs as (name, problem, seed, ε, rounds, max_steps, α, γ,
+    q, steps))."""
+    problems, runs = {}, []
+    with np.load(path) as z:
+        for name in (str(n) for n in z["problems"]):
+            problems[name] = (z[f"{name}.next_state"], z[f"{name}.terminal"], z[f"{name}.reward"], z[f"{name}.q0"],
+                              int(z[f"{name}.start"]))
+            for (seed, rounds, max_steps, steps), (eps, alpha, gamma), q in zip(
+                    z[f"{name}.ints"].tolist(), z[f"{name}.floats"].tolist(), z[f"{name}.q"]):
+                runs.append((f"{name}_seed{seed}_eps{eps}", name, seed, eps, rounds, max_steps, alpha, gamma, q, steps))
+    return problems, runs
+
+
+def test_q_learning_tabular_matches_the_recorded_reference_bit_for_bit():
+    problems, runs = load_reference()
+    assert len(runs) == 12 + 8 * 12
+    for name, problem, seed, eps, rounds, max_steps, alpha, gamma, q_ref, steps_ref in runs:
+        q, steps = _run_reference(problem, seed, eps, rounds, max_steps, alpha, gamma, problems)
+        assert steps == steps_ref, name
+        assert np.array_equal(q, q_ref), name  # exact: no tolerance
+
+
+def test_reference_runs_exercise_ties_exploration_and_terminals():
+    """The recorded runs are not trivial: Q moved, rounds ended early at terminals, and ties mattered."""
+    problems, runs = load_reference()
+    by_name = {r[0]: r for r in runs}
+    for eps in (0.0, 0.05, 1.0):
+        assert by_name[f"maze_goal_seed0_eps{eps}"][-1] < 200 * 50  # rounds reached the goal
+        assert np.any(by_name[f"maze_goal_seed0_eps{eps}"][-2] > 0.0)
+        assert not np.array_equal(by_name[f"maze_goal_seed0_eps{eps}"][-2], by_name[f"maze_goal_seed1_eps{eps}"][-2])
+    assert by_name["maze_normal_seed0_eps0.05"][-1] == 200 * 50  # the benchmark's case: rounds run to the cap
+    assert not np.array_equal(by_name["maze_normal_seed0_eps0.05"][-2], by_name["maze_normal_seed1_eps0.05"][-2])
+    # the tie-breaking draws matter (with zero reward and ε = 0 they alone move the agent): the seeds' runs differ
+    for problem in problems:
+        if problem.startswith("ties_") and not problem.endswith("x1"):
+            eps = 0.0 if problem.startswith("ties_zero") else 0.05
+            steps = {by_name[f"{problem}_seed{seed}_eps{eps}"][-1] for seed in (0, 3, 11)}
+            assert len(steps) > 1, problem
+
+
+if __name__ == "__main__":
+    if sys.argv[1:] == ["--write"]:
+        write_reference()
+        print(f"wrote {REFERENCE}")
+    else:
+        print(__doc__)

@@ -46,9 +46,10 @@ def table_commands() -> dict[str, list[str]]:
             for line in re.findall(r"\brun (\S+ [^;\n]*)", m.group(3)):
                 argv = shlex.split(_expand(line, {**DEFAULTS, m.group(1): value}))
                 commands[argv[0]] = argv[1:]
-    for line in re.findall(r"^\s*[\w-]+\) run (\S+ [^;\n]*)", text, re.M):
+    for line in re.findall(r"^\s*(?:[\w-]+\) )?run (\S+ [^;\n]*)", text, re.M):  # a case's runs, one per line
         argv = shlex.split(_expand(line, DEFAULTS))
-        commands[argv[0]] = argv[1:]
+        if "$" not in argv[0]:  # a loop's body: expanded above
+            commands[argv[0]] = argv[1:]
     return commands
 
 

@@ -13,7 +13,11 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.core.typing import signature
+from numba.cpython.randomimpl import _randrange_impl, get_next_double, get_state_ptr
+from numba.extending import intrinsic
 
 
 @dataclass(frozen=True)
@@ -43,6 +47,40 @@ class QLearningConfig:
         return asdict(self)
 
 
+# --------------------------------------------------------------------------- numba's NumPy RNG, inlined
+# In compiled code np.random.random() and np.random.randint(n) are each a call of a small numba function that LLVM
+# does not inline, which fetches the thread-local RNG state from numba's helper library on every draw. The tabular
+# Q-learning step makes about two draws (the ε test, the tie breaks), and those calls were most of its cost
+# (bench/bench_maze.py). These intrinsics emit the code of numba's own implementations of the two calls
+# (numba/np/random/legacy.py: random_impl0; np_randint_impl_2 with low = 0, which randint(n) becomes), built from the
+# same numba.cpython.randomimpl helpers, but inline in the caller, where LLVM hoists the state look-up out of the
+# loop: the same Mersenne Twister state (seeded by seed_kernels / np.random.seed in compiled code) and the same
+# draws, bit for bit. test_qlearning.py checks q_learning_tabular against a reference recorded with the np.random
+# calls. numba internals: tied to the pinned numba (requirements.txt); rerun that test after upgrading it.
+@intrinsic
+def numba_random(typingctx):
+    """``np.random.random()`` inlined: a double in [0, 1) from numba's NumPy RNG (two 32-bit Mersenne Twister words)."""
+
+    def codegen(context, builder, sig, args):
+        return get_next_double(context, builder, get_state_ptr(context, builder, "np"))
+
+    return signature(types.float64), codegen
+
+
+@intrinsic
+def numba_randint(typingctx, n):
+    """``np.random.randint(n)`` inlined, i.e. ``randint(0, n)``: an int64 in [0, n) (32-bit words masked to the bit
+    length of n − 1, values >= n rejected; no draw when n = 1); raises ValueError when n <= 0."""
+    if not isinstance(n, types.Integer):
+        return None
+
+    def codegen(context, builder, sig, args):
+        i64 = ir.IntType(64)  # randint(0, n) of an integer n is computed in int64 (np_randint_impl_2)
+        return _randrange_impl(context, builder, ir.Constant(i64, 0), args[0], ir.Constant(i64, 1), i64, True, "np")
+
+    return signature(types.int64, types.int64), codegen
+
+
 # --------------------------------------------------------------------------- per-step helpers
 # Compiled and allocation-free, so every Q-learning kernel (these below, the mountain car's and the
 # soccer model's) calls them instead of carrying its own copy. The membership-weighted ones take the
@@ -55,7 +93,8 @@ class QLearningConfig:
 def greedy_action_random_ties(values):
     """argmax_a values[a] with uniform random tie-breaking (reservoir sampling over the maxima).
 
-    Draws one ``np.random.randint`` per tie met after the first maximum, none without ties.
+    RNG draws: one ``randint(ties)`` (:func:`numba_randint`) per value equal to the running maximum met after it,
+    ``ties`` counting that maximum's occurrences so far; none without ties.
     """
     best = values[0]
     chosen = 0
@@ -68,7 +107,7 @@ def greedy_action_random_ties(values):
             ties = 1
         elif v == best:
             ties += 1
-            if np.random.randint(ties) == 0:  # reservoir sampling: uniform among ties
+            if numba_randint(ties) == 0:  # reservoir sampling: uniform among ties
                 chosen = a
     return chosen
 
@@ -77,11 +116,11 @@ def greedy_action_random_ties(values):
 def epsilon_greedy(values, epsilon):
     """ε-greedy choice over action values with uniform random tie-breaking.
 
-    RNG draws: one ``np.random.random()``, then either one ``randint(n_actions)`` (explore) or
-    those of :func:`greedy_action_random_ties`.
+    RNG draws: one ``np.random.random()`` (:func:`numba_random`), then either one ``randint(n_actions)``
+    (explore) or those of :func:`greedy_action_random_ties`.
     """
-    if np.random.random() < epsilon:
-        return np.random.randint(values.shape[0])
+    if numba_random() < epsilon:
+        return numba_randint(values.shape[0])
     return greedy_action_random_ties(values)
 
 
