@@ -51,14 +51,16 @@ for NAME in maze maze-fuzzy-features maze-absorbing maze-generated maze-maxent-s
     # why warm starting slows the fuzzy method: each iteration's ω also learned from zero (docs/method.md)
     mountain-car-warm-start) run mountain-car-warm-start experiment mountain-car --seeds "${PROBE_SEEDS:-20}" \
             --readings ours --methods projection,fuzzy --probe-fresh ;;
+    # Tables 4 and its decomposition count iterations (and report outcomes from the demonstration starts); the
+    # held-out evaluation (~15 s a run) belongs to the goal task below
     soccer-table4) run soccer-table4 experiment soccer --seeds "$SEEDS" --readings paper,ours,extended \
-            --methods projection,ensemble,dissimilarity,fuzzy ;;
+            --methods projection,ensemble,dissimilarity,fuzzy --eval-starts 0 ;;
     soccer-decomposition) run soccer-decomposition/features-fuzzy-q-fuzzy experiment soccer --seeds "${DECOMPOSITION_SEEDS:-20}" \
-              --readings paper,ours --methods projection,ensemble,dissimilarity --features fuzzy --q-learner fuzzy
+              --readings paper,ours --methods projection,ensemble,dissimilarity --features fuzzy --q-learner fuzzy --eval-starts 0
           run soccer-decomposition/features-fuzzy-q-crisp experiment soccer --seeds "${DECOMPOSITION_SEEDS:-20}" \
-              --readings paper,ours --methods projection,ensemble,dissimilarity --features fuzzy --q-learner crisp
+              --readings paper,ours --methods projection,ensemble,dissimilarity --features fuzzy --q-learner crisp --eval-starts 0
           run soccer-decomposition/features-onehot-q-fuzzy experiment soccer --seeds "${DECOMPOSITION_SEEDS:-20}" \
-              --readings paper,ours --methods projection,ensemble,dissimilarity --features onehot --q-learner fuzzy ;;
+              --readings paper,ours --methods projection,ensemble,dissimilarity --features onehot --q-learner fuzzy --eval-starts 0 ;;
     soccer-fuzzy-features) run soccer-fuzzy-features experiment soccer --seeds "$SEEDS" --readings paper,ours \
             --methods projection --features fuzzy ;;
     soccer-table5) run soccer-table5 experiment soccer --seeds "${TABLE5_SEEDS:-20}" --readings paper,ours \

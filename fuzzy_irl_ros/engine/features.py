@@ -124,6 +124,14 @@ def memberships_into(x, lows, highs, counts, wrap, width, out_cells, out_weights
 
 
 @njit(cache=True)
+def _crisp_cells_of(points, lows, highs, counts, wrap):
+    out = np.empty(points.shape[0], dtype=np.int64)
+    for i in range(points.shape[0]):
+        out[i] = crisp_cell_of(points[i], lows, highs, counts, wrap)
+    return out
+
+
+@njit(cache=True)
 def membership_buffers(n_dims, width):
     """(out_cells, out_weights, scratch_cells, scratch_weights) sized for :func:`memberships_into`.
 
@@ -223,6 +231,11 @@ class FuzzyGrid:
     def crisp_cell(self, x) -> int:
         """Index of the grid cell containing ``x`` (the one-hot counterpart; :func:`crisp_cell_of`)."""
         return int(crisp_cell_of(np.asarray(x, dtype=np.float64), self._lows, self._highs, self._counts, self._wrap))
+
+    def crisp_cells(self, points) -> np.ndarray:
+        """:meth:`crisp_cell` of every row of ``points`` (N, D), in one compiled loop."""
+        points = np.ascontiguousarray(np.atleast_2d(points), dtype=np.float64)
+        return _crisp_cells_of(points, self._lows, self._highs, self._counts, self._wrap)
 
     def kernel_args(self) -> tuple:
         """(lows, highs, counts, wrap, width): the grid arguments of :func:`memberships_into` / :func:`crisp_cell_of`."""

@@ -191,8 +191,7 @@ class MountainCarGrid:
 
     def crisp_cells(self, states: np.ndarray) -> np.ndarray:
         """Crisp cell index of every state (N, 2) — the one-hot counterpart."""
-        grid = self.fuzzy_grid()
-        return np.array([grid.crisp_cell((float(p), float(v))) for p, v in np.atleast_2d(states)], dtype=np.int64)
+        return self.fuzzy_grid().crisp_cells(states)
 
 
 def feature_scratch(slots: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
