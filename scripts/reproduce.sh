@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Re-measure every table in README.md. Outputs (tables, CSV, JSON, plots) land in runs/<name>/,
-# the printed tables in runs/<name>.log. Takes about 1.5 hours on 2 cores; pass names to run a subset:
+# the printed tables in runs/<name>.log, the wall time of each in runs/reproduce-times.tsv (name, seconds,
+# when, load average at the end). See README "Results, as measured" for the total; pass names to run a subset:
 #   bash scripts/reproduce.sh maze soccer-table4
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
@@ -14,6 +15,13 @@ run() {  # run NAME ARGS...: one experiment, log + outputs under runs/NAME
   local t0=$SECONDS
   "$FI" "$@" --out runs/"$name" --json runs/"$name"/runs.json --no-progress 2>&1 | tee -a runs/"$name".log
   echo "wall $((SECONDS - t0)) s" | tee -a runs/"$name".log
+  record_time "$name" $((SECONDS - t0))
+}
+record_time() {  # record_time NAME SECONDS: one line per entry in runs/reproduce-times.tsv (the latest wins)
+  local file=runs/reproduce-times.tsv
+  { grep -v -P "^\Q$1\E\t" "$file" 2>/dev/null || true
+    printf '%s\t%s\t%s\t%s\n' "$1" "$2" "$(date -u +%Y-%m-%dT%H:%MZ)" "$(cut -d' ' -f1 /proc/loadavg)"
+  } | sort > "$file.new" && mv "$file.new" "$file"
 }
 want() { [ $# -eq 0 ] || [[ " $* " == *" $NAME "* ]]; }
 ALL=("$@")
@@ -67,15 +75,14 @@ for NAME in maze maze-fuzzy-features maze-absorbing maze-generated maze-maxent-s
             --rounds 100,200,300,400,500 ;;
     soccer-table5-paper100) run soccer-table5-paper100 experiment soccer --seeds "$SEEDS" --readings paper \
             --rounds 100,200,300,400,500 ;;
-    # the goal-aware task (issue 9): the paper has no such table, so fewer seeds; README's tables were measured
-    # with GOAL_SEEDS=10 (soccer-goal), GOAL_SEEDS=5 (…-fuzzy-features), DEMOS_SEEDS=5 DEMOS_METHODS=fuzzy,cloning
-    soccer-goal) run soccer-goal experiment soccer --state goal --match score --seeds "${GOAL_SEEDS:-20}" \
+    # the goal-aware task (issue 9): the paper has no such table, so fewer seeds (the defaults are the README's)
+    soccer-goal) run soccer-goal experiment soccer --state goal --match score --seeds "${GOAL_SEEDS:-10}" \
             --readings paper,ours --methods projection,fuzzy,cloning ;;
     soccer-goal-fuzzy-features) run soccer-goal-fuzzy-features experiment soccer --state goal --match score \
-            --seeds "${GOAL_SEEDS:-20}" --readings ours --methods projection,ensemble,dissimilarity --features fuzzy ;;
+            --seeds "${GOAL_FEATURES_SEEDS:-5}" --readings ours --methods projection,ensemble,dissimilarity --features fuzzy ;;
     soccer-goal-demos) run soccer-goal-demos experiment soccer --state goal --match score --demos 1,3,10,30 \
-            --seeds "${DEMOS_SEEDS:-10}" --readings ours --methods "${DEMOS_METHODS:-projection,fuzzy,cloning}" ;;
+            --seeds "${DEMOS_SEEDS:-5}" --readings ours --methods "${DEMOS_METHODS:-fuzzy,cloning}" ;;
     soccer-goal-demos-projection) run soccer-goal-demos-projection experiment soccer --state goal --match score \
-            --demos 1,3,10,30 --seeds "${DEMOS_SEEDS:-10}" --readings ours --methods projection ;;
+            --demos 1,3,10,30 --seeds "${DEMOS_SEEDS:-5}" --readings ours --methods projection ;;
   esac
 done
