@@ -59,8 +59,8 @@ for NAME in maze maze-fuzzy-features maze-absorbing maze-generated maze-maxent-s
     # why warm starting slows the fuzzy method: each iteration's ω also learned from zero (docs/method.md)
     mountain-car-warm-start) run mountain-car-warm-start experiment mountain-car --seeds "${PROBE_SEEDS:-20}" \
             --readings ours --methods projection,fuzzy --probe-fresh ;;
-    # Tables 4 and its decomposition count iterations (and report outcomes from the demonstration starts); the
-    # held-out evaluation (~15 s a run) belongs to the goal task below
+    # Tables 4 and 5 and the decomposition count iterations (and report outcomes from the demonstration starts);
+    # the held-out evaluation (~15 s a run) belongs to the goal task below
     soccer-table4) run soccer-table4 experiment soccer --seeds "$SEEDS" --readings paper,ours,extended \
             --methods projection,ensemble,dissimilarity,fuzzy --eval-starts 0 ;;
     soccer-decomposition) run soccer-decomposition/features-fuzzy-q-fuzzy experiment soccer --seeds "${DECOMPOSITION_SEEDS:-20}" \
@@ -70,11 +70,11 @@ for NAME in maze maze-fuzzy-features maze-absorbing maze-generated maze-maxent-s
           run soccer-decomposition/features-onehot-q-fuzzy experiment soccer --seeds "${DECOMPOSITION_SEEDS:-20}" \
               --readings paper,ours --methods projection,ensemble,dissimilarity --features onehot --q-learner fuzzy --eval-starts 0 ;;
     soccer-fuzzy-features) run soccer-fuzzy-features experiment soccer --seeds "$SEEDS" --readings paper,ours \
-            --methods projection --features fuzzy ;;
+            --methods projection --features fuzzy --eval-starts 0 ;;
     soccer-table5) run soccer-table5 experiment soccer --seeds "${TABLE5_SEEDS:-20}" --readings paper,ours \
-            --rounds 100,200,300,400,500 ;;
+            --rounds 100,200,300,400,500 --eval-starts 0 ;;
     soccer-table5-paper100) run soccer-table5-paper100 experiment soccer --seeds "$SEEDS" --readings paper \
-            --rounds 100,200,300,400,500 ;;
+            --rounds 100,200,300,400,500 --eval-starts 0 ;;
     # the goal-aware task (issue 9): the paper has no such table, so fewer seeds (the defaults are the README's)
     soccer-goal) run soccer-goal experiment soccer --state goal --match score --seeds "${GOAL_SEEDS:-10}" \
             --readings paper,ours --methods projection,fuzzy,cloning ;;
