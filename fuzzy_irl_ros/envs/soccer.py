@@ -208,9 +208,18 @@ class SoccerConfig:
 TERMINAL_REASONS = ("goal", "ball_out", "ball_lodged", "robot_out")
 
 
-def wrap_angle(a: float) -> float:
-    """Wrap an angle into [0, 2π)."""
-    a = math.fmod(a, TWO_PI)
+# The learner state, the touch and the terminal tests are compiled (numba), each once: the Python functions
+# below and SoccerWorld's properties call them, and so do the compiled frame reads of the engine's worlds
+# (``tasks.soccer.PymunkWorlds``). They make the floating-point operations of the pure-Python functions they
+# replaced in the same order; ``math.atan2`` is libm's atan2 (what CPython calls), ``np.fmod`` is C's fmod
+# (exact, as CPython's ``math.fmod``) and ``math.hypot`` is CPython's own (:func:`_py_hypot`), so the results are
+# bit-identical to theirs (``test/test_soccer_rollouts.py`` checks them against those functions, kept there).
+# numba's cache does not see edits to a called compiled function in another file: after changing one, clear the
+# callers' __pycache__/*.nb[ic] (tasks/, envs/).
+@njit(cache=True)
+def wrap_angle(a):
+    """Wrap an angle into [0, 2π) (compiled; callable from Python and from compiled code)."""
+    a = np.fmod(a, TWO_PI)
     if a < 0.0:
         a += TWO_PI
     if a >= TWO_PI:  # fmod of tiny negatives can round up to 2π
@@ -247,27 +256,118 @@ def cell_to_bins(cell: int, config: SoccerConfig) -> tuple:
 TOUCH_EPS = 1e-5
 
 
+@njit(cache=True)
+def ball_moved(x0, y0, x, y):
+    """The ball moved more than TOUCH_EPS from (x0, y0) to (x, y): :func:`ball_touched` on numbers (compiled)."""
+    return _py_hypot(x - x0, y - y0) > TOUCH_EPS
+
+
 def ball_touched(ball_start: Sequence[float], ball_xy: Sequence[float]) -> bool:
     """The robot has touched the ball: it moved more than TOUCH_EPS from where it was at the episode's start.
 
-    The one definition of a touch: the worlds, the simulator node, the demonstrations and the match test use it.
+    The one definition of a touch (:func:`ball_moved`): the worlds, the simulator node, the demonstrations and the
+    match test use it.
     """
-    return math.hypot(ball_xy[0] - ball_start[0], ball_xy[1] - ball_start[1]) > TOUCH_EPS
+    return bool(ball_moved(float(ball_start[0]), float(ball_start[1]), float(ball_xy[0]), float(ball_xy[1])))
+
+
+@njit(cache=True)
+def goal_in(bx, by, field_length, goal_width, ball_radius):
+    """:func:`ball_in_goal` on numbers (compiled)."""
+    return bx - ball_radius > field_length / 2 and abs(by) < goal_width / 2
 
 
 def ball_in_goal(ball_xy: Sequence[float], config: SoccerConfig) -> bool:
     """A goal: the ball has completely crossed the goal line inside the mouth (``ball_x - r > L/2``, ``|y| < w/2``).
 
-    The one definition of a goal: the world's terminal test and the recorded demonstrations use it.
+    The one definition of a goal (:func:`goal_in`): the world's terminal test and the recorded demonstrations use it.
     """
-    return ball_xy[0] - config.ball_radius > config.field_length / 2 and abs(ball_xy[1]) < config.goal_width / 2
+    return bool(goal_in(float(ball_xy[0]), float(ball_xy[1]), config.field_length, config.goal_width,
+                        config.ball_radius))
+
+
+@njit(cache=True)
+def ball_out_at(bx, by, field_length, field_width, goal_width, goal_depth, ball_radius):
+    """``SoccerWorld.ball_out`` on numbers (compiled): the ball centre more than a radius beyond the inner wall faces."""
+    hl, hw = field_length / 2, field_width / 2
+    tol = ball_radius
+    if abs(by) > hw + tol or bx < -hl - tol:
+        return True
+    if bx > hl + tol:  # past the goal line: must be inside the goal box
+        return abs(by) > goal_width / 2 + tol or bx > hl + goal_depth + tol
+    return False
+
+
+@njit(cache=True)
+def robot_out_at(x, y, field_length, field_width, goal_width, goal_depth):
+    """``SoccerWorld.robot_out`` on numbers (compiled): the robot centre outside the field and goal box."""
+    hl, hw = field_length / 2, field_width / 2
+    if abs(y) > hw or x < -hl or x > hl + goal_depth:
+        return True
+    return x > hl and abs(y) > goal_width / 2
+
+
+@njit(cache=True)
+def ball_lodged_at(bx, by, field_length, field_width, ball_radius, corner_margin):
+    """``SoccerWorld.ball_lodged`` on numbers (compiled): the ball within ``corner_margin`` of a side and an end wall."""
+    hl, hw, m = field_length / 2, field_width / 2, corner_margin + ball_radius
+    return abs(by) > hw - m and abs(bx) > hl - m
+
+
+@njit(cache=True)
+def terminal_code(x, y, bx, by, geometry):
+    """Why the episode is over as 1 + an index into TERMINAL_REASONS (goal, ball out, ball lodged, robot out, the
+    first that holds), 0 if it is not: ``SoccerWorld.terminal_reason`` on the robot and ball positions (compiled).
+    ``geometry``: (field_length, field_width, goal_width, goal_depth, ball_radius, corner_margin), e.g.
+    :func:`world_geometry`."""
+    length, width, goal_width, goal_depth, radius, margin = geometry
+    if goal_in(bx, by, length, goal_width, radius):
+        return 1
+    if ball_out_at(bx, by, length, width, goal_width, goal_depth, radius):
+        return 2
+    if ball_lodged_at(bx, by, length, width, radius, margin):
+        return 3
+    if robot_out_at(x, y, length, width, goal_width, goal_depth):
+        return 4
+    return 0
+
+
+def world_geometry(config: SoccerConfig) -> tuple:
+    """The ``geometry`` argument of :func:`terminal_code` for a config."""
+    return (float(config.field_length), float(config.field_width), float(config.goal_width),
+            float(config.goal_depth), float(config.ball_radius), float(config.corner_margin))
+
+
+@njit(cache=True)
+def relative_ball(x, y, th, bx, by):
+    """(angle ∈ [0, 2π), distance) of the ball at (bx, by) seen from the robot pose (x, y, θ): :func:`relative_ball_from`
+    on numbers (compiled)."""
+    dx, dy = bx - x, by - y
+    return wrap_angle(math.atan2(dy, dx) - th), _py_hypot(dx, dy)
 
 
 def relative_ball_from(robot_pose: Sequence[float], ball_xy: Sequence[float]) -> tuple:
-    """(angle ∈ [0, 2π), distance) of the ball as seen from a robot pose."""
+    """(angle ∈ [0, 2π), distance) of the ball as seen from a robot pose (:func:`relative_ball`)."""
     x, y, th = robot_pose
-    dx, dy = ball_xy[0] - x, ball_xy[1] - y
-    return wrap_angle(math.atan2(dy, dx) - th), math.hypot(dx, dy)
+    return relative_ball(float(x), float(y), float(th), float(ball_xy[0]), float(ball_xy[1]))
+
+
+@njit(cache=True)
+def goal_bearing(x, y, bx, by, gx, gy):
+    """β ∈ [0, 2π), the goal's bearing from the robot–ball line (compiled): the direction ball → goal (gx, gy) minus
+    the direction robot (x, y) → ball (bx, by), wrapped (``tasks.soccer.goal_bearing_from``)."""
+    return wrap_angle(math.atan2(gy - by, gx - bx) - math.atan2(by - y, bx - x))
+
+
+@njit(cache=True)
+def learner_state(x, y, th, bx, by, goal_aware, gx, gy):
+    """The learner's state of a robot pose (x, y, θ) and a ball position as (α, d, β) (compiled): the ball's angle
+    and distance from the robot (:func:`relative_ball`) and, if ``goal_aware``, the goal's bearing
+    (:func:`goal_bearing`, goal at (gx, gy)), else β = 0. ``tasks.soccer.StateSpace.state`` and
+    :func:`observe` call it."""
+    a, d = relative_ball(x, y, th, bx, by)
+    b = goal_bearing(x, y, bx, by, gx, gy) if goal_aware else 0.0
+    return a, d, b
 
 
 # --------------------------------------------------------------------------
@@ -278,7 +378,7 @@ def relative_ball_from(robot_pose: Sequence[float], ball_xy: Sequence[float]) ->
 # on-disk cache stays valid across processes although the addresses differ.
 _CP_PREFIX = "fuzzy_irl_ros_soccer_"
 _CP_FUNCTIONS = ("cpSpaceStep", "cpBodyGetVelocity", "cpBodySetVelocity", "cpBodyGetAngle",
-                 "cpBodyGetAngularVelocity", "cpBodySetAngularVelocity")
+                 "cpBodyGetAngularVelocity", "cpBodySetAngularVelocity", "cpBodyGetPosition")
 for _name in _CP_FUNCTIONS:
     _llvm_binding.add_symbol(_CP_PREFIX + _name, int(_cp_ffi.cast("uintptr_t", _cp_ffi.addressof(_cp_lib, _name))))
 del _name
@@ -322,6 +422,20 @@ def _cp_body_get_velocity(typingctx, body):
 
     def codegen(context, builder, sig, args):
         fn = _cp_function(builder, "cpBodyGetVelocity", _VECT, [_PTR])
+        v = builder.call(fn, [builder.inttoptr(args[0], _PTR)])
+        return context.make_tuple(builder, sig.return_type, [builder.extract_value(v, 0), builder.extract_value(v, 1)])
+
+    return types.UniTuple(types.float64, 2)(body), codegen
+
+
+@intrinsic
+def _cp_body_get_position(typingctx, body):
+    """cpBodyGetPosition(body) as (x, y) (what pymunk's ``Body.position`` returns)."""
+    if not _is_pointer_int(body):
+        return None
+
+    def codegen(context, builder, sig, args):
+        fn = _cp_function(builder, "cpBodyGetPosition", _VECT, [_PTR])
         v = builder.call(fn, [builder.inttoptr(args[0], _PTR)])
         return context.make_tuple(builder, sig.return_type, [builder.extract_value(v, 0), builder.extract_value(v, 1)])
 
@@ -568,13 +682,54 @@ def _traction_control_step(space, robot, ball, substeps, dt, v_cmd, w_cmd, dv_ma
 
 
 @njit(cache=True)
+def body_poses(robot, ball):
+    """(x, y, θ, ball x, ball y) of the cpBody* ``robot`` and ``ball`` (64-bit integers) in one compiled call: what
+    pymunk's ``robot.position``, ``robot.angle`` and ``ball.position`` return (θ not wrapped)."""
+    x, y = _cp_body_get_position(robot)
+    bx, by = _cp_body_get_position(ball)
+    return x, y, _cp_body_get_angle(robot), bx, by
+
+
+# An observation of the world for the engine's loops (``tasks.soccer.PymunkWorlds``), computed where the world is
+# read: (x, y, θ wrapped, ball x, ball y, α, d, β, touched, terminal code) -- ``robot_pose``, ``ball_position``, the
+# learner state (:func:`learner_state`), :func:`ball_moved` since the episode's start and :func:`terminal_code`.
+# ``params`` (``SoccerWorld.observation_params``): ball start x, y, goal-aware 0/1, goal x, y, then the six numbers
+# of :func:`world_geometry`.
+@njit(cache=True)
+def observe(x, y, th, bx, by, params):
+    """The observation of a robot pose (θ not wrapped) and ball position (compiled)."""
+    th = wrap_angle(th)
+    a, d, b = learner_state(x, y, th, bx, by, params[2] != 0.0, params[3], params[4])
+    moved = ball_moved(params[0], params[1], bx, by)
+    code = terminal_code(x, y, bx, by, (params[5], params[6], params[7], params[8], params[9], params[10]))
+    return x, y, th, bx, by, a, d, b, moved, code
+
+
+@njit(cache=True)
+def observe_bodies(robot, ball, params):
+    """:func:`observe` of the cpBody* ``robot`` and ``ball``, read in the same call (:func:`body_poses`)."""
+    x, y, th, bx, by = body_poses(robot, ball)
+    return observe(x, y, th, bx, by, params)
+
+
+@njit(cache=True)
+def _traction_control_step_observe(space, robot, ball, substeps, dt, v_cmd, w_cmd, dv_max, dw_max, dlat_max,
+                                   decay, ball_dv, params):
+    """:func:`_traction_control_step`, then :func:`observe_bodies`: one control period and its observation in one
+    compiled call."""
+    _traction_control_step(space, robot, ball, substeps, dt, v_cmd, w_cmd, dv_max, dw_max, dlat_max, decay, ball_dv)
+    return observe_bodies(robot, ball, params)
+
+
+@njit(cache=True)
 def _cp_probe(body, vx, vy, w):
     """Round trip through the compiled chipmunk bindings, for :func:`_compiled_loop_available`."""
     gx, gy = _cp_body_get_velocity(body)
     _cp_body_set_velocity(body, vy, vx)
     gw = _cp_body_get_angular_velocity(body)
     _cp_body_set_angular_velocity(body, -w)
-    return gx, gy, gw, _cp_body_get_angle(body)
+    px, py, th, _, _ = body_poses(body, body)
+    return gx, gy, gw, _cp_body_get_angle(body), px, py, th
 
 
 _COMPILED_OK: Optional[bool] = None
@@ -589,9 +744,10 @@ def _compiled_loop_available() -> bool:
         ok = _CP_ABI_OK
         if ok:
             b = pymunk.Body(1.0, 1.0)
-            b.velocity, b.angular_velocity, b.angle = (0.125, -3.5), 7.25, -1.5
+            b.velocity, b.angular_velocity, b.angle, b.position = (0.125, -3.5), 7.25, -1.5, (0.75, -2.5)
             got = _cp_probe(_cp_pointer(b._body), 0.125, -3.5, 7.25)
-            ok = got == (0.125, -3.5, 7.25, -1.5) and tuple(b.velocity) == (-3.5, 0.125) and b.angular_velocity == -7.25
+            ok = (got == (0.125, -3.5, 7.25, -1.5, 0.75, -2.5, -1.5) and tuple(b.velocity) == (-3.5, 0.125)
+                  and b.angular_velocity == -7.25)
         _COMPILED_OK = bool(ok)
     return _COMPILED_OK
 
@@ -624,6 +780,7 @@ class SoccerWorld:
         self._compiled = _compiled_loop_available()
         self._cp_objects: tuple = ()  # (space, robot, ball) whose C pointers are in _cp_pointers
         self._cp_pointers: tuple = ()
+        self._derived_for = None  # the config object _geometry and _twists were derived from
         self.steps = 0  # control steps since reset
         self.reset()
 
@@ -748,36 +905,58 @@ class SoccerWorld:
             raise ValueError(f"invalid soccer action {action!r} (expected 0..3)")
         return self.clamp_twist(*self.wheel_speeds_to_twist(vl, vr))
 
+    def _derive(self) -> None:
+        """Values that follow from the config: the terminal tests' geometry and each discrete action's twist. Re-derived
+        when the config object is replaced (``world.config = dataclasses.replace(...)``, as the simulator node does);
+        like the traction constants of ``__init__``, not when a config is mutated in place."""
+        c = self.config
+        self._geometry = world_geometry(c)
+        self._twists = tuple(self.action_twist(a) for a in range(4))
+        self._derived_for = c
+
+    def _discrete_twist(self, action: int) -> tuple:
+        action = int(action)
+        if self._derived_for is not self.config:
+            self._derive()
+        return self._twists[action] if 0 <= action < 4 else self.action_twist(action)
+
     def step_discrete(self, action: int) -> None:
         """Hold discrete action (0 fwd, 1 back, 2 cw, 3 ccw) for one control period."""
-        self._run(*self.action_twist(int(action)))
+        v, w = self._discrete_twist(action)
+        self._run(v, w)
+
+    def step_discrete_observe(self, action: int, params: np.ndarray) -> tuple:
+        """:meth:`step_discrete`, then :meth:`observe` -- in one compiled call where the compiled loop runs."""
+        v, w = self._discrete_twist(action)
+        return self._run(v, w, params)
 
     def step_velocity(self, linear: float, angular: float) -> None:
         """Hold a continuous (v m/s, ω rad/s) command for one control period
         (clamped to the wheel-speed limit)."""
         self._run(*self.clamp_twist(float(linear), float(angular)))
 
-    def _run(self, v_cmd: float, w_cmd: float) -> None:
-        """Hold (v_cmd, ω_cmd) for one control period (``substeps`` physics steps)."""
-        space, robot, ball = self.space, self.robot, self.ball
+    def _run(self, v_cmd: float, w_cmd: float, observe_params: Optional[np.ndarray] = None) -> Optional[tuple]:
+        """Hold (v_cmd, ω_cmd) for one control period (``substeps`` physics steps); with ``observe_params``, return
+        :meth:`observe` of the new state (read in the same compiled call)."""
+        space = self.space
         # Python collision handlers need pymunk's Space.step bookkeeping (locking, post-step callbacks)
         if not self._compiled or space._handlers:
             self._run_python(v_cmd, w_cmd)
-            return
+            return None if observe_params is None else self.observe(observe_params)
         if space._bodies_to_check:
             # pymunk validates newly added bodies (mass, moment) in its next Space.step: let it, with
             # dt = 0, for which cpSpaceStep returns at once (nothing moves, nothing is cached)
             space.step(0.0)
         self.command = (v_cmd, w_cmd)
-        objs = self._cp_objects
-        if len(objs) != 3 or objs[0] is not space or objs[1] is not robot or objs[2] is not ball:
-            self._cp_objects = (space, robot, ball)
-            self._cp_pointers = (_cp_pointer(space._space), _cp_pointer(robot._body), _cp_pointer(ball._body))
-        sp, rb, bb = self._cp_pointers
+        sp, rb, bb = self.body_pointers()
         c = self.config
-        _traction_control_step(sp, rb, bb, c.substeps, c.dt, v_cmd, w_cmd, self._dv_max, self._dw_max,
-                               self._dlat_max, self._ball_decay, self._ball_dv)
         self.steps += 1
+        if observe_params is None:
+            _traction_control_step(sp, rb, bb, c.substeps, c.dt, v_cmd, w_cmd, self._dv_max, self._dw_max,
+                                   self._dlat_max, self._ball_decay, self._ball_dv)
+            return None
+        return _traction_control_step_observe(sp, rb, bb, c.substeps, c.dt, v_cmd, w_cmd, self._dv_max, self._dw_max,
+                                              self._dlat_max, self._ball_decay, self._ball_dv, observe_params)
 
     def _run_python(self, v_cmd: float, w_cmd: float) -> None:
         """The pure-Python physics loop: the specification of :func:`_traction_control_step`."""
@@ -809,6 +988,40 @@ class SoccerWorld:
         self.steps += 1
 
     # ---------------------------------------------------------------- queries
+    def body_pointers(self) -> tuple:
+        """(cpSpace*, robot cpBody*, ball cpBody*) of the current space as 64-bit integers, for compiled code
+        (:func:`body_poses`, :func:`_traction_control_step`); valid until the next reset."""
+        space, robot, ball = self.space, self.robot, self.ball
+        objs = self._cp_objects
+        if len(objs) != 3 or objs[0] is not space or objs[1] is not robot or objs[2] is not ball:
+            self._cp_objects = (space, robot, ball)
+            self._cp_pointers = (_cp_pointer(space._space), _cp_pointer(robot._body), _cp_pointer(ball._body))
+        return self._cp_pointers
+
+    def geometry(self) -> tuple:
+        """The ``geometry`` argument of :func:`terminal_code` for this world's config (:func:`world_geometry`)."""
+        if self._derived_for is not self.config:
+            self._derive()
+        return self._geometry
+
+    def observation_params(self, ball_start: Sequence[float], goal: Optional[Sequence[float]] = None) -> np.ndarray:
+        """The ``params`` of :meth:`observe`: the ball's position at the episode's start (for the touch), the goal
+        (x, y) of a goal-aware learner state (None: the paper's state, β = 0) and this world's geometry."""
+        gx, gy = (0.0, 0.0) if goal is None else (float(goal[0]), float(goal[1]))
+        return np.array((float(ball_start[0]), float(ball_start[1]), 0.0 if goal is None else 1.0, gx, gy)
+                        + self.geometry(), dtype=np.float64)
+
+    def observe(self, params: np.ndarray) -> tuple:
+        """(x, y, θ, ball x, ball y, α, d, β, touched, terminal code) of the current state (:func:`observe`): the
+        robot pose and ball position (``robot_pose``, ``ball_position``), the learner state (:func:`learner_state`),
+        whether the ball moved since its start (:func:`ball_moved`) and :func:`terminal_code`, in one compiled call;
+        ``params`` from :meth:`observation_params`."""
+        if self._compiled:
+            _, robot, ball = self.body_pointers()
+            return observe_bodies(robot, ball, params)
+        (x, y), (bx, by) = self.robot.position, self.ball.position  # pymunk's reads, the same numbers
+        return observe(float(x), float(y), self.robot.angle, float(bx), float(by), params)
+
     @property
     def robot_pose(self) -> tuple:
         x, y = self.robot.position
@@ -847,48 +1060,34 @@ class SoccerWorld:
     @property
     def ball_out(self) -> bool:
         """Ball centre more than a ball radius beyond the inner wall faces
-        (field or goal box) -- a tunnelling guard, never expected."""
+        (field or goal box) -- a tunnelling guard, never expected (:func:`ball_out_at`)."""
         c = self.config
         bx, by = self.ball.position
-        hl, hw = c.field_length / 2, c.field_width / 2
-        tol = c.ball_radius
-        if abs(by) > hw + tol or bx < -hl - tol:
-            return True
-        if bx > hl + tol:  # past the goal line: must be inside the goal box
-            return abs(by) > c.goal_width / 2 + tol or bx > hl + c.goal_depth + tol
-        return False
+        return bool(ball_out_at(bx, by, c.field_length, c.field_width, c.goal_width, c.goal_depth, c.ball_radius))
 
     @property
     def robot_out(self) -> bool:
-        """Robot centre outside the field and goal box (tunnelling guard)."""
+        """Robot centre outside the field and goal box (tunnelling guard; :func:`robot_out_at`)."""
         c = self.config
         x, y = self.robot.position
-        hl, hw = c.field_length / 2, c.field_width / 2
-        if abs(y) > hw or x < -hl or x > hl + c.goal_depth:
-            return True
-        return x > hl and abs(y) > c.goal_width / 2
+        return bool(robot_out_at(x, y, c.field_length, c.field_width, c.goal_width, c.goal_depth))
 
     @property
     def ball_lodged(self) -> bool:
         """Ball stuck in a field corner (within ``corner_margin`` of both a side
-        wall and an end wall); a pushing robot cannot get behind it."""
+        wall and an end wall); a pushing robot cannot get behind it (:func:`ball_lodged_at`)."""
         c = self.config
         bx, by = self.ball.position
-        hl, hw, m = c.field_length / 2, c.field_width / 2, c.corner_margin + c.ball_radius
-        return abs(by) > hw - m and abs(bx) > hl - m
+        return bool(ball_lodged_at(bx, by, c.field_length, c.field_width, c.ball_radius, c.corner_margin))
 
     @property
     def terminal_reason(self) -> Optional[str]:
-        """Why the episode is over (one of TERMINAL_REASONS), or None: goal, ball out, ball lodged, robot out."""
-        if self.goal_scored:
-            return "goal"
-        if self.ball_out:
-            return "ball_out"
-        if self.ball_lodged:
-            return "ball_lodged"
-        if self.robot_out:
-            return "robot_out"
-        return None
+        """Why the episode is over (one of TERMINAL_REASONS), or None: goal, ball out, ball lodged, robot out
+        (:func:`terminal_code`)."""
+        x, y = self.robot.position
+        bx, by = self.ball.position
+        code = terminal_code(x, y, bx, by, self.geometry())
+        return TERMINAL_REASONS[code - 1] if code else None
 
     @property
     def ball_stopped(self) -> bool:
