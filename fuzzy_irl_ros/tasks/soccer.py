@@ -32,6 +32,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import NamedTuple
 
 import numpy as np
@@ -44,16 +45,18 @@ from ..engine.fuzzy_q import GridQAgent
 from ..engine.loop import PolicyEvaluation
 from ..engine.qlearning import QLearningConfig
 from ..envs.soccer import (
+    TERMINAL_REASONS,
     TWO_PI,
     SoccerConfig,
     SoccerWorld,
     ball_in_goal,
     ball_touched,
+    goal_bearing,
+    learner_state,
     relative_ball_from,
-    state_cell,
     wrap_angle,
 )
-from ..envs.soccer_model import REST, TransitionModel
+from ..envs.soccer_model import REST, TransitionModel, polar_cell
 
 N_ACTIONS = 4
 #: the match tests a run can stop on (``SoccerSettings.match``): frontal_touch_match, scoring_match
@@ -118,10 +121,10 @@ def goal_bearing_from(robot_pose, ball_xy, goal_xy) -> float:
 
     β = 0 when robot, ball and goal are lined up with the robot behind the ball, so that driving at the ball
     pushes it at the goal; β = π when the robot is between the ball and the goal. With the ball at rest, β
-    changes by −Δψ when the robot→ball direction ψ turns by Δψ (``TransitionModel.bearing``)."""
-    x, y, _ = robot_pose
-    bx, by = ball_xy
-    return wrap_angle(math.atan2(goal_xy[1] - by, goal_xy[0] - bx) - math.atan2(by - y, bx - x))
+    changes by −Δψ when the robot→ball direction ψ turns by Δψ (``TransitionModel.bearing``).
+    (``envs.soccer.goal_bearing``.)"""
+    return goal_bearing(float(robot_pose[0]), float(robot_pose[1]), float(ball_xy[0]), float(ball_xy[1]),
+                        float(goal_xy[0]), float(goal_xy[1]))
 
 
 @njit(cache=True)
@@ -138,6 +141,20 @@ def turned_bearing(bearing, turn):
     """β after the robot→ball direction turned by ``turn`` with the ball at rest: β − turn, wrapped to [0, 2π)."""
     b = (bearing - turn) % TWO_PI
     return 0.0 if b >= TWO_PI else b
+
+
+@njit(cache=True, inline='always')
+def learner_cell(a, d, b, n_angle, n_distance, distance_upper, bearing_bins):
+    """Crisp cell of a learner state (α, d[, β]) (compiled): ``envs.soccer.state_cell`` of (α, d) — the angle wrapped
+    first, the distance clipped to the bins — times ``bearing_bins``, plus :func:`bearing_bin` of β if
+    ``bearing_bins`` > 0 (state ``goal``). :meth:`StateSpace.cell` and ``tasks.soccer_learner.learner_features``
+    call it."""
+    if not 0.0 <= a < TWO_PI:
+        a = wrap_angle(a)
+    cell = polar_cell(a, d, n_angle, n_distance, distance_upper)
+    if bearing_bins > 0:
+        cell = cell * bearing_bins + bearing_bin(b, bearing_bins)
+    return cell
 
 
 @dataclass(frozen=True)
@@ -182,17 +199,27 @@ class StateSpace:
     def grid(self, width: float = 1.0) -> FuzzyGrid:
         return soccer_grid(self.config, width, self.bearing_bins if self.goal_aware else 0)
 
+    @cached_property
+    def _numbers(self) -> tuple:
+        """(goal-aware, goal x, goal y, n_angle_bins, n_distance_bins, distance_upper, bearing bins or 0): the
+        arguments of ``envs.soccer.learner_state`` and :func:`learner_cell` that come from the space and its config."""
+        c = self.config
+        gx, gy = c.goal_center
+        return (self.goal_aware, float(gx), float(gy), int(c.n_angle_bins), int(c.n_distance_bins),
+                float(c.distance_upper), int(self.bearing_bins) if self.goal_aware else 0)
+
     def state(self, robot_pose, ball_xy) -> tuple:
-        """x of a robot pose (x, y, θ) and a ball position (x, y)."""
-        a, d = relative_ball_from(robot_pose, ball_xy)
-        if not self.goal_aware:
-            return a, d
-        return a, d, goal_bearing_from(robot_pose, ball_xy, self.config.goal_center)
+        """x of a robot pose (x, y, θ) and a ball position (x, y) (``envs.soccer.learner_state``)."""
+        goal, gx, gy = self._numbers[:3]
+        a, d, b = learner_state(float(robot_pose[0]), float(robot_pose[1]), float(robot_pose[2]), float(ball_xy[0]),
+                                float(ball_xy[1]), goal, gx, gy)
+        return (a, d, b) if goal else (a, d)
 
     def cell(self, x) -> int:
-        """The crisp cell of a state (the class docstring's numbering)."""
-        base = int(state_cell(x[0], x[1], self.config))
-        return base * self.bearing_bins + int(bearing_bin(float(x[2]), self.bearing_bins)) if self.goal_aware else base
+        """The crisp cell of a state (the class docstring's numbering; :func:`learner_cell`)."""
+        goal, _, _, n_angle, n_distance, upper, bearing_bins = self._numbers
+        return int(learner_cell(float(x[0]), float(x[1]), float(x[2]) if goal else 0.0, n_angle, n_distance, upper,
+                                bearing_bins))
 
     @property
     def cells_per_angle(self) -> int:
@@ -476,35 +503,42 @@ class Frame(NamedTuple):
 class PymunkWorlds:
     """``n_worlds`` in-process pymunk worlds (:class:`~fuzzy_irl_ros.envs.soccer.SoccerWorld`) for the engine's
     loops; a start is ((robot x, y, θ), (ball x, y)); the state is ``space.state`` (default the paper's).
-    absorbed = ``ball_touched`` since the reset; ended = the world's ``terminal_reason``."""
+    absorbed = ``ball_touched`` since the reset; ended = the world's ``terminal_reason``.
+
+    A step and its frame (the state, the flags and ``Step.info``) are one compiled call
+    (``SoccerWorld.step_discrete_observe``: the same functions as ``space.state``, ``ball_touched`` and
+    ``terminal_reason``)."""
 
     def __init__(self, config: SoccerConfig, n_worlds: int = 1, space: StateSpace | None = None):
         self.space = StateSpace(config) if space is None else space
         self.n_worlds = int(n_worlds)
         self.worlds = [SoccerWorld(config) for _ in range(self.n_worlds)]
         self.ball0 = [None] * self.n_worlds
+        self._params = [None] * self.n_worlds  # per world: SoccerWorld.observation_params of its episode
+        self._goal = self.space.goal_aware
         self.steps = 0
 
-    def _frame(self, i: int, started: bool) -> Step:
-        w = self.worlds[i]
-        pose, ball = w.robot_pose, w.ball_position
-        reason = w.terminal_reason
-        return Step(self.space.state(pose, ball), absorbed=not started and ball_touched(self.ball0[i], ball),
-                    ended=reason is not None, info=Frame(pose, ball, reason))
+    def _frame(self, observation, started: bool) -> Step:
+        x, y, th, bx, by, a, d, b, moved, code = observation
+        return Step((a, d, b) if self._goal else (a, d), moved and not started, code != 0,
+                    Frame((x, y, th), (bx, by), TERMINAL_REASONS[code - 1] if code else None))
 
     def reset(self, starts: Mapping[int, object]) -> dict[int, Step]:
         out = {}
         for i, (robot, ball) in starts.items():
-            self.worlds[i].reset(robot, ball)
-            self.ball0[i] = self.worlds[i].ball_position
-            out[i] = self._frame(i, started=True)
+            w = self.worlds[i]
+            w.reset(robot, ball)
+            self.ball0[i] = w.ball_position
+            goal = self.space._numbers[1:3] if self._goal else None  # the state space's goal (space.state)
+            self._params[i] = w.observation_params(self.ball0[i], goal)
+            out[i] = self._frame(w.observe(self._params[i]), True)
         return out
 
     def step(self, actions: Mapping[int, int]) -> dict[int, Step]:
         out = {}
+        worlds, params = self.worlds, self._params
         for i, a in actions.items():
-            self.worlds[i].step_discrete(int(a))
-            out[i] = self._frame(i, started=False)
+            out[i] = self._frame(worlds[i].step_discrete_observe(a, params[i]), False)
         self.steps += len(actions)
         return out
 

@@ -27,9 +27,9 @@ from ..envs.soccer_model import REST, TransitionModel, _model_step, polar_cell
 from .soccer import (
     PymunkWorlds,
     SoccerTask,
-    bearing_bin,
     evaluate_policy,
     learn_policy,
+    learner_cell,
     soccer_agent,
     turned_bearing,
 )
@@ -42,16 +42,13 @@ def learner_features(a, d, b, fuzzy, lows, highs, counts, wrap, width, cells, we
     """Active cells of the learner state into the buffers; returns their number (allocation-free).
 
     The state is (a, d) on a 2-D grid (the paper's) or (a, d, b) on a 3-D one (goal-aware; ``b`` is ignored on
-    a 2-D grid). Crisp: the one cell of ``StateSpace.cell`` (``state_cell`` via
-    :func:`~fuzzy_irl_ros.envs.soccer_model.polar_cell`, then :func:`~fuzzy_irl_ros.tasks.soccer.bearing_bin`).
+    a 2-D grid). Crisp: the one cell of ``StateSpace.cell`` (:func:`~fuzzy_irl_ros.tasks.soccer.learner_cell`).
     Fuzzy: the engine's triangular memberships over the grid given by ``lows`` … ``width``
     (``task.grid.kernel_args()``), i.e. exactly :meth:`FuzzyGrid.memberships`. Buffers: ``task.grid.buffers()``.
     """
     goal = counts.shape[0] == 3
     if not fuzzy:
-        cells[0] = polar_cell(a, d, counts[0], counts[1], highs[1])
-        if goal:
-            cells[0] = cells[0] * counts[2] + bearing_bin(b, counts[2])
+        cells[0] = learner_cell(a, d, b, counts[0], counts[1], highs[1], counts[2] if goal else 0)
         weights[0] = 1.0
         return 1
     if goal:
