@@ -28,15 +28,15 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 __all__ = ["EpisodicWorlds", "Step", "Rollout", "TrainingStats", "train_rounds", "greedy_rollouts",
            "absorbing_target"]
 
 
-@dataclass(frozen=True)
-class Step:
-    """What a world reports after a reset (``absorbed`` False) or a step."""
+class Step(NamedTuple):
+    """What a world reports after a reset (``absorbed`` False) or a step (immutable; a NamedTuple, the cheapest
+    record to make once per world step)."""
 
     state: object  # the learner's state x (e.g. (angle, distance))
     absorbed: bool = False  # entered an absorbing state (soccer: the ball was touched)
@@ -169,41 +169,44 @@ def greedy_rollouts(agent: Agent, worlds: EpisodicWorlds, starts: Sequence, caps
             check()
         chunk = list(range(c0, min(c0 + n, len(starts))))
         answers = worlds.reset({j - c0: starts[j] for j in chunk})
-        rolls, live = [], []
+        rolls, running, state = [], [], {}
         for j in chunk:
             first = answers[j - c0]
             rolls.append(Rollout([first.state], ended=first.ended, infos=[first.info]))
-            live.append(not first.ended and caps[j] > 0)
-        while any(live):
-            running = [k for k in range(len(chunk)) if live[k]]
-            actions = {k: agent.greedy(rolls[k].states[-1] if not rolls[k].absorbed else rolls[k].after_state)
-                       for k in running}
+            if not first.ended and caps[j] > 0:
+                running.append(j - c0)
+                state[j - c0] = first.state
+        while running:  # state[k]: the state rollout k acts in (the last one, also while playing on)
+            actions = {k: agent.greedy(state[k]) for k in running}
             answers = worlds.step(actions)
+            going = []
             for k in running:
-                _advance(rolls[k], actions[k], answers[k], caps[chunk[k]], play_on, live, k)
+                step = answers[k]
+                if _advance(rolls[k], actions[k], step, caps[c0 + k], play_on):
+                    going.append(k)
+                    state[k] = step.state
+            running = going
         out += rolls
     return out
 
 
-def _advance(roll: Rollout, action: int, step: Step, cap: int, play_on: int, live: list, k: int) -> None:
-    """Record one greedy step of a rollout and decide whether it goes on."""
+def _advance(roll: Rollout, action: int, step: Step, cap: int, play_on: int) -> bool:
+    """Record one greedy step of a rollout; whether it goes on."""
     roll.actions.append(action)
     if roll.absorbed:  # playing on after the absorbing state
         roll.after.append(step.info)
         roll.after_state = step.state
         if step.ended:
             roll.ended_after = True
-        live[k] = not step.ended and len(roll.after) < play_on
-        return
+        return not step.ended and len(roll.after) < play_on
     roll.states.append(step.state)
     roll.infos.append(step.info)
     if step.absorbed:
         roll.absorbed = True
         roll.after_state = step.state
-        live[k] = play_on > 0 and not step.ended
         roll.ended_after = step.ended
-    elif step.ended:
+        return play_on > 0 and not step.ended
+    if step.ended:
         roll.ended = True
-        live[k] = False
-    elif roll.steps >= cap:
-        live[k] = False
+        return False
+    return roll.steps < cap
