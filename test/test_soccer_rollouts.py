@@ -28,18 +28,33 @@ import os
 import sys
 
 import hashlib
+import math
 
 import numpy as np
 import pytest
 
 from fuzzy_irl_ros.engine.episodes import greedy_rollouts
 from fuzzy_irl_ros.engine.qlearning import QLearningConfig
-from fuzzy_irl_ros.envs.soccer import TERMINAL_REASONS, SoccerConfig
+from fuzzy_irl_ros.envs.soccer import (
+    TERMINAL_REASONS,
+    TOUCH_EPS,
+    TWO_PI,
+    SoccerConfig,
+    SoccerWorld,
+    ball_in_goal,
+    ball_touched,
+    relative_ball_from,
+    state_cell,
+    wrap_angle,
+)
 from fuzzy_irl_ros.tasks.soccer import (
     PymunkWorlds,
     SoccerSettings,
+    StateSpace,
+    bearing_bin,
     demonstrations_task,
     evaluate_policy,
+    goal_bearing_from,
     heldout_starts,
     play_out,
     soccer_agent,
@@ -241,6 +256,24 @@ def test_several_worlds_give_the_same_rollouts(name, state, qname, fuzzy, width)
     _assert_case_equal(name, got)
 
 
+def test_the_python_physics_loop_gives_the_same_rollouts():
+    """Worlds on the pure-Python physics loop (``SoccerWorld._compiled`` off: pymunk's reads, the same observation
+    functions) play out exactly as the compiled ones."""
+    ref = load_reference()
+    for state, fuzzy in (("paper", False), ("goal", True)):
+        task, starts = _case_task(state, 1.0)
+        agent = _agent(task, ref[f"{state}.q.chase"], fuzzy)
+        rolls = {}
+        for compiled in (True, False):
+            worlds = PymunkWorlds(task.config, space=task.space)
+            worlds.worlds[0]._compiled = compiled
+            rolls[compiled] = play_out(agent, worlds, task, starts[:4], 40)
+        for a, b in zip(rolls[True], rolls[False]):
+            assert (a.states, a.infos, a.actions, a.after, a.after_state, a.absorbed, a.ended, a.ended_after) == \
+                (b.states, b.infos, b.actions, b.after, b.after_state, b.absorbed, b.ended, b.ended_after)
+        assert any(r.absorbed for r in rolls[False])
+
+
 def test_a_rollout_started_again_mid_way_agrees():
     """Rollouts of different lengths interleaved on one world: each reset starts from scratch (nothing carried)."""
     ref = load_reference()
@@ -253,6 +286,144 @@ def test_a_rollout_started_again_mid_way_agrees():
     offsets = np.concatenate([[0], np.cumsum(n)])
     for roll, j in ((rolls[1], 1), (rolls[3], 2)):
         assert np.array_equal(np.array(roll.states), ref["paper_chase_crisp.play.states"][offsets[j]:offsets[j + 1]])
+
+
+# --------------------------------------------------------------------------
+# the compiled state, touch and terminal tests against the Python functions they replaced (kept here, verbatim)
+# --------------------------------------------------------------------------
+def _py_wrap_angle(a):
+    a = math.fmod(a, TWO_PI)
+    if a < 0.0:
+        a += TWO_PI
+    if a >= TWO_PI:
+        a = 0.0
+    return a
+
+
+def _py_relative_ball_from(robot_pose, ball_xy):
+    x, y, th = robot_pose
+    dx, dy = ball_xy[0] - x, ball_xy[1] - y
+    return _py_wrap_angle(math.atan2(dy, dx) - th), math.hypot(dx, dy)
+
+
+def _py_goal_bearing_from(robot_pose, ball_xy, goal_xy):
+    x, y, _ = robot_pose
+    bx, by = ball_xy
+    return _py_wrap_angle(math.atan2(goal_xy[1] - by, goal_xy[0] - bx) - math.atan2(by - y, bx - x))
+
+
+def _py_ball_touched(ball_start, ball_xy):
+    return math.hypot(ball_xy[0] - ball_start[0], ball_xy[1] - ball_start[1]) > TOUCH_EPS
+
+
+def _py_terminal_reason(robot_xy, ball_xy, c):
+    """SoccerWorld.goal_scored / ball_out / ball_lodged / robot_out / terminal_reason as they were."""
+    bx, by = ball_xy
+    x, y = robot_xy
+    hl, hw = c.field_length / 2, c.field_width / 2
+    if bx - c.ball_radius > c.field_length / 2 and abs(by) < c.goal_width / 2:
+        return "goal"
+    tol = c.ball_radius
+    if abs(by) > hw + tol or bx < -hl - tol:
+        return "ball_out"
+    if bx > hl + tol and (abs(by) > c.goal_width / 2 + tol or bx > hl + c.goal_depth + tol):
+        return "ball_out"
+    m = c.corner_margin + c.ball_radius
+    if abs(by) > hw - m and abs(bx) > hl - m:
+        return "ball_lodged"
+    if abs(y) > hw or x < -hl or x > hl + c.goal_depth or (x > hl and abs(y) > c.goal_width / 2):
+        return "robot_out"
+    return None
+
+
+def _py_angle_distance_cell(angle, distance, c):
+    b = int(_py_wrap_angle(float(angle)) * c.n_angle_bins / TWO_PI)
+    a = min(max(b, 0), c.n_angle_bins - 1)
+    d = min(int(max(float(distance), 0.0) * c.n_distance_bins / c.distance_upper), c.n_distance_bins - 1)
+    return a * c.n_distance_bins + d
+
+
+def _bits(v) -> bytes:
+    return np.float64(v).tobytes()
+
+
+def _points(rng, n):
+    """Robot poses and ball positions over and around the field, many on the lines the tests draw."""
+    c = CONFIG
+    hl, hw = c.field_length / 2, c.field_width / 2
+    robots = np.column_stack([rng.uniform(-hl - 0.3, hl + 0.4, n), rng.uniform(-hw - 0.2, hw + 0.2, n),
+                              rng.uniform(-20.0, 20.0, n)])
+    balls = np.column_stack([rng.uniform(-hl - 0.1, hl + c.goal_depth + 0.1, n), rng.uniform(-hw - 0.1, hw + 0.1, n)])
+    edges = [hl + c.ball_radius, hl, -hl, hw, -hw, c.goal_width / 2, hl - c.corner_margin - c.ball_radius,
+             hl + c.goal_depth + c.ball_radius, hw + c.ball_radius, 0.0, -0.0]
+    k = n // 4
+    balls[:k, 0] = rng.choice(edges, k) + rng.choice([0.0, 1e-16, -1e-16, 1e-9], k)
+    balls[k:2 * k, 1] = rng.choice(edges, k) * rng.choice([1, -1], k)
+    robots[2 * k:3 * k, 0] = rng.choice(edges, k)
+    robots[2 * k:3 * k, 2] = rng.choice([0.0, -0.0, TWO_PI, -TWO_PI, math.pi, 1e-17, -1e-17], k)
+    balls[3 * k:3 * k + 50] = robots[3 * k:3 * k + 50, :2]  # the ball on the robot's centre
+    balls[3 * k + 50:3 * k + 100, 0] = robots[3 * k + 50:3 * k + 100, 0]  # straight above / below
+    return robots, balls
+
+
+def test_compiled_state_functions_are_the_python_ones_bit_for_bit():
+    rng = np.random.default_rng(11)
+    robots, balls = _points(rng, 20000)
+    paper, goal = StateSpace(CONFIG), StateSpace(CONFIG, "goal", 12)
+    for r, b in zip(robots.tolist(), balls.tolist()):
+        a, d = _py_relative_ball_from(r, b)
+        assert [_bits(v) for v in relative_ball_from(r, b)] == [_bits(a), _bits(d)]
+        beta = _py_goal_bearing_from(r, b, CONFIG.goal_center)
+        assert _bits(goal_bearing_from(r, b, CONFIG.goal_center)) == _bits(beta)
+        assert [_bits(v) for v in paper.state(r, b)] == [_bits(a), _bits(d)]
+        assert [_bits(v) for v in goal.state(r, b)] == [_bits(a), _bits(d), _bits(beta)]
+        assert _bits(wrap_angle(r[2])) == _bits(_py_wrap_angle(r[2]))
+        for x in ((a, d), (r[2], b[0] - r[0]), (-r[2], d)):  # also angles not wrapped, distances below zero
+            assert paper.cell(x) == _py_angle_distance_cell(*x, CONFIG) == state_cell(*x, CONFIG)
+            assert goal.cell(x + (beta,)) == _py_angle_distance_cell(*x, CONFIG) * 12 + int(bearing_bin(beta, 12))
+    for v in (0.0, -0.0, 1e-300, -1e-300, -1e-17, TWO_PI, -TWO_PI, 1e17, -3 * TWO_PI, 5, -5):
+        assert _bits(wrap_angle(v)) == _bits(_py_wrap_angle(v)), v
+
+
+def test_compiled_touch_and_terminal_tests_are_the_python_ones():
+    rng = np.random.default_rng(12)
+    robots, balls = _points(rng, 20000)
+    world = SoccerWorld(CONFIG)
+    reasons = set()
+    for r, b in zip(robots.tolist(), balls.tolist()):
+        b0 = (b[0] + rng.choice([0.0, TOUCH_EPS, -TOUCH_EPS * 0.7, 1e-6, 1e-4]), b[1] + rng.choice([0.0, TOUCH_EPS * 0.7]))
+        assert ball_touched(b0, b) == _py_ball_touched(b0, b)
+        want = _py_terminal_reason(r[:2], b, CONFIG)
+        assert ball_in_goal(b, CONFIG) == (want == "goal")
+        world.robot.position, world.ball.position = r[:2], b
+        assert world.terminal_reason == want
+        assert world.goal_scored == (want == "goal")
+        if want != "goal":
+            assert world.ball_out == (want == "ball_out")
+        if want not in ("goal", "ball_out"):
+            assert world.ball_lodged == (want == "ball_lodged")
+        if want is None:
+            assert not world.robot_out
+        reasons.add(want)
+    assert reasons == {None, *TERMINAL_REASONS}
+
+
+def test_greedy_is_the_argmax_of_the_values():
+    """GridQAgent.greedy (compiled, NumPy's BLAS values on near-ties) is np.argmax(values(x)) for every state, with
+    Q tables that tie exactly, nearly (a few units in the last place) and not at all."""
+    rng = np.random.default_rng(13)
+    for state, width in (("paper", 1.0), ("goal", 1.0), ("paper", 1.5)):
+        task = _task(state, width)
+        base = rng.normal(size=(task.grid.n_features, 4))
+        tables = {"random": base, "integers": np.round(base * 2), "zeros": np.zeros_like(base),
+                  "near": base[:, :1] * (1 + rng.integers(-3, 4, size=base.shape) * 2.0**-52)}
+        d = len(task.grid.counts)
+        xs = np.column_stack([rng.uniform(-1, 7, 3000), rng.uniform(-0.2, 1.8, 3000), rng.uniform(-1, 7, 3000)])[:, :d]
+        for name, q in tables.items():
+            for fuzzy in (False, True):
+                agent = _agent(task, q, fuzzy)
+                for x in map(tuple, xs.tolist()):
+                    assert agent.greedy(x) == int(np.argmax(agent.values(x))), (state, width, name, fuzzy, x)
 
 
 if __name__ == "__main__":
