@@ -14,7 +14,12 @@ Prints:
   still behaves: per-action displacement/rotation, expert success rate, and
   control steps/s;
 * the projected cost of the target IRL workload
-  (10k Q-learning steps × 80 IRL iterations × 200 runs).
+  (10k Q-learning steps × 80 IRL iterations × 200 runs);
+* greedy rollouts of the soccer task in the real world (``tasks.soccer.play_out``, what the held-out
+  evaluation and every IRL iteration's μ_i run: the Q-learner's greedy action, the world's step, the state,
+  touch and terminal tests, the engine's loop) in control steps/s beside their ceiling measured in the same
+  run: the world's own compiled step (``SoccerWorld.step_discrete``) replaying the same actions from the same
+  starts, as a ratio (``--rollouts`` prints only this).
 """
 
 from __future__ import annotations
@@ -32,8 +37,17 @@ import numpy as np
 from numba import njit
 from pymunk._chipmunk_cffi import ffi as pymunk_ffi
 
+from fuzzy_irl_ros.engine.qlearning import QLearningConfig
 from fuzzy_irl_ros.envs.soccer import FORWARD, ROTATE_CCW, SoccerConfig, SoccerEnv, SoccerWorld, _cp_space_step
 from fuzzy_irl_ros.envs.soccer_expert import generate_demonstrations
+from fuzzy_irl_ros.tasks.soccer import (
+    PymunkWorlds,
+    SoccerSettings,
+    demonstrations_task,
+    heldout_starts,
+    play_out,
+    soccer_agent,
+)
 
 WORKLOAD = 10_000 * 80 * 200  # control steps of the later experiment
 
@@ -217,13 +231,71 @@ def containment(cfg: SoccerConfig, n: int) -> tuple:
     return bad, 1000 * pen
 
 
+def chase_q(task, seed: int = 3) -> np.ndarray:
+    """A Q table that turns the robot towards the ball and drives at it, with noise (seeded): its greedy rollouts
+    touch the ball, push it and sometimes score, like a learned policy's (a random Q mostly spins in place)."""
+    alpha = task.grid.cell_centres()[:, 0]
+    q = np.stack([np.cos(alpha), -0.5 + 0.0 * alpha, -np.sin(alpha), np.sin(alpha)], axis=1)
+    return q + np.random.default_rng(seed).normal(scale=0.3, size=q.shape)
+
+
+def bench_greedy_rollouts(cfg: SoccerConfig, n_starts: int, steps: int, repeats: int = 3) -> list:
+    """Greedy rollout control steps/s (``play_out`` of ``n_starts`` held-out starts, up to ``steps`` to the touch
+    and as many after it) per state space × Q-learner, beside the ceiling measured interleaved with it: the
+    world's compiled step replaying the same actions from the same starts. Each is timed ``repeats`` times, start
+    by start, and the fastest counts (the machine is shared; preemption only adds time).
+    Returns (state, Q-learner, steps, rollout steps/s, ceiling steps/s) rows."""
+    rows = []
+    for state in ("paper", "goal"):
+        task = demonstrations_task(cfg, SoccerSettings(state=state))
+        starts = heldout_starts(cfg, n_starts, task.starts).starts
+        for fuzzy in (False, True):
+            agent = soccer_agent(task, QLearningConfig(), fuzzy, seed=0)
+            agent.q[:] = chase_q(task)
+            worlds = PymunkWorlds(cfg, space=task.space)
+            world = SoccerWorld(cfg)
+            play_out(agent, worlds, task, starts[:1], 5)  # compile / load before timing
+            t_roll = t_world = 0.0
+            total = 0
+            for start in starts:
+                best_roll = best_world = math.inf
+                for _ in range(repeats):
+                    t = time.perf_counter()
+                    roll = play_out(agent, worlds, task, [start], steps)[0]
+                    best_roll = min(best_roll, time.perf_counter() - t)
+                    acts = roll.actions
+                    t = time.perf_counter()
+                    world.reset(*start)
+                    for a in acts:
+                        world.step_discrete(a)
+                    best_world = min(best_world, time.perf_counter() - t)
+                t_roll += best_roll
+                t_world += best_world
+                total += len(acts)
+            rows.append((state, "fuzzy" if fuzzy else "crisp", total, total / t_roll, total / t_world))
+    return rows
+
+
+def print_greedy_rollouts(cfg: SoccerConfig, quick: bool) -> None:
+    n_starts, steps = (20, 200) if quick else (100, 400)
+    print(f"== greedy rollouts (play_out, {n_starts} held-out starts, up to {steps} steps to the touch and as many "
+          f"after; Q = chase_q) vs the world's compiled step (step_discrete, the same actions and starts)")
+    print(f"  {'state':>6s} {'Q':>6s} {'steps':>7s} {'rollout steps/s':>16s} {'ceiling steps/s':>16s} {'ratio':>6s}")
+    for state, kind, total, rate, ceiling in bench_greedy_rollouts(cfg, n_starts, steps):
+        print(f"  {state:>6s} {kind:>6s} {total:7d} {rate:16,.0f} {ceiling:16,.0f} {rate / ceiling:6.2f}")
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--rollouts", action="store_true", help="only the greedy rollouts against their ceiling")
     args = ap.parse_args()
     n = 2000 if args.quick else 10000
     n_demo = 20 if args.quick else 100
     base = SoccerConfig()
+    if args.rollouts:
+        print_greedy_rollouts(base, args.quick)
+        return
 
     print(f"== default config: dt={base.dt} s, substeps={base.substeps}, control period={base.control_period:.3f} s")
     r = bench_rates(base, n, reference=True)
@@ -265,6 +337,9 @@ def main():
         cfg = dataclasses.replace(base, dt=dt, substeps=sub)
         rate = bench_rates(cfg, n // 2)["env_steps_per_s"]
         print(f"  dt={dt}, substeps={sub}: {rate:,.0f} env steps/s -> {WORKLOAD / rate / 3600:,.1f} core-hours")
+
+    print()
+    print_greedy_rollouts(base, args.quick)
 
 
 if __name__ == "__main__":
