@@ -12,8 +12,12 @@
   batch from the state callback (the DDS bound), ``BatchClient`` steps synchronously from a
   worker thread while an executor spins in another (what a learner node does);
 * realtime: the simulator at ``rate_hz`` 50; period error of the robot-pose arrival times
-  at the client (p50/p99 of |dt - 20 ms|, so it includes DDS delivery jitter), beside its ceiling in
-  the same run: a bare rclpy node that only publishes from a 50 Hz steady timer;
+  at the client (p50/p99 of |dt - 20 ms|, so it includes DDS delivery jitter), beside two ceilings
+  in the same run: a bare rclpy node that only publishes from a 50 Hz steady timer, and one that
+  only publishes from a ticker thread sleeping to absolute monotonic deadlines while its executor
+  spins (the simulator's own mechanism); runs alternate (simulator, timer, thread) ``--rt-rounds``
+  times and the errors of all rounds are pooled, so slow drifts of the machine's load hit all three;
+  with each publisher's CPU time per tick (all its threads, /proc), which the load barely moves;
 * bag: BagWriter raw writes and BagReader reads (PoseStamped), and the same bag through
   the recorder node is not measured here (see docs in recorder.py).
 
@@ -247,17 +251,69 @@ except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
 """
 
 
-def start_bare_timer(topic: str, rate_hz: float):
-    """The ceiling of the real-time simulator: a bare rclpy node whose steady-clock timer publishes an empty
-    PoseStamped at ``rate_hz`` and does nothing else (same QoS, same executor kind as the simulator)."""
+BARE_THREAD = """
+import sys, threading, time, rclpy
+from geometry_msgs.msg import PoseStamped
+from fuzzy_irl_ros.nodes import interfaces as ifc
+rclpy.init()
+node = rclpy.create_node("bare_thread")
+pub = node.create_publisher(PoseStamped, sys.argv[1], ifc.RELIABLE_STREAM)
+msg = PoseStamped()
+period = round(1e9 / float(sys.argv[2]))
+stop = threading.Event()
+def tick():
+    deadline = time.monotonic_ns() + period
+    while not stop.wait(max(0, deadline - time.monotonic_ns()) * 1e-9):
+        pub.publish(msg)
+        deadline += period
+        now = time.monotonic_ns()
+        if deadline < now:  # missed ticks skipped, as the simulator's ticker (and an rcl timer) does
+            deadline += (1 + (now - deadline - 1) // period) * period
+ticker = threading.Thread(target=tick, daemon=True)
+ticker.start()
+try:
+    rclpy.spin(node)
+except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+    pass
+stop.set()
+ticker.join()
+"""
+
+
+def _start_ceiling(code: str, topic: str, rate_hz: float):
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [os.path.dirname(os.path.dirname(
         os.path.abspath(__file__))), os.environ.get("PYTHONPATH")])))
-    return subprocess.Popen([sys.executable, "-c", BARE_TIMER, topic, str(rate_hz)], env=env,
+    return subprocess.Popen([sys.executable, "-c", code, topic, str(rate_hz)], env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
+def start_bare_timer(topic: str, rate_hz: float):
+    """The ceiling of the real-time simulator: a bare rclpy node whose steady-clock timer publishes an empty
+    PoseStamped at ``rate_hz`` and does nothing else (same QoS, same executor kind as the simulator)."""
+    return _start_ceiling(BARE_TIMER, topic, rate_hz)
+
+
+def start_bare_thread(topic: str, rate_hz: float):
+    """The like-for-like ceiling: a bare rclpy node whose ticker thread sleeps to absolute monotonic deadlines
+    and publishes an empty PoseStamped at ``rate_hz`` while the main thread spins the node (the simulator's
+    mechanism, without world, lock or the other three messages of a tick)."""
+    return _start_ceiling(BARE_THREAD, topic, rate_hz)
+
+
+def _cpu_seconds(pid: int) -> float:
+    """User + system CPU time of process ``pid`` so far (all its threads; NaN without /proc)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return float("nan")
+
+
 def period_errors(proc, topic: str, seconds: float, rate_hz: float) -> dict:
-    """|Δt − 1/rate| of the arrival times of ``topic`` at an in-process subscriber (ms), over ``seconds``."""
+    """|Δt − 1/rate| of the arrival times of ``topic`` at an in-process subscriber (ms), over ``seconds``
+    (``err``); the time from the first arrival to the last (``span``, s); the publisher's CPU time per
+    period over the same window (``cpu_ms``); the load average at the end (``load``)."""
     node = rclpy.create_node("bench_rt")
     ex = SingleThreadedExecutor()
     ex.add_node(node)
@@ -269,26 +325,41 @@ def period_errors(proc, topic: str, seconds: float, rate_hz: float) -> dict:
         while time.monotonic() < deadline and len(arrivals) < 10:
             ex.spin_once(timeout_sec=0.05)
         arrivals.clear()
-        t_end = time.monotonic() + seconds
+        t0, c0 = time.monotonic(), _cpu_seconds(proc.pid)
+        t_end = t0 + seconds
         while time.monotonic() < t_end:
             ex.spin_once(timeout_sec=0.05)
+        cpu_ms = (_cpu_seconds(proc.pid) - c0) / ((time.monotonic() - t0) * rate_hz) * 1e3
     finally:
         ex.shutdown()
         node.destroy_node()
         stop(proc)
     a = np.array(arrivals)
-    d = np.diff(a)
-    err = np.abs(d - 1.0 / rate_hz) * 1e3
-    return {"rate": (len(a) - 1) / (a[-1] - a[0]), "p50": float(np.percentile(err, 50)),
-            "p99": float(np.percentile(err, 99)), "max": float(err.max()), "n": len(a)}
+    return {"err": np.abs(np.diff(a) - 1.0 / rate_hz) * 1e3, "span": float(a[-1] - a[0]), "cpu_ms": cpu_ms,
+            "load": os.getloadavg()[0]}
 
 
-def bench_realtime(seconds: float, rate_hz: float = 50.0) -> tuple[dict, dict]:
-    """Period errors of the real-time simulator's robot pose, and of its ceiling (:func:`start_bare_timer`)."""
-    sim = period_errors(start_sim("-p", "mode:=realtime", "-p", f"rate_hz:={rate_hz}"), ifc.ROBOT_POSE,
-                        seconds, rate_hz)
-    bare = period_errors(start_bare_timer("/bench/bare_timer", rate_hz), "/bench/bare_timer", seconds, rate_hz)
-    return sim, bare
+def _error_stats(runs: list) -> dict:
+    """Pooled statistics of several :func:`period_errors` runs (p99s, cpus, loads: each run's own)."""
+    err = np.concatenate([r["err"] for r in runs])
+    return {"rate": len(err) / sum(r["span"] for r in runs), "p50": float(np.percentile(err, 50)),
+            "p99": float(np.percentile(err, 99)), "max": float(err.max()), "n": len(err) + len(runs),
+            "p99s": [float(np.percentile(r["err"], 99)) for r in runs],
+            "cpu_ms": float(np.median([r["cpu_ms"] for r in runs])), "loads": [r["load"] for r in runs]}
+
+
+def bench_realtime(seconds: float, rate_hz: float = 50.0, rounds: int = 1) -> tuple[dict, dict, dict]:
+    """Period errors of the real-time simulator's robot pose and of its two ceilings (:func:`start_bare_timer`,
+    :func:`start_bare_thread`), ``rounds`` alternating runs of ``seconds`` each, pooled."""
+    runs = {"sim": [], "timer": [], "thread": []}
+    for _ in range(rounds):
+        runs["sim"].append(period_errors(start_sim("-p", "mode:=realtime", "-p", f"rate_hz:={rate_hz}"),
+                                         ifc.ROBOT_POSE, seconds, rate_hz))
+        runs["timer"].append(period_errors(start_bare_timer("/bench/bare_timer", rate_hz), "/bench/bare_timer",
+                                           seconds, rate_hz))
+        runs["thread"].append(period_errors(start_bare_thread("/bench/bare_thread", rate_hz), "/bench/bare_thread",
+                                            seconds, rate_hz))
+    return tuple(_error_stats(runs[k]) for k in ("sim", "timer", "thread"))
 
 
 def bench_bag(n: int) -> tuple[float, float, float]:
@@ -327,6 +398,8 @@ def main() -> int:
     ap.add_argument("--worlds", type=int, nargs="+", default=[1, 8, 32])
     ap.add_argument("--only-batch", action="store_true", help="skip realtime and bag")
     ap.add_argument("--only-realtime", action="store_true", help="skip lockstep, batched lockstep and bag")
+    ap.add_argument("--rt-rounds", type=int, default=3,
+                    help="realtime: alternating rounds (simulator, timer ceiling, thread ceiling) of --seconds each")
     ap.add_argument("--bag-messages", type=int, default=50_000)
     args = ap.parse_args()
     rclpy.init()
@@ -348,11 +421,15 @@ def main() -> int:
                       f"{ip:7,.0f} steps/s)", flush=True)
         if args.only_batch:
             return 0
-        rt, bare = bench_realtime(args.seconds)
-        for label, r in (("simulator", rt), ("bare rclpy timer (ceiling)", bare)):
+        rt, bare, thread = bench_realtime(args.seconds, rounds=args.rt_rounds)
+        for label, r in (("simulator", rt), ("bare rclpy timer (ceiling)", bare),
+                         ("bare ticker thread (ceiling, same mechanism)", thread)):
             print(f"realtime  50 Hz, {label}: {r['rate']:.2f} Hz, period error p50 {r['p50']:.2f} ms, "
-                  f"p99 {r['p99']:.2f} ms, max {r['max']:.2f} ms ({r['n']} poses)", flush=True)
-        print(f"realtime  p99 ratio simulator / ceiling: {rt['p99'] / bare['p99']:.2f}")
+                  f"p99 {r['p99']:.2f} ms, max {r['max']:.2f} ms ({r['n']} poses; p99 per round "
+                  f"{' '.join(f'{v:.2f}' for v in r['p99s'])}; publisher CPU {r['cpu_ms']:.2f} ms/tick; load "
+                  f"{min(r['loads']):.1f}-{max(r['loads']):.1f})", flush=True)
+        print(f"realtime  p99 ratio simulator / ceiling: {rt['p99'] / bare['p99']:.2f} (timer), "
+              f"{rt['p99'] / thread['p99']:.2f} (thread)")
         if args.only_realtime:
             return 0
         wr, rd, rd2 = bench_bag(args.bag_messages)

@@ -380,6 +380,110 @@ def test_realtime_non_finite_cmd_vel_rejected(own_domain):
     assert len(warnings) == 1 and "[WARN]" in warnings[0] and ifc.CMD_VEL in warnings[0], out
 
 
+def test_ticker_next_deadline_keeps_the_grid_and_skips_missed_ticks():
+    from fuzzy_irl_ros.nodes.simulator import _next_deadline
+
+    assert _next_deadline(1000, 20, 1005) == 1020  # on time: one period on (absolute deadlines, no drift)
+    assert _next_deadline(1000, 20, 1019) == 1020
+    assert _next_deadline(1000, 20, 1020) == 1020  # due right now
+    assert _next_deadline(1000, 20, 1067) == 1080  # a stall over 2 periods: missed ticks skipped (rcl's rule),
+    assert _next_deadline(1000, 20, 1060) == 1060  # the next boundary of the same grid
+
+
+def test_realtime_ticker_period_resets_rate_change_and_sigint(own_domain):
+    """The realtime ticker thread: ticks keep the period; resets during ticking (with markers at 10 Hz, which the
+    ticker publishes too) are consistent (pose pairs share stamps, every stamp one period after the previous, the reset's pose
+    pair has the requested poses and the episode_start stamp); a rate_hz change applies at once; SIGINT: exit 0
+    quickly, no traceback."""
+    from geometry_msgs.msg import Twist
+    from std_msgs.msg import Header
+
+    env, ctx = own_domain
+    proc = start("simulator", "-p", "mode:=realtime", "-p", "rate_hz:=50.0", "-p", "marker_rate_hz:=10.0",
+                 "-p", "cmd_timeout_s:=0.0", env=env)
+    node = rclpy.create_node("test_rt_ticker", context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    robot, ball, starts, episodes, markers = [], [], [], [], []
+    node.create_subscription(PoseStamped, ifc.ROBOT_POSE, lambda m: robot.append((time.monotonic(), m)),
+                             ifc.RELIABLE_STREAM)
+    node.create_subscription(PoseStamped, ifc.BALL_POSE, ball.append, ifc.RELIABLE_STREAM)
+    node.create_subscription(Header, ifc.EPISODE_START, starts.append, ifc.LATCHED)
+    node.create_subscription(UInt32, ifc.EPISODE, lambda m: episodes.append(m.data), ifc.LATCHED)
+    node.create_subscription(MarkerArray, ifc.MARKERS, markers.append, ifc.LATCHED)
+    cmd = node.create_publisher(Twist, ifc.CMD_VEL, 10)
+    reset_cli = node.create_client(ResetWorld, ifc.RESET_SERVICE)
+    param_cli = node.create_client(SetParameters, "/simulator/set_parameters")
+
+    def spin_until(pred, timeout=10.0):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline and not pred():
+            ex.spin_once(timeout_sec=0.01)
+        return pred()
+
+    def call(cli, req):
+        fut = cli.call_async(req)
+        assert spin_until(fut.done), "no response"
+        return fut.result()
+
+    def stamps(ms):
+        return [ifc.stamp_ns(m.header.stamp) for m in ms]
+
+    try:
+        assert spin_until(lambda: len(robot) >= 5 and reset_cli.service_is_ready() and param_cli.service_is_ready()
+                          and cmd.get_subscription_count() > 0, 20.0), "simulator not ready"
+        tw = Twist()
+        tw.linear.x, tw.angular.z = 0.2, 1.0
+        cmd.publish(tw)  # moving between resets (cmd_timeout 0: in force until a reset clears it)
+        k0 = len(robot)
+        spin_until(lambda: False, 1.0)
+        gaps = np.diff([t for t, _ in robot[k0:]])
+        assert len(gaps) > 25 and abs(float(np.median(gaps)) - 0.020) < 0.003, gaps  # keeps the 20 ms period
+        requested = []
+        for k in range(5):
+            req = ResetWorld.Request()
+            req.robot.x, req.robot.y, req.robot.theta = -0.5, 0.1 * k, 0.5
+            req.ball.x, req.ball.y = 0.3, -0.1 * k
+            res = call(reset_cli, req)
+            assert res.success, res.message
+            requested.append(((-0.5, 0.1 * k, 0.5), (0.3, -0.1 * k)))
+            cmd.publish(tw)
+            spin_until(lambda: False, 0.1 + 0.03 * k)  # resets land at various phases of the ticks
+        assert spin_until(lambda: episodes and episodes[-1] == 5 and len(starts) >= 6)
+        spin_until(lambda: False, 0.3)
+        assert len(markers) >= 5
+        poses = [m for _, m in robot[k0:]]
+        rs = stamps(poses)
+        assert all(b - a == 20_000_000 for a, b in zip(rs, rs[1:]))  # a tick or a reset: one period each
+        robot_at, ball_at = dict(zip(rs, poses)), {ifc.stamp_ns(m.header.stamp): m for m in ball}
+        assert set(rs[:-3]) <= set(ball_at)  # pose pairs share their stamp (the last few may be in flight)
+        for (rp, bp), h in zip(requested, starts[-5:]):
+            s = ifc.stamp_ns(h.stamp)
+            r, b = robot_at[s], ball_at[s]  # the reset's own pose pair: exactly the requested poses
+            assert ifc.pose_xy_yaw(r) == pytest.approx(rp, abs=1e-9)
+            assert (b.pose.position.x, b.pose.position.y) == pytest.approx(bp, abs=1e-9)
+        # rate_hz at run time: 25 Hz, 40 ms of sim time per tick, at once
+        req = SetParameters.Request()
+        req.parameters = [ParameterMsg(name="rate_hz", value=ParameterValue(
+            type=ParameterType.PARAMETER_DOUBLE, double_value=25.0))]
+        assert call(param_cli, req).results[0].successful
+        k1 = len(robot)
+        spin_until(lambda: False, 1.0)
+        late = robot[k1 + 2:]  # (skipping any 20 ms tick still in flight)
+        ls = stamps([m for _, m in late])
+        assert len(ls) > 10 and all(b - a == 40_000_000 for a, b in zip(ls, ls[1:]))
+        assert abs(float(np.median(np.diff([t for t, _ in late]))) - 0.040) < 0.005
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        t0 = time.monotonic()
+        out = stop(proc, signal.SIGINT)
+        took = time.monotonic() - t0
+    assert proc.returncode == 0, out
+    assert "Traceback" not in out and "[ERROR]" not in out, out
+    assert took < 5.0, took
+
+
 def test_expert_lockstep_scores_and_exits(lockstep_sim):
     proc = start("expert", "-p", "episodes:=3", "-p", "seed:=100", "-p", "start_delay_s:=0.5")
     try:

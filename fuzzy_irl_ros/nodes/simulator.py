@@ -47,12 +47,28 @@ Lockstep protocol (``mode: lockstep``)
 
 Realtime mode (``mode: realtime``)
 ----------------------------------
-A wall timer at ``rate_hz`` advances 1/rate_hz of sim time per tick
+A wall-clock ticker at ``rate_hz`` advances 1/rate_hz of sim time per tick
 (``round(1/(rate_hz*dt))`` physics steps of ``dt``), applying the latest command: a
 ``/cmd_vel`` Twist (``step_velocity``) or a ``/soccer/action`` (``step_discrete``), whichever
 came last; a command older than ``cmd_timeout_s`` means stop. A Twist with a non-finite
 component is rejected (below). Every tick publishes one pose pair + terminal. Reset works as
 in lockstep.
+
+The ticker is a thread of its own (``simulator_tick``), not an executor timer: it sleeps until
+absolute deadlines on the monotonic clock (``k / rate_hz`` after the start or the last
+``rate_hz`` change: no drift; missed ticks are skipped, not caught up, as with an rcl timer),
+then steps and publishes. It also publishes ``/soccer/markers`` at their own deadlines
+(``marker_rate_hz``; a marker deadline falling on a tick: after the tick's pose pair). The
+executor's spin is thus off the tick's path and an idle executor does not wake at all: rclpy
+rebuilds its wait set in Python on every spin (~0.6 ms here for the node's 4 subscriptions, 9
+services and 28 QoS-event waitables), and with the tick on an executor timer the process used
+~2.3 ms of CPU per tick (~0.9 ms with the ticker); a marker timer on the executor would wake it
+at the ticks' own instants (both grids start together) and hold the GIL the tick needs. A lock
+serialises the ticker with the executor's callbacks that touch the world, the episode or the
+deadlines (``/soccer/reset``, ``rate_hz`` / ``marker_rate_hz`` changes), so a reset's messages
+never interleave with a tick's and stamps stay strictly increasing; a command is one reference
+swap, read once per tick. On SIGINT/SIGTERM the context's shutdown stops the ticker (no tick
+after it) and the thread is joined before the node is destroyed.
 
 
 Batched lockstep (N independent worlds, one session at a time, both modes)
@@ -144,6 +160,7 @@ import dataclasses
 import itertools
 import math
 import secrets
+import threading
 import time
 
 import numpy as np
@@ -290,6 +307,15 @@ class _BatchWorlds:
         return np.array(self.rows, dtype=np.float64)
 
 
+def _next_deadline(deadline: int, period: int, now: int) -> int:
+    """The deadline one period after ``deadline``; if that is already past (missed periods), the first period
+    boundary at or after ``now`` (rcl_timer_call's rule: no burst of catch-up calls)."""
+    nxt = deadline + period
+    if nxt < now:
+        nxt += (1 + (now - nxt - 1) // period) * period
+    return nxt
+
+
 class SimulatorNode(FinishMixin, Node):
     NODE_NAME = "simulator"
 
@@ -308,6 +334,16 @@ class SimulatorNode(FinishMixin, Node):
         self.episode = 0
         self.reason = None  # terminal reason of the current episode
         self.last_cmd = None  # ("vel", v, w, t) | ("act", a, t)
+        # realtime ticks (and markers) run on a thread of their own (_tick_loop); this lock serialises them with the
+        # executor's callbacks that touch the single world, its episode state or the deadlines (reset, rate changes)
+        self._lock = threading.Lock()
+        self._tick_period_ns = 0
+        self._tick_deadline_ns = 0  # time.monotonic_ns() of the next tick
+        self._tick_wake = threading.Event()  # set: a deadline moved (rate change) or the ticker must stop
+        self._tick_stop = False
+        self._ticker = None
+        self._marker_period_ns = 0  # realtime: the ticker publishes the markers (0: never)
+        self._marker_deadline_ns = 0
         n0 = int(self.params.worlds)
         self.batch = _BatchWorlds(self.config, n0, int(self.params.batch_seed)) if n0 else None
         self.session = 0  # current batch session (0: none configured yet)
@@ -341,13 +377,16 @@ class SimulatorNode(FinishMixin, Node):
         self.create_service(ConfigureBatch, ifc.BATCH_CONFIGURE, self._on_configure)
         if self.mode == "realtime":
             self.create_subscription(Twist, ifc.CMD_VEL, self._on_cmd_vel, 10)
-        self._tick_timer = None
         self._marker_timer = None
         self._apply_rate(self.params.rate_hz)
         self._apply_marker_rate(self.params.marker_rate_hz)
         self.add_post_set_parameters_callback(self._on_parameters_set)  # validated by declare_params
         # lockstep: pose pairs only ever answer a reset or an action (none at start-up)
         self._start_episode(publish_state=self.mode == "realtime")
+        if self.mode == "realtime":  # after episode 0's start pose pair: ticks follow it
+            self.context.on_shutdown(self._stop_ticker)  # SIGINT/SIGTERM: no tick after the context is down
+            self._ticker = threading.Thread(target=self._tick_loop, name="simulator_tick", daemon=True)
+            self._ticker.start()
         self.get_logger().info(
             f"mode={self.mode} control period {self._period_s():.3f} s "
             f"(dt={self.config.dt}, substeps={self.world.config.substeps}), "
@@ -367,12 +406,19 @@ class SimulatorNode(FinishMixin, Node):
         if self.mode != "realtime":
             return
         n = max(1, round(1.0 / (float(rate_hz) * self.config.dt)))
-        self.world.config = dataclasses.replace(self.world.config, substeps=n)  # dt unchanged
-        if self._tick_timer is not None:
-            self.destroy_timer(self._tick_timer)
-        self._tick_timer = wall_timer(self, 1.0 / float(rate_hz), self._on_tick)
+        with self._lock:
+            self.world.config = dataclasses.replace(self.world.config, substeps=n)  # dt unchanged
+            self._tick_period_ns = max(1, round(1e9 / float(rate_hz)))
+            self._tick_deadline_ns = time.monotonic_ns() + self._tick_period_ns  # restart: next tick 1 period on
+        self._tick_wake.set()
 
     def _apply_marker_rate(self, hz: float) -> None:
+        if self.mode == "realtime":  # published by the ticker thread (no executor timer to contend with the ticks)
+            with self._lock:
+                self._marker_period_ns = max(1, round(1e9 / float(hz))) if hz > 0 else 0
+                self._marker_deadline_ns = time.monotonic_ns() + self._marker_period_ns
+            self._tick_wake.set()
+            return
         if self._marker_timer is not None:
             self.destroy_timer(self._marker_timer)
             self._marker_timer = None
@@ -440,7 +486,64 @@ class SimulatorNode(FinishMixin, Node):
             return
         self.last_cmd = ("vel", float(lin.x), float(ang.z), time.monotonic())
 
+    # ------------------------------------------------------------ realtime ticks
+    def _tick_loop(self) -> None:
+        """The realtime ticker thread: sleep until the next deadline (a tick's or the markers') on the monotonic
+        clock, then, under the lock, tick if due (step and publish, see :func:`_next_deadline`) and take the
+        markers' snapshot if due (published after the tick's pose pair, outside the lock)."""
+        wake, lock = self._tick_wake, self._lock
+        while not self._tick_stop:
+            tick_at = self._tick_deadline_ns
+            due = min(tick_at, self._marker_deadline_ns) if self._marker_period_ns else tick_at
+            delay = due - time.monotonic_ns()
+            if delay > 0 and wake.wait(delay * 1e-9):
+                wake.clear()
+                continue  # a deadline moved (rate change) or stop: look again
+            snapshot = None
+            with lock:
+                if self._tick_stop:
+                    return
+                try:
+                    now = time.monotonic_ns()
+                    if self._tick_deadline_ns == tick_at and now >= tick_at:  # (not restarted meanwhile)
+                        self._on_tick()
+                        now = time.monotonic_ns()
+                        self._tick_deadline_ns = _next_deadline(tick_at, self._tick_period_ns, now)
+                    if self._marker_period_ns and now >= self._marker_deadline_ns:
+                        snapshot = self._marker_snapshot()
+                        self._marker_deadline_ns = _next_deadline(self._marker_deadline_ns, self._marker_period_ns, now)
+                except Exception as exc:
+                    return self._ticker_failed(exc)
+            if snapshot is not None:
+                try:
+                    self._publish_markers(snapshot)
+                except Exception as exc:
+                    return self._ticker_failed(exc)
+
+    def _ticker_failed(self, exc) -> None:
+        """An exception on the ticker thread, which stops: quiet when shutting down (a publish on a context already
+        down); otherwise logged (one line) and the node finishes with exit code 1."""
+        if self._tick_stop or not self.context.ok():
+            return
+        self.get_logger().error(f"realtime tick failed, stopping: {type(exc).__name__}: {' '.join(str(exc).split())}")
+        self.finish(1)
+
+    def _stop_ticker(self, join: bool = False) -> None:
+        self._tick_stop = True
+        self._tick_wake.set()
+        t = self._ticker
+        if join and t is not None and t is not threading.current_thread():
+            t.join(timeout=5.0)
+
+    def close(self) -> None:
+        self._stop_ticker(join=True)
+
+    def destroy_node(self):
+        self._stop_ticker(join=True)
+        return super().destroy_node()
+
     def _on_tick(self) -> None:
+        """One realtime tick (under the lock): step with the latest command, publish the pose pair."""
         cmd = self.last_cmd
         timeout = self.params.cmd_timeout_s
         if cmd is None or (timeout > 0 and time.monotonic() - cmd[-1] > timeout):
@@ -452,6 +555,10 @@ class SimulatorNode(FinishMixin, Node):
         self._advance()
 
     def _on_reset(self, request, response):
+        with self._lock:  # never in the middle of a realtime tick
+            return self._reset(request, response)
+
+    def _reset(self, request, response):
         try:
             if request.randomize:
                 rng = np.random.default_rng(int(request.seed))
@@ -549,12 +656,17 @@ class SimulatorNode(FinishMixin, Node):
         self._publish_batch(msg.request)
 
     # ------------------------------------------------------------ markers
-    def _publish_markers(self) -> None:
+    def _marker_snapshot(self) -> tuple:
+        return self._stamp(), self.world.robot_pose, self.world.ball_position
+
+    def _publish_markers(self, snapshot=None) -> None:
+        """The field, goal, robot and ball as a MarkerArray: from ``snapshot`` (realtime: taken by the ticker under
+        the lock) or of the world as it is now (lockstep, on the executor's marker timer)."""
         from geometry_msgs.msg import Point
         from visualization_msgs.msg import Marker, MarkerArray
 
-        c, w = self.config, self.world
-        stamp = self._stamp()
+        c = self.config
+        stamp, (x, y, th), (bx, by) = snapshot if snapshot is not None else self._marker_snapshot()
         out = MarkerArray()
 
         def marker(mid, mtype, rgba, ns):
@@ -577,7 +689,6 @@ class SimulatorNode(FinishMixin, Node):
         goal = marker(1, Marker.LINE_STRIP, (1.0, 0.85, 0.0, 1.0), "goal")
         goal.scale.x = 0.02
         goal.points = [Point(x=hl, y=-gw), Point(x=hl + gd, y=-gw), Point(x=hl + gd, y=gw), Point(x=hl, y=gw)]
-        x, y, th = w.robot_pose
         robot = marker(2, Marker.CUBE, (0.1, 0.4, 1.0, 1.0), "robot")
         robot.pose.position.x, robot.pose.position.y, robot.pose.position.z = x, y, 0.04
         qx, qy, qz, qw = ifc.yaw_to_quaternion(th)
@@ -589,7 +700,6 @@ class SimulatorNode(FinishMixin, Node):
         heading.points = [Point(x=x, y=y, z=0.09),
                           Point(x=x + 0.15 * math.cos(th), y=y + 0.15 * math.sin(th), z=0.09)]
         heading.scale.x, heading.scale.y, heading.scale.z = 0.02, 0.04, 0.04
-        bx, by = w.ball_position
         ball = marker(4, Marker.SPHERE, (1.0, 0.5, 0.0, 1.0), "ball")
         ball.pose.position.x, ball.pose.position.y, ball.pose.position.z = bx, by, c.ball_radius
         ball.scale.x = ball.scale.y = ball.scale.z = 2 * c.ball_radius
