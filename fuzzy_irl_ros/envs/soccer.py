@@ -414,32 +414,28 @@ def _cp_space_step(typingctx, space, dt):
     return types.void(space, dt), codegen
 
 
-@intrinsic
-def _cp_body_get_velocity(typingctx, body):
-    """cpBodyGetVelocity(body) as (vx, vy)."""
-    if not _is_pointer_int(body):
-        return None
+def _cp_body_vect_getter(cp_name: str):
+    """An intrinsic ``f(body) -> (x, y)`` calling the chipmunk getter ``cp_name`` that returns a cpVect."""
 
-    def codegen(context, builder, sig, args):
-        fn = _cp_function(builder, "cpBodyGetVelocity", _VECT, [_PTR])
-        v = builder.call(fn, [builder.inttoptr(args[0], _PTR)])
-        return context.make_tuple(builder, sig.return_type, [builder.extract_value(v, 0), builder.extract_value(v, 1)])
+    def getter(typingctx, body):
+        if not _is_pointer_int(body):
+            return None
 
-    return types.UniTuple(types.float64, 2)(body), codegen
+        def codegen(context, builder, sig, args):
+            fn = _cp_function(builder, cp_name, _VECT, [_PTR])
+            v = builder.call(fn, [builder.inttoptr(args[0], _PTR)])
+            return context.make_tuple(builder, sig.return_type,
+                                      [builder.extract_value(v, 0), builder.extract_value(v, 1)])
+
+        return types.UniTuple(types.float64, 2)(body), codegen
+
+    getter.__name__ = getter.__qualname__ = f"_{cp_name}"
+    getter.__doc__ = f"{cp_name}(body) as (x, y)."
+    return intrinsic(getter)
 
 
-@intrinsic
-def _cp_body_get_position(typingctx, body):
-    """cpBodyGetPosition(body) as (x, y) (what pymunk's ``Body.position`` returns)."""
-    if not _is_pointer_int(body):
-        return None
-
-    def codegen(context, builder, sig, args):
-        fn = _cp_function(builder, "cpBodyGetPosition", _VECT, [_PTR])
-        v = builder.call(fn, [builder.inttoptr(args[0], _PTR)])
-        return context.make_tuple(builder, sig.return_type, [builder.extract_value(v, 0), builder.extract_value(v, 1)])
-
-    return types.UniTuple(types.float64, 2)(body), codegen
+_cp_body_get_velocity = _cp_body_vect_getter("cpBodyGetVelocity")
+_cp_body_get_position = _cp_body_vect_getter("cpBodyGetPosition")  # what pymunk's Body.position returns
 
 
 @intrinsic
