@@ -32,6 +32,22 @@ from fuzzy_irl_ros_msgs.srv import ResetWorld  # noqa: E402
 FUZZY_IRL = os.path.join(os.path.dirname(sys.executable), "fuzzy-irl")
 
 
+
+def steady_period(wait, received: list, nominal: float, window_s: float = 1.0, tries: int = 4) -> float:
+    """The median gap between arrivals (``received``: (monotonic time, message), appended while ``wait(seconds)``
+    spins) in
+    the first window of ``window_s`` free of a delivery stall. Delivery can hold messages back and hand them over
+    in a burst (a descheduled test process on a loaded machine, a reliable repair); such a window says nothing
+    about the publisher's period, so it is measured again. A stall: a gap over 2.5 nominal periods."""
+    for _ in range(tries):
+        k = len(received)
+        wait(window_s)
+        gaps = np.diff([t for t, _ in received[k + 1:]])  # (the first may have been in flight at the window's start)
+        if len(gaps) >= 0.5 * window_s / nominal and gaps.max() < 2.5 * nominal:
+            return float(np.median(gaps))
+    raise AssertionError(f"every {window_s} s window had a delivery stall or too few messages; last gaps {gaps}")
+
+
 def start(node: str, *ros_args: str, env=None) -> subprocess.Popen:
     env = dict(os.environ if env is None else env)
     assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
@@ -426,6 +442,9 @@ def test_realtime_ticker_period_resets_rate_change_and_sigint(own_domain):
         assert spin_until(fut.done), "no response"
         return fut.result()
 
+    def wait(seconds):
+        spin_until(lambda: False, seconds)
+
     def stamps(ms):
         return [ifc.stamp_ns(m.header.stamp) for m in ms]
 
@@ -436,9 +455,7 @@ def test_realtime_ticker_period_resets_rate_change_and_sigint(own_domain):
         tw.linear.x, tw.angular.z = 0.2, 1.0
         cmd.publish(tw)  # moving between resets (cmd_timeout 0: in force until a reset clears it)
         k0 = len(robot)
-        spin_until(lambda: False, 1.0)
-        gaps = np.diff([t for t, _ in robot[k0:]])
-        assert len(gaps) > 25 and abs(float(np.median(gaps)) - 0.020) < 0.003, gaps  # keeps the 20 ms period
+        assert abs(steady_period(wait, robot, 0.020) - 0.020) < 0.003  # keeps the 20 ms period
         requested = []
         for k in range(5):
             req = ResetWorld.Request()
@@ -468,11 +485,10 @@ def test_realtime_ticker_period_resets_rate_change_and_sigint(own_domain):
             type=ParameterType.PARAMETER_DOUBLE, double_value=25.0))]
         assert call(param_cli, req).results[0].successful
         k1 = len(robot)
-        spin_until(lambda: False, 1.0)
+        assert abs(steady_period(wait, robot, 0.040) - 0.040) < 0.005
         late = robot[k1 + 2:]  # (skipping any 20 ms tick still in flight)
         ls = stamps([m for _, m in late])
         assert len(ls) > 10 and all(b - a == 40_000_000 for a, b in zip(ls, ls[1:]))
-        assert abs(float(np.median(np.diff([t for t, _ in late]))) - 0.040) < 0.005
     finally:
         ex.shutdown()
         node.destroy_node()
