@@ -10,6 +10,7 @@ import pytest
 from fuzzy_irl_ros.engine.expectations import (
     absorbing_feature_expectations,
     absorbing_tail,
+    sparse_absorbing_feature_expectations,
     tabular_feature_expectations,
 )
 from fuzzy_irl_ros.engine.loop import IrlLoop, exact_path_match
@@ -149,3 +150,28 @@ def test_engine_tail_is_soccers_bit_for_bit():
             np.testing.assert_array_equal(absorbing_mu(lambda s: phis[s], trajectories, touched, 0.9, absorbing), want)
             np.testing.assert_array_equal(
                 absorbing_feature_expectations(lambda s: phis[s], trajectories, touched, 0.9, absorbing), want)
+
+
+def test_sparse_feature_expectations_are_the_dense_ones_bit_for_bit():
+    """``sparse_absorbing_feature_expectations`` (φ by its nonzero entries, compiled sums) is
+    ``absorbing_feature_expectations`` bit for bit: dense, sparse and one-hot φ, absorbing on and off."""
+    rng = np.random.default_rng(4)
+    dense = rng.random((30, 7))
+    sparse = np.where(rng.random((30, 7)) < 0.6, 0.0, dense)
+    one_hot = np.eye(7)[rng.integers(0, 7, 30)]
+    for phis in (dense, sparse, one_hot):
+        for _ in range(60):
+            trajectories = [list(rng.integers(0, 30, rng.integers(1, 60))) for _ in range(rng.integers(1, 4))]
+            touched = list(rng.random(len(trajectories)) < 0.6)
+            states = [s for path in trajectories for s in path]
+            slots = max(1, int((phis != 0).sum(axis=1).max()))
+            cells, weights = np.zeros((len(states), slots), dtype=np.int64), np.zeros((len(states), slots))
+            n = np.zeros(len(states), dtype=np.int64)
+            for i, s in enumerate(states):
+                nz = np.flatnonzero(phis[s])
+                cells[i, :nz.size], weights[i, :nz.size], n[i] = nz, phis[s, nz], nz.size
+            for absorbing in (True, False):
+                want = absorbing_feature_expectations(lambda s: phis[s], trajectories, touched, GAMMA, absorbing)
+                got = sparse_absorbing_feature_expectations((cells, weights, n), [len(p) for p in trajectories],
+                                                            touched, GAMMA, absorbing, phis.shape[1])
+                assert got.tobytes() == want.tobytes()

@@ -34,6 +34,7 @@ import numpy as np
 import pytest
 
 from fuzzy_irl_ros.engine.episodes import greedy_rollouts
+from fuzzy_irl_ros.engine.fuzzy_q import GridQAgent
 from fuzzy_irl_ros.engine.qlearning import QLearningConfig
 from fuzzy_irl_ros.envs.soccer import (
     TERMINAL_REASONS,
@@ -424,6 +425,93 @@ def test_greedy_is_the_argmax_of_the_values():
                 agent = _agent(task, q, fuzzy)
                 for x in map(tuple, xs.tolist()):
                     assert agent.greedy(x) == int(np.argmax(agent.values(x))), (state, width, name, fuzzy, x)
+
+
+class _PythonGreedy(GridQAgent):
+    """The same agent, which PymunkWorlds does not run compiled: the engine's generic loop, one Python step at a time."""
+
+
+def _as_python_agent(agent: GridQAgent) -> GridQAgent:
+    twin = _PythonGreedy.__new__(_PythonGreedy)
+    twin.__dict__.update(agent.__dict__)
+    return twin
+
+
+def test_compiled_rollouts_are_the_generic_loop(monkeypatch):
+    """``PymunkWorlds.compiled_greedy_rollouts`` (policy, physics and stopping rules in one compiled loop, NumPy on
+    near ties) gives exactly the rollouts of the engine's generic loop: random, integer (many exact ties) and
+    near-tied Q tables, both Q-learners, both states, with and without playing on, caps from 0 up."""
+    from fuzzy_irl_ros.tasks import soccer_rollouts
+
+    calls = {"compiled": 0, "needs_action": 0}
+    kernel = soccer_rollouts.greedy_control_steps
+
+    def counting(*args):
+        out = kernel(*args)
+        calls["compiled"] += 1
+        calls["needs_action"] += out[1] == soccer_rollouts.NEEDS_ACTION
+        return out
+
+    monkeypatch.setattr(soccer_rollouts, "greedy_control_steps", counting)
+    ref = load_reference()
+    rng = np.random.default_rng(5)
+    for state, width in (("paper", 1.0), ("goal", 1.0), ("paper", 1.5)):
+        task, starts = _case_task(state, width)
+        chase = ref[f"{state}.q.{'chase'}"] if width == 1.0 else None
+        base = rng.normal(size=(task.grid.n_features, 4))
+        tables = {"integers": np.round(base), "near": base[:, :1] * (1 + rng.integers(-2, 3, size=base.shape) * 2.0**-52)}
+        if chase is not None:
+            tables["chase"] = chase
+        for name, q in tables.items():
+            for fuzzy in (False, True):
+                agent = _agent(task, q, fuzzy)
+                caps = [int(c) for c in rng.integers(0, 60, len(starts))]
+                for play_on in (0, 40):
+                    fast = greedy_rollouts(agent, PymunkWorlds(task.config, space=task.space), starts, caps, play_on)
+                    slow = greedy_rollouts(_as_python_agent(agent), PymunkWorlds(task.config, space=task.space),
+                                           starts, caps, play_on)
+                    assert fast == slow, (state, width, name, fuzzy, play_on)
+    assert calls["compiled"] > 100 and calls["needs_action"] > 10, calls
+
+
+def test_compiled_greedy_action_is_the_agents():
+    """``soccer_rollouts.greedy_action`` is ``GridQAgent.greedy`` wherever it decides (−1 only for a fuzzy near tie)."""
+    from fuzzy_irl_ros.tasks.soccer_rollouts import greedy_action
+
+    rng = np.random.default_rng(17)
+    for state in ("paper", "goal"):
+        task = _task(state)
+        goal, _, _, n_angle, n_distance, upper, bearing_bins = task.space._numbers
+        base = rng.normal(size=(task.grid.n_features, 4))
+        xs = np.column_stack([rng.uniform(-1, 7, 2000), rng.uniform(-0.2, 1.8, 2000), rng.uniform(-1, 7, 2000)])
+        for q in (base, np.round(base), np.zeros_like(base)):
+            for fuzzy in (False, True):
+                agent = _agent(task, q, fuzzy)
+                undecided = 0
+                for a, d, b in xs.tolist():
+                    got = greedy_action(agent.q, a, d, b, fuzzy, goal, agent._grid_floats, agent._grid_ints, n_angle,
+                                        n_distance, upper, bearing_bins)
+                    want = agent.greedy((a, d, b) if goal else (a, d))
+                    undecided += got == -1
+                    assert got == want or (fuzzy and got == -1), (state, fuzzy, a, d, b, got, want)
+                assert fuzzy or undecided == 0
+
+
+def test_state_features_are_cell_and_active():
+    """``SoccerTask.state_features`` gives :meth:`SoccerTask.cell` and :meth:`SoccerTask.active` of every state."""
+    rng = np.random.default_rng(3)
+    for state, width in (("paper", 1.0), ("goal", 1.0), ("paper", 1.5)):
+        task = _task(state, width)
+        d = len(task.grid.counts)
+        xs = np.column_stack([rng.uniform(-1, 7, 500), rng.uniform(-0.2, 1.8, 500), rng.uniform(-1, 7, 500)])[:, :d]
+        states = [tuple(x) for x in xs.tolist()]
+        for fuzzy in (False, True):
+            crisp, (cells, weights, n) = task.state_features(states, fuzzy)
+            for i, x in enumerate(states):
+                assert crisp[i] == task.cell(x)
+                want_cells, want_weights = task.active(x, fuzzy)
+                assert cells[i, :n[i]].tolist() == want_cells.tolist()
+                assert weights[i, :n[i]].tolist() == want_weights.tolist()
 
 
 if __name__ == "__main__":

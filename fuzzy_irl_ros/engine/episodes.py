@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 from typing import NamedTuple, Protocol
 
 __all__ = ["EpisodicWorlds", "Step", "Rollout", "TrainingStats", "train_rounds", "greedy_rollouts",
-           "absorbing_target"]
+           "record_greedy_step", "absorbing_target"]
 
 
 class Step(NamedTuple):
@@ -161,7 +161,14 @@ def greedy_rollouts(agent: Agent, worlds: EpisodicWorlds, starts: Sequence, caps
     happens next, e.g. whether the ball goes into the goal); those steps are in ``Rollout.after``.
 
     Rollouts run up to ``n_worlds`` at once (start j of a chunk in world j); each is the same as run alone.
+    Worlds that can run this agent's whole rollout in compiled code offer ``compiled_greedy_rollouts`` (same
+    arguments, same rollouts, or None where they cannot), which is used first.
     """
+    compiled = getattr(worlds, "compiled_greedy_rollouts", None)
+    if compiled is not None:
+        rolls = compiled(agent, starts, caps, play_on, check)
+        if rolls is not None:
+            return rolls
     n = worlds.n_worlds
     out: list[Rollout] = []
     for c0 in range(0, len(starts), n):
@@ -182,7 +189,7 @@ def greedy_rollouts(agent: Agent, worlds: EpisodicWorlds, starts: Sequence, caps
             going = []
             for k in running:
                 step = answers[k]
-                if _advance(rolls[k], actions[k], step, caps[c0 + k], play_on):
+                if record_greedy_step(rolls[k], actions[k], step, caps[c0 + k], play_on):
                     going.append(k)
                     state[k] = step.state
             running = going
@@ -190,8 +197,8 @@ def greedy_rollouts(agent: Agent, worlds: EpisodicWorlds, starts: Sequence, caps
     return out
 
 
-def _advance(roll: Rollout, action: int, step: Step, cap: int, play_on: int) -> bool:
-    """Record one greedy step of a rollout; whether it goes on."""
+def record_greedy_step(roll: Rollout, action: int, step: Step, cap: int, play_on: int) -> bool:
+    """Record one greedy step of a rollout (:func:`greedy_rollouts`' rules); whether it goes on."""
     roll.actions.append(action)
     if roll.absorbed:  # playing on after the absorbing state
         roll.after.append(step.info)

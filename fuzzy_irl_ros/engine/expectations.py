@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 
 import numpy as np
+from numba import njit
 
 
 def discounted_feature_sum(phis: np.ndarray, gamma: float) -> np.ndarray:
@@ -56,3 +57,40 @@ def absorbing_feature_expectations(phi, trajectories, absorbed, gamma: float, ab
         if hit and absorbing:
             total = total + absorbing_tail(phi(states[-1]), len(states) - 1, gamma)
     return total / len(trajectories)
+
+
+def sparse_absorbing_feature_expectations(active: tuple, lengths: Sequence[int], absorbed, gamma: float,
+                                          absorbing: bool, n_features: int) -> np.ndarray:
+    """:func:`absorbing_feature_expectations` with φ given by its nonzero entries, bit for bit: the same products
+    γ^t·φ_c(x_t) (γ^t by Python's ``**``) and the same sums in the same order (a zero entry adds nothing).
+
+    ``active`` = (cells (N, S), weights (N, S), n_active (N,)): row i is φ(x_i) of the i-th state of the
+    trajectories laid end to end, ``lengths`` states each; a row's cells are distinct.
+    """
+    lengths = [int(n) for n in lengths]
+    if not lengths:
+        raise ValueError("sparse_absorbing_feature_expectations needs at least one trajectory")
+    discounts = np.array([gamma**t for n in lengths for t in range(n)], dtype=np.float64)
+    tails = np.array([absorbing_tail(1.0, n - 1, gamma) if hit and absorbing else 0.0
+                      for n, hit in zip(lengths, absorbed, strict=True)], dtype=np.float64)
+    cells, weights, n_active = active
+    total = np.zeros(n_features)
+    _accumulate_discounted_features(total, cells, weights, n_active, discounts, np.array(lengths, dtype=np.int64),
+                                    tails)
+    return total / len(lengths)
+
+
+@njit(cache=True)
+def _accumulate_discounted_features(total, cells, weights, n_active, discounts, lengths, tails):
+    """total += Σ_t γ^t φ(x_t) per trajectory, then its absorbing tail (coefficient ``tails[k]``, 0: none), in the
+    order of :func:`absorbing_feature_expectations`."""
+    i = 0
+    for k in range(lengths.shape[0]):
+        for _t in range(lengths[k]):
+            for j in range(n_active[i]):
+                total[cells[i, j]] += discounts[i] * weights[i, j]
+            i += 1
+        if tails[k] != 0.0:
+            last = i - 1
+            for j in range(n_active[last]):
+                total[cells[last, j]] += tails[k] * weights[last, j]

@@ -934,25 +934,43 @@ class SoccerWorld:
     def _run(self, v_cmd: float, w_cmd: float, observe_params: Optional[np.ndarray] = None) -> Optional[tuple]:
         """Hold (v_cmd, ω_cmd) for one control period (``substeps`` physics steps); with ``observe_params``, return
         :meth:`observe` of the new state (read in the same compiled call)."""
-        space = self.space
-        # Python collision handlers need pymunk's Space.step bookkeeping (locking, post-step callbacks)
-        if not self._compiled or space._handlers:
+        pointers = self.compiled_pointers()
+        if pointers is None:
             self._run_python(v_cmd, w_cmd)
             return None if observe_params is None else self.observe(observe_params)
+        self.command = (v_cmd, w_cmd)
+        sp, rb, bb = pointers
+        self.steps += 1
+        if observe_params is None:
+            _traction_control_step(sp, rb, bb, *self.traction_args(), v_cmd, w_cmd, *self.traction_limits())
+            return None
+        return _traction_control_step_observe(sp, rb, bb, *self.traction_args(), v_cmd, w_cmd, *self.traction_limits(),
+                                              observe_params)
+
+    def compiled_pointers(self) -> Optional[tuple]:
+        """:meth:`body_pointers` where the compiled physics loop can step the current space, else None (the loop is
+        unavailable here, or Python collision handlers need pymunk's Space.step bookkeeping: locking, post-step
+        callbacks)."""
+        space = self.space
+        if not self._compiled or space._handlers:
+            return None
         if space._bodies_to_check:
             # pymunk validates newly added bodies (mass, moment) in its next Space.step: let it, with
             # dt = 0, for which cpSpaceStep returns at once (nothing moves, nothing is cached)
             space.step(0.0)
-        self.command = (v_cmd, w_cmd)
-        sp, rb, bb = self.body_pointers()
-        c = self.config
-        self.steps += 1
-        if observe_params is None:
-            _traction_control_step(sp, rb, bb, c.substeps, c.dt, v_cmd, w_cmd, self._dv_max, self._dw_max,
-                                   self._dlat_max, self._ball_decay, self._ball_dv)
-            return None
-        return _traction_control_step_observe(sp, rb, bb, c.substeps, c.dt, v_cmd, w_cmd, self._dv_max, self._dw_max,
-                                              self._dlat_max, self._ball_decay, self._ball_dv, observe_params)
+        return self.body_pointers()
+
+    def traction_args(self) -> tuple:
+        """(substeps, dt): the control period's arguments of :func:`_traction_control_step` before the command."""
+        return self.config.substeps, self.config.dt
+
+    def traction_limits(self) -> tuple:
+        """(dv_max, dω_max, dlat_max, ball decay, ball dv): its arguments after the command."""
+        return self._dv_max, self._dw_max, self._dlat_max, self._ball_decay, self._ball_dv
+
+    def discrete_twists(self) -> np.ndarray:
+        """The (linear, angular) command of each discrete action 0..3 (:meth:`step_discrete`), as a (4, 2) array."""
+        return np.array([self._discrete_twist(a) for a in range(4)], dtype=np.float64)
 
     def _run_python(self, v_cmd: float, w_cmd: float) -> None:
         """The pure-Python physics loop: the specification of :func:`_traction_control_step`."""

@@ -39,8 +39,8 @@ import numpy as np
 from numba import njit
 
 from ..engine.episodes import Rollout, Step, greedy_rollouts, train_rounds
-from ..engine.expectations import absorbing_feature_expectations
-from ..engine.features import FuzzyGrid
+from ..engine.expectations import absorbing_feature_expectations, sparse_absorbing_feature_expectations
+from ..engine.features import FuzzyGrid, memberships_into
 from ..engine.fuzzy_q import GridQAgent
 from ..engine.loop import PolicyEvaluation
 from ..engine.qlearning import QLearningConfig
@@ -332,6 +332,25 @@ def prefix_agreement(cells, expert_cells) -> float:
     return n / len(expert_cells)
 
 
+@njit(cache=True)
+def _state_features(xs, fuzzy, goal, lows, highs, counts, wrap, width, n_angle, n_distance, distance_upper,
+                    bearing_bins, crisp, cells, weights, n_active):
+    """Per row of ``xs`` (α, d, β; β = 0 in the paper's state): its :func:`learner_cell` into ``crisp`` and φ's
+    nonzero entries into ``cells`` / ``weights`` / ``n_active`` (the memberships if ``fuzzy``, else the crisp
+    cell with weight 1): ``SoccerTask.state_features``."""
+    d = counts.shape[0]
+    scratch_cells = np.zeros((d, 2 * int(np.ceil(width))), dtype=np.int64)
+    scratch_weights = np.zeros((d, 2 * int(np.ceil(width))))
+    for i in range(xs.shape[0]):
+        crisp[i] = learner_cell(xs[i, 0], xs[i, 1], xs[i, 2] if goal else 0.0, n_angle, n_distance, distance_upper,
+                                bearing_bins)
+        if fuzzy:
+            n_active[i] = memberships_into(xs[i, :d], lows, highs, counts, wrap, width, cells[i], weights[i],
+                                           scratch_cells, scratch_weights)
+        else:
+            cells[i, 0], weights[i, 0], n_active[i] = crisp[i], 1.0, 1
+
+
 # ------------------------------------------------------------------ the task
 @dataclass
 class SoccerTask:
@@ -363,9 +382,25 @@ class SoccerTask:
         """Greedy rollout length per start: a later touch cannot match, so it is not simulated."""
         return match_caps(self.expert_touch_steps, self.settings.tolerance)
 
-    @property
+    @cached_property
     def expert_cells(self) -> list[list[int]]:
         return [[self.cell(x) for x in states] for states in self.expert_states]
+
+    def state_features(self, states: Sequence, fuzzy: bool) -> tuple[np.ndarray, tuple]:
+        """The crisp cell (:meth:`cell`) of each state and φ's nonzero entries (:meth:`active`) under the feature
+        map ``fuzzy``, for many states in one compiled call: (cells (N,), (cells (N, S), weights (N, S), n (N,)))."""
+        goal, _, _, n_angle, n_distance, upper, bearing_bins = self.space._numbers
+        xs = np.zeros((len(states), 3))
+        if len(states):
+            xs[:, :3 if goal else 2] = np.asarray(states, dtype=np.float64)
+        lows, highs, counts, wrap, width = self.grid.kernel_args()
+        slots = self.grid.buffers()[0].shape[0]
+        crisp = np.empty(len(states), dtype=np.int64)
+        cells, weights = np.zeros((len(states), slots), dtype=np.int64), np.zeros((len(states), slots))
+        n_active = np.empty(len(states), dtype=np.int64)
+        _state_features(xs, fuzzy, goal, lows, highs, counts, wrap, width, n_angle, n_distance, upper, bearing_bins,
+                        crisp, cells, weights, n_active)
+        return crisp, (cells, weights, n_active)
 
     def cell(self, x) -> int:
         return self.space.cell(x)
@@ -387,9 +422,13 @@ class SoccerTask:
 
     def evaluation(self, rollouts: Sequence[Rollout], gamma: float, fuzzy: bool) -> PolicyEvaluation:
         """μ_i (eq. 3 with the absorbing touch) and what the match test needs, from one greedy rollout per start."""
-        mu = absorbing_mu(lambda x: self.phi(x, fuzzy), [r.states for r in rollouts],
-                          [r.absorbed for r in rollouts], gamma, self.settings.absorbing)
-        cells = [[self.cell(x) for x in r.states] for r in rollouts]
+        lengths = [len(r.states) for r in rollouts]
+        crisp, active = self.state_features([x for r in rollouts for x in r.states], fuzzy)
+        mu = sparse_absorbing_feature_expectations(active, lengths, [r.absorbed for r in rollouts], gamma,
+                                                   self.settings.absorbing, self.grid.n_features)
+        ends = np.cumsum(lengths).tolist()
+        flat = crisp.tolist()
+        cells = [flat[end - n:end] for n, end in zip(lengths, ends)]
         return PolicyEvaluation(
             mu=mu,
             trajectory=[c for path in cells for c in path],
@@ -541,6 +580,62 @@ class PymunkWorlds:
             out[i] = self._frame(worlds[i].step_discrete_observe(a, params[i]), False)
         self.steps += len(actions)
         return out
+
+    def compiled_greedy_rollouts(self, agent, starts: Sequence, caps: Sequence[int], play_on: int = 0,
+                                 check=None) -> list[Rollout] | None:
+        """``engine.episodes.greedy_rollouts`` of a :class:`GridQAgent` with each rollout in compiled code
+        (``tasks.soccer_rollouts``), one start after another in world 0: the same rollouts. None where that cannot
+        run (another kind of agent, a crisp agent whose cells are not this state space's, no compiled physics)."""
+        if type(agent) is not GridQAgent or (not agent.fuzzy and agent.cell_of != self.space.cell):
+            return None
+        world = self.worlds[0]
+        out = []
+        for j, start in enumerate(starts):
+            if check is not None:
+                check()
+            first = self.reset({0: start})[0]
+            roll = Rollout([first.state], ended=first.ended, infos=[first.info])
+            if not first.ended and caps[j] > 0:
+                pointers = world.compiled_pointers()
+                if pointers is None:
+                    return None
+                self._compiled_rollout(world, pointers, agent, roll, int(caps[j]), int(play_on))
+            out.append(roll)
+        return out
+
+    def _compiled_rollout(self, world, pointers, agent: GridQAgent, roll: Rollout, cap: int, play_on: int) -> None:
+        """Run one greedy rollout from the world's reset state to its end (``soccer_rollouts.greedy_control_steps``,
+        with NumPy deciding near ties) and record its steps with ``record_greedy_step``."""
+        from ..engine.episodes import record_greedy_step
+        from .soccer_rollouts import NEEDS_ACTION, OBSERVATION_COLUMNS, greedy_control_steps
+
+        rows = np.empty((cap + play_on + 1, OBSERVATION_COLUMNS))
+        acts = np.empty(cap + play_on + 1, dtype=np.int64)
+        goal, _, _, n_angle, n_distance, upper, bearing_bins = self.space._numbers
+        cell_numbers = np.array((n_angle, n_distance, upper, bearing_bins), dtype=np.float64)
+        twists, limits = world.discrete_twists(), np.array(world.traction_limits(), dtype=np.float64)
+        substeps, dt = world.traction_args()
+        x = roll.states[-1]
+        action, phase, steps, after = -1, 0, 0, 0
+        while True:
+            state = np.array((x[0], x[1], x[2] if goal else 0.0))
+            n, status, phase, steps, after = greedy_control_steps(
+                *pointers, substeps, dt, limits, twists, self._params[0], agent.q, agent.fuzzy, goal,
+                agent._grid_floats, agent._grid_ints, cell_numbers, state, action, phase, steps, after, cap, play_on,
+                rows, acts)
+            for k, (row, act) in enumerate(zip(rows[:n].tolist(), acts[:n].tolist())):
+                step = self._frame((*row[:8], bool(row[8]), int(row[9])), False)
+                going = record_greedy_step(roll, act, step, cap, play_on)
+                if going != (k < n - 1 or status == NEEDS_ACTION):
+                    raise AssertionError("compiled greedy rollout disagrees with record_greedy_step")
+                x = step.state
+            world.steps += n
+            self.steps += n
+            if n:
+                world.command = tuple(float(v) for v in twists[acts[n - 1]])
+            if status != NEEDS_ACTION:
+                return
+            action = int(np.argmax(agent.values(x)))
 
 
 class ModelWorlds:
