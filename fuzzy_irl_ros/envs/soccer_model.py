@@ -95,7 +95,7 @@ def polar_cell(angle, distance, n_angle, n_distance, distance_max):
     return ia * n_distance + idist
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _model_step(angle, distance, prev, action, delta, touch, n_angle, n_distance, distance_max):
     f = polar_cell(angle, distance, n_angle, n_distance, distance_max)
     a = angle + delta[f, prev, action, 0]

@@ -170,7 +170,7 @@ class MountainCarTask:
 # The per-step arithmetic (memberships, action values, ε-greedy, the membership-weighted update,
 # R = ω·φ) is the engine's: compiled, allocation-free functions called from these kernels with
 # preallocated buffers (numba's small-array allocations cost ~100 ns each).
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _features(p, v, grid, cells, weights, scratch_cells, scratch_weights):
     p_low, p_high, p_n, v_low, v_high, v_n, fuzzy, width = grid
     return state_features(p, v, p_low, p_high, p_n, v_low, v_high, v_n, fuzzy, width, cells, weights,

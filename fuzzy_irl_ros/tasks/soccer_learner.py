@@ -36,7 +36,7 @@ from .soccer import (
 
 
 # ------------------------------------------------------------------ Q-learning on the model (numba)
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def learner_features(a, d, b, fuzzy, lows, highs, counts, wrap, width, cells, weights, scratch_cells,
                      scratch_weights):
     """Active cells of the learner state into the buffers; returns their number (allocation-free).
