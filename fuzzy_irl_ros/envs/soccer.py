@@ -752,6 +752,105 @@ def _cp_pointer(cdata) -> int:
     return int(_cp_ffi.cast("intptr_t", cdata))
 
 
+#: Radius (m) of the wall segments: thick, so that a robot driven into a wall can never tunnel through it.
+WALL_RADIUS = 0.05
+
+
+def wall_segments(config: SoccerConfig) -> list:
+    """The walls' segments ((x0, y0), (x1, y1)), offset outwards by :data:`WALL_RADIUS` so that their inner faces lie
+    exactly on the field and goal-box lines."""
+    c = config
+    hl, hw, gw, gd = c.field_length / 2, c.field_width / 2, c.goal_width / 2, c.goal_depth
+    o = WALL_RADIUS
+    return [
+        ((-hl - o, -hw - o), (hl + o, -hw - o)),  # bottom side
+        ((-hl - o, hw + o), (hl + o, hw + o)),  # top side
+        ((-hl - o, -hw - o), (-hl - o, hw + o)),  # own end wall (closed)
+        ((hl + o, -hw - o), (hl + o, -gw - o)),  # goal end wall, below the mouth
+        ((hl + o, gw + o), (hl + o, hw + o)),  # goal end wall, above the mouth
+        ((hl + o, -gw - o), (hl + gd + o, -gw - o)),  # goal box bottom
+        ((hl + o, gw + o), (hl + gd + o, gw + o)),  # goal box top
+        ((hl + gd + o, -gw - o), (hl + gd + o, gw + o)),  # goal box back
+    ]
+
+
+class RawSpace:
+    """A world's chipmunk space built by direct calls of chipmunk's C API (pymunk's cffi library), without pymunk's
+    Python objects: for compiled code that needs only the pointers (``tasks.soccer.PymunkWorlds``' compiled greedy
+    rollouts), at a tenth of the cost of ``SoccerWorld.reset``.
+
+    :meth:`build` makes exactly the chipmunk calls, with the same arguments in the same order, of
+    ``SoccerWorld._build_space`` followed by ``SoccerWorld.reset`` (pymunk's user-data handles aside, which chipmunk
+    never reads), so a rollout in it is the same as in the pymunk world (``test/test_soccer_rollouts.py``). One space
+    at a time: :meth:`build` frees the previous one, :meth:`free` the last.
+    """
+
+    def __init__(self, config: SoccerConfig):
+        self.config = config
+        self._objects: tuple = ()  # (space, static body, shapes, bodies) of the current space
+
+    def build(self, robot_pose: Sequence[float], ball_xy: Sequence[float]) -> tuple:
+        """A fresh space with the robot at ``robot_pose`` (x, y, θ) and the ball at ``ball_xy``, both at rest;
+        returns (cpSpace*, robot cpBody*, ball cpBody*) as 64-bit integers (``SoccerWorld.body_pointers``)."""
+        self.free()
+        c, lib = self.config, _cp_lib
+        space = lib.cpSpaceNew()
+        lib.cpSpaceSetGravity(space, (0.0, 0.0))
+        lib.cpSpaceSetIterations(space, c.solver_iterations)
+        lib.cpSpaceSetCollisionSlop(space, c.collision_slop)
+        static = lib.cpBodyNewStatic()
+        lib.cpSpaceAddBody(space, static)
+        shapes = []
+        for a, b in wall_segments(c):
+            shape = lib.cpSegmentShapeNew(static, a, b, WALL_RADIUS)
+            lib.cpShapeSetElasticity(shape, c.wall_elasticity)
+            lib.cpShapeSetFriction(shape, c.wall_friction)
+            lib.cpSpaceAddShape(space, shape)
+            shapes.append(shape)
+        robot = lib.cpBodyNew(c.robot_mass, lib.cpMomentForBox(c.robot_mass, c.robot_size, c.robot_size))
+        robot_shape = lib.cpBoxShapeNew(robot, c.robot_size, c.robot_size, 0)
+        lib.cpShapeSetElasticity(robot_shape, c.robot_elasticity)
+        lib.cpShapeSetFriction(robot_shape, c.robot_friction)
+        lib.cpSpaceAddBody(space, robot)
+        lib.cpSpaceAddShape(space, robot_shape)
+        ball = lib.cpBodyNew(c.ball_mass, lib.cpMomentForCircle(c.ball_mass, 0.0, c.ball_radius, (0, 0)))
+        ball_shape = lib.cpCircleShapeNew(ball, c.ball_radius, (0, 0))
+        lib.cpShapeSetElasticity(ball_shape, c.ball_elasticity)
+        lib.cpShapeSetFriction(ball_shape, c.ball_friction)
+        lib.cpSpaceAddBody(space, ball)
+        lib.cpSpaceAddShape(space, ball_shape)
+        self._objects = (space, static, shapes + [robot_shape, ball_shape], [robot, ball])
+        # SoccerWorld.reset
+        x, y, th = (float(v) for v in robot_pose)
+        lib.cpBodySetPosition(robot, (x, y))
+        lib.cpBodySetAngle(robot, th)
+        lib.cpBodySetVelocity(robot, (0.0, 0.0))
+        lib.cpBodySetAngularVelocity(robot, 0.0)
+        lib.cpBodySetPosition(ball, (float(ball_xy[0]), float(ball_xy[1])))
+        lib.cpBodySetVelocity(ball, (0.0, 0.0))
+        lib.cpSpaceReindexShapesForBody(space, robot)
+        lib.cpSpaceReindexShapesForBody(space, ball)
+        return _cp_pointer(space), _cp_pointer(robot), _cp_pointer(ball)
+
+    def free(self) -> None:
+        """Free the current space and everything in it (as pymunk's finalisers do: shapes, then bodies)."""
+        if not self._objects:
+            return
+        lib = _cp_lib
+        space, static, shapes, bodies = self._objects
+        self._objects = ()
+        for shape in shapes:
+            lib.cpSpaceRemoveShape(space, shape)
+            lib.cpShapeFree(shape)
+        for body in [static] + bodies:
+            lib.cpSpaceRemoveBody(space, body)
+            lib.cpBodyFree(body)
+        lib.cpSpaceFree(space)
+
+    def __del__(self):
+        self.free()
+
+
 # --------------------------------------------------------------------------
 # world
 # --------------------------------------------------------------------------
@@ -782,6 +881,8 @@ class SoccerWorld:
 
     # ---------------------------------------------------------------- build
     def _build_space(self) -> None:
+        """The pymunk space: thick walls (:func:`wall_segments`), the robot's box and the ball. Its chipmunk calls are
+        those of :class:`RawSpace`, in the same order."""
         c = self.config
         space = pymunk.Space()
         space.gravity = (0.0, 0.0)
@@ -789,24 +890,9 @@ class SoccerWorld:
         # pymunk's defaults assume pixel units (collision_slop=0.1 would allow
         # 10 cm of overlap here); use a metric slop
         space.collision_slop = c.collision_slop
-        hl, hw, gw, gd = c.field_length / 2, c.field_width / 2, c.goal_width / 2, c.goal_depth
-        # thick walls (segment radius wr) offset outwards so that their inner
-        # faces lie exactly on the field / goal-box lines; thick so that a robot
-        # driven into a wall can never tunnel through it
-        wr = 0.05
-        o = wr
-        segs = [
-            ((-hl - o, -hw - o), (hl + o, -hw - o)),  # bottom side
-            ((-hl - o, hw + o), (hl + o, hw + o)),  # top side
-            ((-hl - o, -hw - o), (-hl - o, hw + o)),  # own end wall (closed)
-            ((hl + o, -hw - o), (hl + o, -gw - o)),  # goal end wall, below the mouth
-            ((hl + o, gw + o), (hl + o, hw + o)),  # goal end wall, above the mouth
-            ((hl + o, -gw - o), (hl + gd + o, -gw - o)),  # goal box bottom
-            ((hl + o, gw + o), (hl + gd + o, gw + o)),  # goal box top
-            ((hl + gd + o, -gw - o), (hl + gd + o, gw + o)),  # goal box back
-        ]
+        segs = wall_segments(c)
         for a, b in segs:
-            s = pymunk.Segment(space.static_body, a, b, wr)
+            s = pymunk.Segment(space.static_body, a, b, WALL_RADIUS)
             s.elasticity = c.wall_elasticity
             s.friction = c.wall_friction
             space.add(s)

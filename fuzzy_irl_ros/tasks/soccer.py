@@ -38,7 +38,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from ..engine.episodes import Rollout, Step, greedy_rollouts, train_rounds
+from ..engine.episodes import Rollout, Step, greedy_rollouts, record_greedy_step, train_rounds
 from ..engine.expectations import absorbing_feature_expectations, sparse_absorbing_feature_expectations
 from ..engine.features import FuzzyGrid, memberships_into
 from ..engine.fuzzy_q import GridQAgent
@@ -47,12 +47,15 @@ from ..engine.qlearning import QLearningConfig
 from ..envs.soccer import (
     TERMINAL_REASONS,
     TWO_PI,
+    RawSpace,
     SoccerConfig,
     SoccerWorld,
     ball_in_goal,
     ball_touched,
+    body_poses,
     goal_bearing,
     learner_state,
+    observe_bodies,
     relative_ball_from,
     wrap_angle,
 )
@@ -556,6 +559,7 @@ class PymunkWorlds:
         self._params = [None] * self.n_worlds  # per world: SoccerWorld.observation_params of its episode
         self._goal = self.space.goal_aware
         self.steps = 0
+        self._raw: RawSpace | None = None  # compiled_greedy_rollouts' space
 
     def _frame(self, observation, started: bool) -> Step:
         x, y, th, bx, by, a, d, b, moved, code = observation
@@ -584,29 +588,37 @@ class PymunkWorlds:
     def compiled_greedy_rollouts(self, agent, starts: Sequence, caps: Sequence[int], play_on: int = 0,
                                  check=None) -> list[Rollout] | None:
         """``engine.episodes.greedy_rollouts`` of a :class:`GridQAgent` with each rollout in compiled code
-        (``tasks.soccer_rollouts``), one start after another in world 0: the same rollouts. None where that cannot
-        run (another kind of agent, a crisp agent whose cells are not this state space's, no compiled physics)."""
+        (``tasks.soccer_rollouts``) in a space built by chipmunk's C API (``envs.soccer.RawSpace``, the same
+        calls as a reset of world 0), one start after another: the same rollouts. None where that cannot run
+        (another kind of agent, a crisp agent whose cells are not this state space's, no compiled physics)."""
         if type(agent) is not GridQAgent or (not agent.fuzzy and agent.cell_of != self.space.cell):
             return None
         world = self.worlds[0]
+        if world.compiled_pointers() is None:
+            return None
+        if self._raw is None:
+            self._raw = RawSpace(world.config)
+        goal = self.space._numbers[1:3] if self._goal else None
         out = []
-        for j, start in enumerate(starts):
-            if check is not None:
-                check()
-            first = self.reset({0: start})[0]
-            roll = Rollout([first.state], ended=first.ended, infos=[first.info])
-            if not first.ended and caps[j] > 0:
-                pointers = world.compiled_pointers()
-                if pointers is None:
-                    return None
-                self._compiled_rollout(world, pointers, agent, roll, int(caps[j]), int(play_on))
-            out.append(roll)
+        try:
+            for j, (robot, ball) in enumerate(starts):
+                if check is not None:
+                    check()
+                pointers = self._raw.build(robot, ball)
+                params = world.observation_params(body_poses(*pointers[1:])[3:], goal)
+                first = self._frame(observe_bodies(*pointers[1:], params), True)
+                roll = Rollout([first.state], ended=first.ended, infos=[first.info])
+                if not first.ended and caps[j] > 0:
+                    self._compiled_rollout(world, pointers, params, agent, roll, int(caps[j]), int(play_on))
+                out.append(roll)
+        finally:
+            self._raw.free()
         return out
 
-    def _compiled_rollout(self, world, pointers, agent: GridQAgent, roll: Rollout, cap: int, play_on: int) -> None:
-        """Run one greedy rollout from the world's reset state to its end (``soccer_rollouts.greedy_control_steps``,
-        with NumPy deciding near ties) and record its steps with ``record_greedy_step``."""
-        from ..engine.episodes import record_greedy_step
+    def _compiled_rollout(self, world, pointers, params, agent: GridQAgent, roll: Rollout, cap: int,
+                          play_on: int) -> None:
+        """Run one greedy rollout from its start to its end (``soccer_rollouts.greedy_control_steps``, with NumPy
+        deciding near ties) and record its steps with ``record_greedy_step``."""
         from .soccer_rollouts import NEEDS_ACTION, OBSERVATION_COLUMNS, greedy_control_steps
 
         rows = np.empty((cap + play_on + 1, OBSERVATION_COLUMNS))
@@ -620,19 +632,15 @@ class PymunkWorlds:
         while True:
             state = np.array((x[0], x[1], x[2] if goal else 0.0))
             n, status, phase, steps, after = greedy_control_steps(
-                *pointers, substeps, dt, limits, twists, self._params[0], agent.q, agent.fuzzy, goal,
-                agent._grid_floats, agent._grid_ints, cell_numbers, state, action, phase, steps, after, cap, play_on,
-                rows, acts)
+                *pointers, substeps, dt, limits, twists, params, agent.q, agent.fuzzy, goal, agent._grid_floats,
+                agent._grid_ints, cell_numbers, state, action, phase, steps, after, cap, play_on, rows, acts)
             for k, (row, act) in enumerate(zip(rows[:n].tolist(), acts[:n].tolist())):
                 step = self._frame((*row[:8], bool(row[8]), int(row[9])), False)
                 going = record_greedy_step(roll, act, step, cap, play_on)
                 if going != (k < n - 1 or status == NEEDS_ACTION):
                     raise AssertionError("compiled greedy rollout disagrees with record_greedy_step")
                 x = step.state
-            world.steps += n
             self.steps += n
-            if n:
-                world.command = tuple(float(v) for v in twists[acts[n - 1]])
             if status != NEEDS_ACTION:
                 return
             action = int(np.argmax(agent.values(x)))
