@@ -71,7 +71,8 @@ for NAME in maze maze-fuzzy-features maze-absorbing maze-generated maze-maxent-s
               --readings paper,ours --methods projection,ensemble,dissimilarity --features onehot --q-learner fuzzy --eval-starts 0 ;;
     soccer-fuzzy-features) run soccer-fuzzy-features experiment soccer --seeds "$SEEDS" --readings paper,ours \
             --methods projection --features fuzzy --eval-starts 0 ;;
-    soccer-table5) run soccer-table5 experiment soccer --seeds "${TABLE5_SEEDS:-20}" --readings paper,ours \
+    # (the literal reading's first 20 seeds would be those of soccer-table5-paper100, bit for bit: not run twice)
+    soccer-table5) run soccer-table5 experiment soccer --seeds "${TABLE5_SEEDS:-20}" --readings ours \
             --rounds 100,200,300,400,500 --eval-starts 0 ;;
     soccer-table5-paper100) run soccer-table5-paper100 experiment soccer --seeds "$SEEDS" --readings paper \
             --rounds 100,200,300,400,500 --eval-starts 0 ;;
