@@ -1,6 +1,8 @@
 """End to end: every IRL method learns a small maze's expert path; the experiment CLI's outputs."""
 
 import csv
+import dataclasses
+import functools
 import json
 import os
 import subprocess
@@ -13,7 +15,8 @@ from fuzzy_irl_ros.engine.loop import METHODS
 from fuzzy_irl_ros.engine.qlearning import QLearningConfig
 from fuzzy_irl_ros.engine.readings import get_reading
 from fuzzy_irl_ros.envs.maze import load_maze, random_maze, shortest_path
-from fuzzy_irl_ros.experiments.maze import run_maze
+from fuzzy_irl_ros.experiments.maze import run_maze, seed_free
+from fuzzy_irl_ros.experiments.runner import run_many
 
 ROOT = Path(__file__).resolve().parent.parent
 SMALL_MAP = "S...#.\n.##.#.\n.#....\n.#.##.\n...#..\n##...G\n"  # 6×6, expert path 10 moves
@@ -51,6 +54,38 @@ def test_run_is_deterministic_for_a_seed(small_map):
     a = run_maze(maze, "ensemble", 4, reading, QLearningConfig(), CAP, keep_detail=True)
     b = run_maze(maze, "ensemble", 4, reading, QLearningConfig(), CAP, keep_detail=True)
     assert (a.iterations, a.delta_mu_norms, a.omega) == (b.iterations, b.delta_mu_norms, b.omega)
+
+
+@pytest.mark.parametrize("reading", ["paper", "extended"])
+def test_seed_free_methods_give_every_seed_the_same_run(small_map, reading):
+    """``seed_free``: a MaxEnt run is the same for every seed (each iteration's ‖Δμ‖ and the final ω), while a
+    Q-learning method's is not; so run_many runs it once and copies it to the other seeds."""
+    maze = load_maze(small_map)
+    for method in METHODS:
+        a, b = (run_maze(maze, method, seed, get_reading(reading), QLearningConfig(), 60, keep_detail=True)
+                for seed in (0, 7))
+        same = (a.iterations, a.delta_mu_norms, list(a.omega)) == (b.iterations, b.delta_mu_norms, list(b.omega))
+        assert same == seed_free(method), method
+
+
+def _count_calls(calls, method, seed):
+    calls.append((method, seed))
+    return _Run(method, seed)
+
+
+@dataclasses.dataclass
+class _Run:
+    method: str
+    seed: int
+
+
+def test_run_many_runs_a_seed_free_method_once():
+    calls = []
+    job = functools.partial(_count_calls, calls)
+    out = run_many(job, ["projection", "maxent"], [3, 4, 5], jobs=1, progress=False, seed_free=seed_free)
+    assert calls == [("projection", 3), ("projection", 4), ("projection", 5), ("maxent", 3)]
+    assert [(r.method, r.seed) for r in out] == [("projection", 3), ("projection", 4), ("projection", 5),
+                                                 ("maxent", 3), ("maxent", 4), ("maxent", 5)]
 
 
 def test_cli_experiment_outputs(small_map, tmp_path):

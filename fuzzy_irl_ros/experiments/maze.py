@@ -37,6 +37,13 @@ def maze_task(maze: Maze, features: np.ndarray, absorbing_goal: bool = False) ->
     return TabularTask(maze.transition_table(), terminal, maze.index(maze.start), features, absorbing_goal)
 
 
+def seed_free(method: str) -> bool:
+    """Whether a maze run of ``method`` uses no random numbers, so that one seed is every seed: MaxEnt (soft value
+    iteration on the known model, ω from zero, Adam) does not; the Q-learning methods draw their exploration and
+    ties (and some rules their initial ω) from the seed."""
+    return method == "maxent"
+
+
 def run_maze(
     maze: Maze,
     method: str,

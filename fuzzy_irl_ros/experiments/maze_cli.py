@@ -16,7 +16,7 @@ from ..engine.qlearning import QLearningConfig
 from ..engine.readings import READINGS, get_reading
 from ..envs.maze import DEFAULT_MAP, load_maze, random_maze, shortest_path
 from . import paper, plots, report
-from .maze import STALL_PATIENCE, maze_features, run_maze
+from .maze import STALL_PATIENCE, maze_features, run_maze, seed_free
 from .runner import add_backend_args, run_many
 
 
@@ -215,7 +215,7 @@ def main(args: argparse.Namespace) -> int:
                                     stall_patience=args.stall_patience)
             desc = f"maze/{name}" + (f"/{spec}" if args.generated else "")
             for r in run_many(job, args.methods, seeds, args.jobs, desc=desc, progress=not args.no_progress,
-                              backend=args.backend, address=args.address):
+                              backend=args.backend, address=args.address, seed_free=seed_free):
                 r.reading = name
                 if args.generated:
                     r.maze = spec

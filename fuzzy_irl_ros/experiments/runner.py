@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import multiprocessing as mp
 import os
 import sys
@@ -56,8 +57,12 @@ def run_many(
     progress: bool = True,
     backend: str | None = "local",
     address: str | None = None,
+    seed_free: Callable[[str], bool] | None = None,
 ) -> list:
     """Run ``job(method, seed)`` for every pair; results ordered by method then seed.
+
+    A method for which ``seed_free(method)`` holds uses no random numbers: its run of the first seed stands for
+    every seed (a copy with the seed changed, wall time included), so it runs once.
 
     ``backend`` "local" (or None): ``jobs`` worker processes (None: LOCAL_JOBS), forked so that the compiled
     kernels the parent loaded are shared; ``job`` must be picklable (a module-level function or a
@@ -65,8 +70,11 @@ def run_many(
     (experiments.ray_backend), on a Ray started for this process or on the cluster at ``address``;
     ``jobs`` then caps the tasks in flight (None: no cap). The progress bar counts runs as they finish.
     """
-    pairs = [(m, s) for m in methods for s in seeds]
-    bar = tqdm(total=len(pairs), desc=desc, disable=not progress, file=sys.stderr, dynamic_ncols=True)
+    seeds = list(seeds)
+    once = [m for m in methods if seed_free is not None and seed_free(m)] if seeds else []
+    pairs = [(m, s) for m in methods for s in (seeds[:1] if m in once else seeds)]
+    bar = tqdm(total=len(methods) * len(seeds), desc=desc, disable=not progress, file=sys.stderr,
+               dynamic_ncols=True)
     results = []
     try:
         if backend == "ray":
@@ -92,6 +100,9 @@ def run_many(
                     for r in pool.imap_unordered(_call, tasks, chunksize=max(1, len(tasks) // (jobs * 16))):
                         results.append(r)
                         bar.update()
+        copies = [dataclasses.replace(r, seed=s) for r in results if r.method in once for s in seeds[1:]]
+        results += copies
+        bar.update(len(copies))
     finally:
         bar.close()
     order = {m: i for i, m in enumerate(methods)}
