@@ -17,9 +17,11 @@ Prints:
   (10k Q-learning steps × 80 IRL iterations × 200 runs);
 * greedy rollouts of the soccer task in the real world (``tasks.soccer.play_out``, what the held-out
   evaluation and every IRL iteration's μ_i run: the Q-learner's greedy action, the world's step, the state,
-  touch and terminal tests, the engine's loop) in control steps/s beside their ceiling measured in the same
-  run: the world's own compiled step (``SoccerWorld.step_discrete``) replaying the same actions from the same
-  starts, as a ratio (``--rollouts`` prints only this).
+  touch and terminal tests, the recording; compiled in ``tasks.soccer_rollouts`` in a ``RawSpace``) in control
+  steps/s beside their ceiling measured in the same run: the physics alone, i.e. the same actions from the same
+  starts replayed by a compiled loop of the traction step in a ``RawSpace`` (no policy, no observation, no
+  recording), as a ratio; and, for scale, the same replay through ``SoccerWorld.reset`` + ``step_discrete`` from
+  Python (``--rollouts`` prints only this).
 """
 
 from __future__ import annotations
@@ -38,7 +40,16 @@ from numba import njit
 from pymunk._chipmunk_cffi import ffi as pymunk_ffi
 
 from fuzzy_irl_ros.engine.qlearning import QLearningConfig
-from fuzzy_irl_ros.envs.soccer import FORWARD, ROTATE_CCW, SoccerConfig, SoccerEnv, SoccerWorld, _cp_space_step
+from fuzzy_irl_ros.envs.soccer import (
+    FORWARD,
+    ROTATE_CCW,
+    RawSpace,
+    SoccerConfig,
+    SoccerEnv,
+    SoccerWorld,
+    _cp_space_step,
+    _traction_control_step,
+)
 from fuzzy_irl_ros.envs.soccer_expert import generate_demonstrations
 from fuzzy_irl_ros.tasks.soccer import (
     PymunkWorlds,
@@ -239,12 +250,21 @@ def chase_q(task, seed: int = 3) -> np.ndarray:
     return q + np.random.default_rng(seed).normal(scale=0.3, size=q.shape)
 
 
+@njit(cache=True)
+def _replay(space, robot, ball, substeps, dt, twists, limits, actions):
+    """The physics of a rollout alone: ``actions`` replayed by the compiled traction step."""
+    for a in actions:
+        _traction_control_step(space, robot, ball, substeps, dt, twists[a, 0], twists[a, 1], limits[0], limits[1],
+                               limits[2], limits[3], limits[4])
+
+
 def bench_greedy_rollouts(cfg: SoccerConfig, n_starts: int, steps: int, repeats: int = 3) -> list:
     """Greedy rollout control steps/s (``play_out`` of ``n_starts`` held-out starts, up to ``steps`` to the touch
     and as many after it) per state space × Q-learner, beside the ceiling measured interleaved with it: the
-    world's compiled step replaying the same actions from the same starts. Each is timed ``repeats`` times, start
-    by start, and the fastest counts (the machine is shared; preemption only adds time).
-    Returns (state, Q-learner, steps, rollout steps/s, ceiling steps/s) rows."""
+    physics alone replaying the same actions from the same starts (a ``RawSpace`` built per start and
+    :func:`_replay`), and the same replay through ``SoccerWorld.reset`` + ``step_discrete`` from Python. Each is
+    timed ``repeats`` times, start by start, and the fastest counts (the machine is shared; preemption only adds
+    time). Returns (state, Q-learner, steps, rollout steps/s, ceiling steps/s, Python replay steps/s) rows."""
     rows = []
     for state in ("paper", "goal"):
         task = demonstrations_task(cfg, SoccerSettings(state=state))
@@ -253,36 +273,46 @@ def bench_greedy_rollouts(cfg: SoccerConfig, n_starts: int, steps: int, repeats:
             agent = soccer_agent(task, QLearningConfig(), fuzzy, seed=0)
             agent.q[:] = chase_q(task)
             worlds = PymunkWorlds(cfg, space=task.space)
-            world = SoccerWorld(cfg)
+            world, raw = SoccerWorld(cfg), RawSpace(cfg)
+            twists, limits = world.discrete_twists(), np.array(world.traction_limits())
+            substeps, dt = world.traction_args()
             play_out(agent, worlds, task, starts[:1], 5)  # compile / load before timing
-            t_roll = t_world = 0.0
+            _replay(*raw.build(*starts[0]), substeps, dt, twists, limits, np.zeros(1, dtype=np.int64))
+            t_roll = t_physics = t_python = 0.0
             total = 0
             for start in starts:
-                best_roll = best_world = math.inf
+                best = [math.inf] * 3
                 for _ in range(repeats):
                     t = time.perf_counter()
                     roll = play_out(agent, worlds, task, [start], steps)[0]
-                    best_roll = min(best_roll, time.perf_counter() - t)
-                    acts = roll.actions
+                    best[0] = min(best[0], time.perf_counter() - t)
+                    acts = np.array(roll.actions, dtype=np.int64)
+                    t = time.perf_counter()
+                    _replay(*raw.build(*start), substeps, dt, twists, limits, acts)
+                    best[1] = min(best[1], time.perf_counter() - t)
                     t = time.perf_counter()
                     world.reset(*start)
-                    for a in acts:
+                    for a in roll.actions:
                         world.step_discrete(a)
-                    best_world = min(best_world, time.perf_counter() - t)
-                t_roll += best_roll
-                t_world += best_world
+                    best[2] = min(best[2], time.perf_counter() - t)
+                t_roll, t_physics, t_python = t_roll + best[0], t_physics + best[1], t_python + best[2]
                 total += len(acts)
-            rows.append((state, "fuzzy" if fuzzy else "crisp", total, total / t_roll, total / t_world))
+            raw.free()
+            rows.append((state, "fuzzy" if fuzzy else "crisp", total, total / t_roll, total / t_physics,
+                         total / t_python))
     return rows
 
 
 def print_greedy_rollouts(cfg: SoccerConfig, quick: bool) -> None:
     n_starts, steps = (20, 200) if quick else (100, 400)
     print(f"== greedy rollouts (play_out, {n_starts} held-out starts, up to {steps} steps to the touch and as many "
-          f"after; Q = chase_q) vs the world's compiled step (step_discrete, the same actions and starts)")
-    print(f"  {'state':>6s} {'Q':>6s} {'steps':>7s} {'rollout steps/s':>16s} {'ceiling steps/s':>16s} {'ratio':>6s}")
-    for state, kind, total, rate, ceiling in bench_greedy_rollouts(cfg, n_starts, steps):
-        print(f"  {state:>6s} {kind:>6s} {total:7d} {rate:16,.0f} {ceiling:16,.0f} {rate / ceiling:6.2f}")
+          f"after; Q = chase_q) vs the physics alone (the same actions and starts replayed by the compiled traction "
+          f"step in a RawSpace) and vs that replay through SoccerWorld.reset + step_discrete from Python")
+    print(f"  {'state':>6s} {'Q':>6s} {'steps':>7s} {'rollout steps/s':>16s} {'ceiling steps/s':>16s} {'ratio':>6s} "
+          f"{'Python replay/s':>16s}")
+    for state, kind, total, rate, ceiling, python in bench_greedy_rollouts(cfg, n_starts, steps):
+        print(f"  {state:>6s} {kind:>6s} {total:7d} {rate:16,.0f} {ceiling:16,.0f} {rate / ceiling:6.2f} "
+              f"{python:16,.0f}")
 
 
 def main():

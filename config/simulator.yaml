@@ -3,7 +3,7 @@
 #  or `ros2 param describe /simulator <name>`)
 simulator:
   ros__parameters:
-    mode: lockstep          # lockstep (one control period per /soccer/action) | realtime (wall timer); read-only
+    mode: lockstep          # lockstep (one control period per /soccer/action) | realtime (a ticker thread at rate_hz, absolute monotonic deadlines); read-only
     rate_hz: 50.0           # realtime: ticks per second (1..1000); run-time change restarts the tick timer
     marker_rate_hz: 2.0     # /soccer/markers rate (0..60, 0 = off); run-time change restarts the marker timer
     cmd_timeout_s: 0.5      # realtime: a command older than this means stop (0..60, 0 = never); next tick

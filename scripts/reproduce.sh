@@ -19,9 +19,23 @@ run() {  # run NAME ARGS...: one experiment, log + outputs under runs/NAME
 }
 record_time() {  # record_time NAME SECONDS: one line per entry in runs/reproduce-times.tsv (the latest wins)
   local file=runs/reproduce-times.tsv
-  { grep -v -P "^\Q$1\E\t" "$file" 2>/dev/null || true
-    printf '%s\t%s\t%s\t%s\n' "$1" "$2" "$(date -u +%Y-%m-%dT%H:%MZ)" "$(cut -d' ' -f1 /proc/loadavg)"
-  } | sort > "$file.new" && mv "$file.new" "$file"
+  ( flock 9  # entries in lanes finish at the same time
+    { grep -v -P "^\Q$1\E\t" "$file" 2>/dev/null || true
+      printf '%s\t%s\t%s\t%s\n' "$1" "$2" "$(date -u +%Y-%m-%dT%H:%MZ)" "$(cut -d' ' -f1 /proc/loadavg)"
+    } | sort > "$file.new" && mv "$file.new" "$file"
+  ) 9> runs/.reproduce-times.lock
+}
+LANE_PIDS=()
+lane() {  # lane CMD...: CMD in the background, two at a time, for entries that keep one core busy (one seed each)
+  while [ "$(jobs -rp | wc -l)" -ge 2 ]; do sleep 0.2; done
+  "$@" &
+  LANE_PIDS+=($!)
+}
+lanes_done() {  # wait for every lane; fail if one failed
+  local pid failed=0
+  for pid in "${LANE_PIDS[@]}"; do wait "$pid" || failed=1; done
+  LANE_PIDS=()
+  return $failed
 }
 want() { [ $# -eq 0 ] || [[ " $* " == *" $NAME "* ]]; }
 ALL=("$@")
@@ -37,13 +51,15 @@ for NAME in maze maze-fuzzy-features maze-absorbing maze-generated maze-maxent-s
             --methods projection,ensemble,dissimilarity,fuzzy,maxent --compare-with runs/maze/runs.json:ours ;;
     maze-generated) run maze-generated experiment maze --generated 20 --seeds "${GENERATED_SEEDS:-5}" \
             --readings ours,extended --methods projection,ensemble,dissimilarity,fuzzy,maxent --compare-with ours ;;
-    # MaxEnt's Adam step size; soft value iteration has no random numbers, so one seed is every seed
+    # MaxEnt's Adam step size; soft value iteration has no random numbers, so one seed is every seed (and each
+    # entry runs one MaxEnt run at a time: two entries at once)
     maze-maxent-steps) for LR in 0.1 0.3 1 3 10 30 100; do
-            run maze-maxent-steps/default-lr$LR experiment maze --seeds 1 --readings ours,extended --methods maxent \
+            lane run maze-maxent-steps/default-lr$LR experiment maze --seeds 1 --readings ours,extended --methods maxent \
               --maxent-learning-rate $LR
-            run maze-maxent-steps/generated-lr$LR experiment maze --generated 20 --seeds 1 --readings ours,extended \
+            lane run maze-maxent-steps/generated-lr$LR experiment maze --generated 20 --seeds 1 --readings ours,extended \
               --methods maxent --maxent-learning-rate $LR
-          done ;;
+          done
+          lanes_done ;;
     mountain-car) run mountain-car experiment mountain-car --seeds "$SEEDS" --readings paper,ours,extended \
             --methods projection,ensemble,dissimilarity,fuzzy ;;
     mountain-car-fuzzy-features) run mountain-car-fuzzy-features experiment mountain-car --seeds "$SEEDS" \

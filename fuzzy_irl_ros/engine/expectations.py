@@ -48,21 +48,27 @@ def absorbing_tail(phi_last, steps: int, gamma: float):
 def absorbing_feature_expectations(phi, trajectories, absorbed, gamma: float, absorbing: bool = True) -> np.ndarray:
     """Eq. (3) for episodes that may end in an absorbing state (the soccer touch, the maze goal): the mean
     over trajectories of Σ_{t≤T} γ^t φ(x_t), plus :func:`absorbing_tail` for each trajectory that ended in
-    one (``absorbed``) when ``absorbing`` is on. ``phi`` maps a state to its feature vector."""
-    total = None
-    for states, hit in zip(trajectories, absorbed):
-        for t, x in enumerate(states):
-            f = gamma**t * phi(x)
-            total = f if total is None else total + f
-        if hit and absorbing:
-            total = total + absorbing_tail(phi(states[-1]), len(states) - 1, gamma)
-    return total / len(trajectories)
+    one (``absorbed``) when ``absorbing`` is on. ``phi`` maps a state to its feature vector; the sums are
+    :func:`sparse_absorbing_feature_expectations`' over its nonzero entries."""
+    trajectories = [list(states) for states in trajectories]
+    phis = [np.asarray(phi(x), dtype=np.float64) for states in trajectories for x in states]
+    if not phis:
+        raise ValueError("absorbing_feature_expectations needs at least one state")
+    nonzero = [np.flatnonzero(f) for f in phis]
+    slots = max(1, max(c.size for c in nonzero))
+    cells, weights = np.zeros((len(phis), slots), dtype=np.int64), np.zeros((len(phis), slots))
+    n_active = np.array([c.size for c in nonzero], dtype=np.int64)
+    for i, (f, c) in enumerate(zip(phis, nonzero)):
+        cells[i, :c.size], weights[i, :c.size] = c, f[c]
+    return sparse_absorbing_feature_expectations((cells, weights, n_active), [len(s) for s in trajectories],
+                                                 absorbed, gamma, absorbing, phis[0].size)
 
 
 def sparse_absorbing_feature_expectations(active: tuple, lengths: Sequence[int], absorbed, gamma: float,
                                           absorbing: bool, n_features: int) -> np.ndarray:
-    """:func:`absorbing_feature_expectations` with φ given by its nonzero entries, bit for bit: the same products
-    γ^t·φ_c(x_t) (γ^t by Python's ``**``) and the same sums in the same order (a zero entry adds nothing).
+    """Eq. (3) with the absorbing tail (:func:`absorbing_feature_expectations`) with φ given by its nonzero entries:
+    per trajectory the terms γ^t·φ_c(x_t) (γ^t by Python's ``**``) in order of t, then the tail's, summed into μ
+    one after another (the order of the dense sum Σ_t γ^t φ(x_t): a zero entry adds nothing), then the mean.
 
     ``active`` = (cells (N, S), weights (N, S), n_active (N,)): row i is φ(x_i) of the i-th state of the
     trajectories laid end to end, ``lengths`` states each; a row's cells are distinct.

@@ -184,7 +184,8 @@ CLOCK_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
 #: the simulator's parameters (config/simulator.yaml lists the same defaults)
 PARAMS = (
-    Param("mode", "lockstep", "lockstep: one control period per /soccer/action; realtime: wall timer at rate_hz",
+    Param("mode", "lockstep", "lockstep: one control period per /soccer/action; realtime: a ticker thread at "
+          "rate_hz (absolute monotonic deadlines)",
           choices=MODES, read_only=True),
     Param("rate_hz", 50.0, "realtime mode: steps per second of wall time (each advances 1/rate_hz of sim time)",
           low=1.0, high=1000.0, applies="at once (the tick timer restarts; the next tick is 1/rate_hz later)"),
