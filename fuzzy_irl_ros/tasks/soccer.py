@@ -534,6 +534,9 @@ def demonstrations_task(config: SoccerConfig, settings: SoccerSettings) -> Socce
 
 
 # ------------------------------------------------------------------ worlds for engine.episodes
+_new_tuple = tuple.__new__
+
+
 class Frame(NamedTuple):
     """``Step.info`` of the soccer worlds: where the robot and the ball are, and why the episode ended."""
 
@@ -562,9 +565,13 @@ class PymunkWorlds:
         self._raw: RawSpace | None = None  # compiled_greedy_rollouts' space
 
     def _frame(self, observation, started: bool) -> Step:
+        """The Step of an observation (``envs.soccer.observe``); its touched flag and terminal code may be numbers.
+        (The named tuples are made with ``tuple.__new__``: their generated ``__new__`` is a Python call, and this
+        runs once per world step.)"""
         x, y, th, bx, by, a, d, b, moved, code = observation
-        return Step((a, d, b) if self._goal else (a, d), moved and not started, code != 0,
-                    Frame((x, y, th), (bx, by), TERMINAL_REASONS[code - 1] if code else None))
+        code = int(code)
+        frame = _new_tuple(Frame, ((x, y, th), (bx, by), TERMINAL_REASONS[code - 1] if code else None))
+        return _new_tuple(Step, ((a, d, b) if self._goal else (a, d), bool(moved) and not started, code != 0, frame))
 
     def reset(self, starts: Mapping[int, object]) -> dict[int, Step]:
         out = {}
@@ -635,7 +642,7 @@ class PymunkWorlds:
                 *pointers, substeps, dt, limits, twists, params, agent.q, agent.fuzzy, goal, agent._grid_floats,
                 agent._grid_ints, cell_numbers, state, action, phase, steps, after, cap, play_on, rows, acts)
             for k, (row, act) in enumerate(zip(rows[:n].tolist(), acts[:n].tolist())):
-                step = self._frame((*row[:8], bool(row[8]), int(row[9])), False)
+                step = self._frame(row, False)
                 going = record_greedy_step(roll, act, step, cap, play_on)
                 if going != (k < n - 1 or status == NEEDS_ACTION):
                     raise AssertionError("compiled greedy rollout disagrees with record_greedy_step")
