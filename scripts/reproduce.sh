@@ -103,3 +103,4 @@ for NAME in maze maze-fuzzy-features maze-absorbing maze-generated maze-maxent-s
             --demos 1,3,10,30 --seeds "${DEMOS_SEEDS:-5}" --readings ours --methods projection ;;
   esac
 done
+echo "reproduce.sh: done in $SECONDS s"
