@@ -4,7 +4,7 @@
 #   scripts/record_demo.sh [lockstep|realtime] OUTPUT_DIR [EPISODES]
 #
 # lockstep (the default): the discrete SoccerExpert, one /soccer/action per 0.1 s control period.
-# realtime: the simulator steps on a wall timer (rate_hz 50: a pose pair every 20 ms of sim time)
+# realtime: the simulator steps on its ticker thread (rate_hz 50: a pose pair every 20 ms of sim time)
 #           and the continuous SoccerVelocityExpert drives it through /cmd_vel.
 # EPISODES (default 10): episode i starts from reset seed i (expert seed 0). Default physics.
 #

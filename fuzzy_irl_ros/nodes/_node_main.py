@@ -93,6 +93,13 @@ class FinishMixin:
         pass
 
 
+#: The longest the executor waits before it looks at the context again. On SIGINT rclpy's signal handler thread
+#: wakes the executor (its SIGINT guard condition) and shuts the context down: an executor that wakes before the
+#: shutdown, still finds the context up and waits again with no timeout waited forever (seen: the realtime
+#: simulator, about 1 SIGINT in 10, blocked in rcl_wait with the context down).
+SHUTDOWN_CHECK_S = 0.25
+
+
 def _ignore_signal(signum, frame) -> None:
     pass
 
@@ -149,8 +156,10 @@ def run_node(node_factory, args=None, *, executor: str = "single") -> int:
         node._done_future = done
         if node.exit_code is not None:
             done.set_result(node.exit_code)
+        done.add_done_callback(lambda _: ex.wake())
         try:
-            ex.spin_until_future_complete(done)
+            while node.context.ok() and not done.done():
+                ex.spin_once(timeout_sec=SHUTDOWN_CHECK_S)
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
         except Exception:
