@@ -13,7 +13,7 @@ from fuzzy_irl_ros.envs.soccer import SoccerConfig, state_cell
 from fuzzy_irl_ros.envs.soccer_model import load_or_build_model, measure
 from fuzzy_irl_ros.experiments.soccer import cached_task, run_soccer
 from fuzzy_irl_ros.tasks.soccer import SoccerSettings, soccer_grid
-from fuzzy_irl_ros.tasks.soccer_learner import learner_features
+from fuzzy_irl_ros.tasks.soccer import learner_features
 
 
 @pytest.fixture(scope="module")

@@ -150,7 +150,7 @@ def turned_bearing(bearing, turn):
 def learner_cell(a, d, b, n_angle, n_distance, distance_upper, bearing_bins):
     """Crisp cell of a learner state (α, d[, β]) (compiled): ``envs.soccer.state_cell`` of (α, d) — the angle wrapped
     first, the distance clipped to the bins — times ``bearing_bins``, plus :func:`bearing_bin` of β if
-    ``bearing_bins`` > 0 (state ``goal``). :meth:`StateSpace.cell` and ``tasks.soccer_learner.learner_features``
+    ``bearing_bins`` > 0 (state ``goal``). :meth:`StateSpace.cell` and :func:`learner_features`
     call it."""
     if not 0.0 <= a < TWO_PI:
         a = wrap_angle(a)
@@ -335,23 +335,41 @@ def prefix_agreement(cells, expert_cells) -> float:
     return n / len(expert_cells)
 
 
+@njit(cache=True, inline="always")
+def learner_features(a, d, b, fuzzy, lows, highs, counts, wrap, width, cells, weights, scratch_cells,
+                     scratch_weights):
+    """Active cells of the learner state into the buffers; returns their number (allocation-free).
+
+    The state is (a, d) on a 2-D grid (the paper's) or (a, d, b) on a 3-D one (goal-aware; ``b`` is ignored on
+    a 2-D grid). Crisp: the one cell of ``StateSpace.cell`` (:func:`~fuzzy_irl_ros.tasks.soccer.learner_cell`).
+    Fuzzy: the engine's triangular memberships over the grid given by ``lows`` … ``width``
+    (``task.grid.kernel_args()``), i.e. exactly :meth:`FuzzyGrid.memberships`. Buffers: ``task.grid.buffers()``.
+    """
+    goal = counts.shape[0] == 3
+    if not fuzzy:
+        cells[0] = learner_cell(a, d, b, counts[0], counts[1], highs[1], counts[2] if goal else 0)
+        weights[0] = 1.0
+        return 1
+    if goal:
+        return memberships_into((a, d, b), lows, highs, counts, wrap, width, cells, weights, scratch_cells,
+                                scratch_weights)
+    return memberships_into((a, d), lows, highs, counts, wrap, width, cells, weights, scratch_cells, scratch_weights)
+
+
 @njit(cache=True)
 def _state_features(xs, fuzzy, goal, lows, highs, counts, wrap, width, n_angle, n_distance, distance_upper,
                     bearing_bins, crisp, cells, weights, n_active):
     """Per row of ``xs`` (α, d, β; β = 0 in the paper's state): its :func:`learner_cell` into ``crisp`` and φ's
-    nonzero entries into ``cells`` / ``weights`` / ``n_active`` (the memberships if ``fuzzy``, else the crisp
-    cell with weight 1): ``SoccerTask.state_features``."""
+    nonzero entries (:func:`learner_features` under the feature map ``fuzzy``) into ``cells`` / ``weights`` /
+    ``n_active``: ``SoccerTask.state_features``."""
     d = counts.shape[0]
     scratch_cells = np.zeros((d, 2 * int(np.ceil(width))), dtype=np.int64)
     scratch_weights = np.zeros((d, 2 * int(np.ceil(width))))
     for i in range(xs.shape[0]):
-        crisp[i] = learner_cell(xs[i, 0], xs[i, 1], xs[i, 2] if goal else 0.0, n_angle, n_distance, distance_upper,
-                                bearing_bins)
-        if fuzzy:
-            n_active[i] = memberships_into(xs[i, :d], lows, highs, counts, wrap, width, cells[i], weights[i],
-                                           scratch_cells, scratch_weights)
-        else:
-            cells[i, 0], weights[i, 0], n_active[i] = crisp[i], 1.0, 1
+        a, dist, b = xs[i, 0], xs[i, 1], xs[i, 2] if goal else 0.0
+        crisp[i] = learner_cell(a, dist, b, n_angle, n_distance, distance_upper, bearing_bins)
+        n_active[i] = learner_features(a, dist, b, fuzzy, lows, highs, counts, wrap, width, cells[i], weights[i],
+                                       scratch_cells, scratch_weights)
 
 
 # ------------------------------------------------------------------ the task
@@ -606,6 +624,7 @@ class PymunkWorlds:
         if self._raw is None:
             self._raw = RawSpace(world.config)
         goal = self.space._numbers[1:3] if self._goal else None
+        kernel = self._rollout_kernel_args(world, max([0, *caps]) + int(play_on) + 1)
         out = []
         try:
             for j, (robot, ball) in enumerate(starts):
@@ -616,24 +635,32 @@ class PymunkWorlds:
                 first = self._frame(observe_bodies(*pointers[1:], params), True)
                 roll = Rollout([first.state], ended=first.ended, infos=[first.info])
                 if not first.ended and caps[j] > 0:
-                    self._compiled_rollout(world, pointers, params, agent, roll, int(caps[j]), int(play_on))
+                    self._compiled_rollout(kernel, pointers, params, agent, roll, int(caps[j]), int(play_on))
                 out.append(roll)
         finally:
             self._raw.free()
         return out
 
-    def _compiled_rollout(self, world, pointers, params, agent: GridQAgent, roll: Rollout, cap: int,
+    def _rollout_kernel_args(self, world, max_rows: int) -> tuple:
+        """What every rollout of one ``compiled_greedy_rollouts`` call passes to the kernel: the world's physics
+        (substeps, dt, traction limits, action twists), the state space's cell numbers, and row buffers."""
+        from .soccer_rollouts import OBSERVATION_COLUMNS
+
+        _, _, _, n_angle, n_distance, upper, bearing_bins = self.space._numbers
+        substeps, dt = world.traction_args()
+        return (substeps, dt, np.array(world.traction_limits(), dtype=np.float64), world.discrete_twists(),
+                np.array((n_angle, n_distance, upper, bearing_bins), dtype=np.float64),
+                np.empty((max_rows, OBSERVATION_COLUMNS)), np.empty(max_rows, dtype=np.int64))
+
+    def _compiled_rollout(self, kernel: tuple, pointers, params, agent: GridQAgent, roll: Rollout, cap: int,
                           play_on: int) -> None:
         """Run one greedy rollout from its start to its end (``soccer_rollouts.greedy_control_steps``, with NumPy
-        deciding near ties) and record its steps with ``record_greedy_step``."""
-        from .soccer_rollouts import NEEDS_ACTION, OBSERVATION_COLUMNS, greedy_control_steps
+        deciding near ties) and record its steps with ``record_greedy_step``; ``kernel``:
+        :meth:`_rollout_kernel_args`."""
+        from .soccer_rollouts import NEEDS_ACTION, greedy_control_steps
 
-        rows = np.empty((cap + play_on + 1, OBSERVATION_COLUMNS))
-        acts = np.empty(cap + play_on + 1, dtype=np.int64)
-        goal, _, _, n_angle, n_distance, upper, bearing_bins = self.space._numbers
-        cell_numbers = np.array((n_angle, n_distance, upper, bearing_bins), dtype=np.float64)
-        twists, limits = world.discrete_twists(), np.array(world.traction_limits(), dtype=np.float64)
-        substeps, dt = world.traction_args()
+        substeps, dt, limits, twists, cell_numbers, rows, acts = kernel
+        goal = self._goal
         x = roll.states[-1]
         action, phase, steps, after = -1, 0, 0, 0
         while True:

@@ -13,7 +13,7 @@ import time
 import numpy as np
 from numba import njit
 
-from ..engine.features import linear_reward_active, membership_buffers, memberships_into
+from ..engine.features import linear_reward_active, membership_buffers
 from ..engine.loop import PolicyEvaluation, uses_fuzzy_features, uses_fuzzy_q_learner
 from ..engine.qlearning import (
     QLearningConfig,
@@ -29,34 +29,13 @@ from .soccer import (
     SoccerTask,
     evaluate_policy,
     learn_policy,
-    learner_cell,
+    learner_features,
     soccer_agent,
     turned_bearing,
 )
 
 
 # ------------------------------------------------------------------ Q-learning on the model (numba)
-@njit(cache=True, inline="always")
-def learner_features(a, d, b, fuzzy, lows, highs, counts, wrap, width, cells, weights, scratch_cells,
-                     scratch_weights):
-    """Active cells of the learner state into the buffers; returns their number (allocation-free).
-
-    The state is (a, d) on a 2-D grid (the paper's) or (a, d, b) on a 3-D one (goal-aware; ``b`` is ignored on
-    a 2-D grid). Crisp: the one cell of ``StateSpace.cell`` (:func:`~fuzzy_irl_ros.tasks.soccer.learner_cell`).
-    Fuzzy: the engine's triangular memberships over the grid given by ``lows`` … ``width``
-    (``task.grid.kernel_args()``), i.e. exactly :meth:`FuzzyGrid.memberships`. Buffers: ``task.grid.buffers()``.
-    """
-    goal = counts.shape[0] == 3
-    if not fuzzy:
-        cells[0] = learner_cell(a, d, b, counts[0], counts[1], highs[1], counts[2] if goal else 0)
-        weights[0] = 1.0
-        return 1
-    if goal:
-        return memberships_into((a, d, b), lows, highs, counts, wrap, width, cells, weights, scratch_cells,
-                                scratch_weights)
-    return memberships_into((a, d), lows, highs, counts, wrap, width, cells, weights, scratch_cells, scratch_weights)
-
-
 @njit(cache=True)
 def q_learning_model(q, omega, starts, delta, touch, bearing, fine_a, fine_d, lows, highs, counts, wrap, width,
                      fuzzy, fuzzy_features, rounds, max_steps, alpha, gamma, epsilon, absorbing):
