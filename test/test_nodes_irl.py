@@ -192,8 +192,15 @@ def test_invalid_parameters_rejected_with_reason(graph):
             clients[target] = node.create_client(SetParameters, f"/{target}/set_parameters")
             assert spin_until(lambda: clients[target].service_is_ready(), 20)
         param = Parameter(name, value=list(value) if isinstance(value, tuple) else value)
-        fut = clients[target].call_async(SetParameters.Request(parameters=[param.to_parameter_msg()]))
-        assert spin_until(fut.done, 10)
+        request = SetParameters.Request(parameters=[param.to_parameter_msg()])
+        # service_is_ready can come before the server's reply writer has matched our reply reader, and DDS then
+        # drops that first reply (the client/service discovery race of every rmw): setting a parameter is
+        # idempotent, so a request with no reply is sent again
+        for _ in range(3):
+            fut = clients[target].call_async(request)
+            if spin_until(fut.done, 5):
+                break
+        assert fut.done(), (target, name, "no reply to 3 requests")
         r = fut.result().results[0]
         assert r.successful is ok and (ok or r.reason), (target, name, r.reason)
         if name == "reward_weights":
