@@ -16,7 +16,9 @@ from fuzzy_irl_ros.envs.soccer import (
     SoccerWorld,
     angle_bin,
     cell_to_bins,
+    TWO_PI,
     distance_bin,
+    mod_two_pi,
     state_cell,
     wrap_angle,
 )
@@ -163,6 +165,24 @@ def test_angle_and_distance_binning():
         assert state_cell(math.radians(20 * ab + 10), w * (db + 0.5), CFG) == cell
     cfg_diag = SoccerConfig(distance_max=None)
     assert cfg_diag.distance_upper == pytest.approx(math.hypot(2.2, 1.8))
+
+
+def test_mod_two_pi_is_python_modulo_bit_for_bit():
+    """The kernels' shortcut for ``a % TWO_PI`` gives the very same double (sign of zero included) everywhere:
+    the edges of each shortcut range, zeros, tiny values either side of them, far values, infinities and NaN."""
+    import struct
+
+    def bits(x):
+        return struct.pack("<d", x)
+
+    edges = [0.0, -0.0, TWO_PI, -TWO_PI, 2 * TWO_PI, -2 * TWO_PI, 3 * TWO_PI, math.pi, -math.pi, 1e300, -1e300]
+    values = [math.inf, -math.inf, 5e-324, -5e-324, 1e-17, -1e-17]
+    for e in edges:
+        values += [e, np.nextafter(e, math.inf), np.nextafter(e, -math.inf)]
+    values += list(np.random.default_rng(3).uniform(-3 * TWO_PI, 3 * TWO_PI, size=20_000))
+    for x in map(float, values):
+        got, want = mod_two_pi(x), x % TWO_PI if math.isfinite(x) else math.nan
+        assert (math.isnan(got) and math.isnan(want)) or bits(got) == bits(want), x
 
 
 def test_relative_ball():

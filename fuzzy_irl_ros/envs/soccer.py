@@ -216,6 +216,24 @@ TERMINAL_REASONS = ("goal", "ball_out", "ball_lodged", "robot_out")
 # bit-identical to theirs (``test/test_soccer_rollouts.py`` checks them against those functions, kept there).
 # numba's cache does not see edits to a called compiled function in another file: after changing one, clear the
 # callers' __pycache__/*.nb[ic] (tasks/, envs/).
+@njit(cache=True, inline='always')
+def mod_two_pi(a):
+    """``a % TWO_PI`` with Python's semantics, bit for bit (compiled, inlined into the per-step kernels).
+
+    Within one turn of [0, 2π) it skips the float modulo's fmod (~20 ns a call in the Q-learning kernels): for a
+    in [2π, 4π) the result ``a - 2π`` is exact (Sterbenz), as fmod is; for a in (−2π, 0) it is the ``a + 2π``
+    the modulo adds after fmod returns a (which may round to 2π, as with ``%``). Zeros of either sign, NaN and
+    anything further out take ``%`` itself (−0.0 gives +0.0 there). ``test_soccer.py`` compares it with ``%``.
+    """
+    if 0.0 < a < TWO_PI:
+        return a
+    if TWO_PI <= a < 2.0 * TWO_PI:
+        return a - TWO_PI
+    if -TWO_PI < a < 0.0:
+        return a + TWO_PI
+    return a % TWO_PI
+
+
 @njit(cache=True)
 def wrap_angle(a):
     """Wrap an angle into [0, 2π) (compiled; callable from Python and from compiled code)."""

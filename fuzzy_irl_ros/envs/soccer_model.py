@@ -39,7 +39,7 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-from .soccer import TOUCH_EPS, TWO_PI, SoccerConfig, SoccerWorld, ball_touched, relative_ball_from
+from .soccer import TOUCH_EPS, TWO_PI, SoccerConfig, SoccerWorld, ball_touched, mod_two_pi, relative_ball_from
 
 MODEL_VERSION = 2  # 2: adds ``bearing``; delta and touch are unchanged from 1
 N_ACTIONS = 4
@@ -98,8 +98,7 @@ def polar_cell(angle, distance, n_angle, n_distance, distance_max):
 @njit(cache=True, inline="always")
 def _model_step(angle, distance, prev, action, delta, touch, n_angle, n_distance, distance_max):
     f = polar_cell(angle, distance, n_angle, n_distance, distance_max)
-    a = angle + delta[f, prev, action, 0]
-    a = a % TWO_PI
+    a = mod_two_pi(angle + delta[f, prev, action, 0])
     if a >= TWO_PI:
         a = 0.0
     d = distance + delta[f, prev, action, 1]

@@ -55,6 +55,7 @@ from ..envs.soccer import (
     body_poses,
     goal_bearing,
     learner_state,
+    mod_two_pi,
     observe_bodies,
     relative_ball_from,
     wrap_angle,
@@ -130,19 +131,19 @@ def goal_bearing_from(robot_pose, ball_xy, goal_xy) -> float:
                         float(goal_xy[0]), float(goal_xy[1]))
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def bearing_bin(bearing, n_bins):
     """Bin of a bearing (any real) among ``n_bins`` equal bins, bin 0 centred on 0, wrapping: the crisp
     counterpart of the bearing dimension of :func:`soccer_grid`."""
-    x = (bearing + math.pi / n_bins) % TWO_PI
+    x = mod_two_pi(bearing + math.pi / n_bins)
     i = int(x * n_bins / TWO_PI)
     return i if i < n_bins else n_bins - 1
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def turned_bearing(bearing, turn):
     """β after the robot→ball direction turned by ``turn`` with the ball at rest: β − turn, wrapped to [0, 2π)."""
-    b = (bearing - turn) % TWO_PI
+    b = mod_two_pi(bearing - turn)
     return 0.0 if b >= TWO_PI else b
 
 

@@ -36,7 +36,6 @@ from .soccer import (
 
 
 # ------------------------------------------------------------------ Q-learning on the model (numba)
-@njit(cache=True)
 def q_learning_model(q, omega, starts, delta, touch, bearing, fine_a, fine_d, lows, highs, counts, wrap, width,
                      fuzzy, fuzzy_features, rounds, max_steps, alpha, gamma, epsilon, absorbing):
     """ε-greedy (membership-weighted if ``fuzzy``) Q-learning on the measured model: the compiled twin of
@@ -49,7 +48,18 @@ def q_learning_model(q, omega, starts, delta, touch, bearing, fine_a, fine_d, lo
     φ the fuzzy memberships if ``fuzzy_features`` else the one-hot cell (the Q-learner's own cells when the two
     flags agree, the paper's pairing); touching the ball ends the round (target R/(1−γ) if ``absorbing``). Returns
     the number of steps taken.
+
+    The rounds are :func:`_model_rounds`, compiled once per pair of flags (:data:`_MODEL_KERNELS`).
     """
+    kernel = _MODEL_KERNELS[bool(fuzzy), bool(fuzzy_features)]
+    return kernel(q, omega, starts, delta, touch, bearing, fine_a, fine_d, lows, highs, counts, wrap, width, rounds,
+                  max_steps, alpha, gamma, epsilon, absorbing)
+
+
+@njit(cache=True, inline='always')
+def _model_rounds(q, omega, starts, delta, touch, bearing, fine_a, fine_d, lows, highs, counts, wrap, width,
+                  fuzzy, fuzzy_features, rounds, max_steps, alpha, gamma, epsilon, absorbing):
+    """The rounds of :func:`q_learning_model`; inlined into a kernel per (``fuzzy``, ``fuzzy_features``) pair."""
     dmax = highs[1]
     goal = counts.shape[0] == 3
     own_reward = fuzzy_features != fuzzy  # the feature map is not the Q-learner's cells
@@ -91,6 +101,42 @@ def q_learning_model(q, omega, starts, delta, touch, bearing, fine_a, fine_d, lo
                 w0[i] = w1[i]
             n0 = n1
     return steps
+
+
+# One compiled kernel per (Q-learner, feature map) pair, the flags constants in each: LLVM then drops the other
+# pairs' branches and keeps the crisp cell in registers (the crisp kernel ran 2.3× the steps per second of one
+# that took the flags as arguments).
+@njit(cache=True)
+def _model_rounds_crisp_q_onehot(q, omega, starts, delta, touch, bearing, fine_a, fine_d, lows, highs, counts, wrap,
+                                 width, rounds, max_steps, alpha, gamma, epsilon, absorbing):
+    return _model_rounds(q, omega, starts, delta, touch, bearing, fine_a, fine_d, lows, highs, counts, wrap, width,
+                         False, False, rounds, max_steps, alpha, gamma, epsilon, absorbing)
+
+
+@njit(cache=True)
+def _model_rounds_crisp_q_fuzzy(q, omega, starts, delta, touch, bearing, fine_a, fine_d, lows, highs, counts, wrap,
+                                width, rounds, max_steps, alpha, gamma, epsilon, absorbing):
+    return _model_rounds(q, omega, starts, delta, touch, bearing, fine_a, fine_d, lows, highs, counts, wrap, width,
+                         False, True, rounds, max_steps, alpha, gamma, epsilon, absorbing)
+
+
+@njit(cache=True)
+def _model_rounds_fuzzy_q_onehot(q, omega, starts, delta, touch, bearing, fine_a, fine_d, lows, highs, counts, wrap,
+                                 width, rounds, max_steps, alpha, gamma, epsilon, absorbing):
+    return _model_rounds(q, omega, starts, delta, touch, bearing, fine_a, fine_d, lows, highs, counts, wrap, width,
+                         True, False, rounds, max_steps, alpha, gamma, epsilon, absorbing)
+
+
+@njit(cache=True)
+def _model_rounds_fuzzy_q_fuzzy(q, omega, starts, delta, touch, bearing, fine_a, fine_d, lows, highs, counts, wrap,
+                                width, rounds, max_steps, alpha, gamma, epsilon, absorbing):
+    return _model_rounds(q, omega, starts, delta, touch, bearing, fine_a, fine_d, lows, highs, counts, wrap, width,
+                         True, True, rounds, max_steps, alpha, gamma, epsilon, absorbing)
+
+
+#: (fuzzy Q-learner, fuzzy features) → the compiled rounds of :func:`q_learning_model`
+_MODEL_KERNELS = {(False, False): _model_rounds_crisp_q_onehot, (False, True): _model_rounds_crisp_q_fuzzy,
+                  (True, False): _model_rounds_fuzzy_q_onehot, (True, True): _model_rounds_fuzzy_q_fuzzy}
 
 
 def learn_policy_on_model(agent, model: TransitionModel, task: SoccerTask, omega, rounds: int, max_steps: int,
