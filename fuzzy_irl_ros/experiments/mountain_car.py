@@ -172,7 +172,14 @@ class MountainCarTask:
 # preallocated buffers (numba's small-array allocations cost ~100 ns each).
 @njit(cache=True, inline="always")
 def _features(p, v, grid, cells, weights, scratch_cells, scratch_weights):
-    p_low, p_high, p_n, v_low, v_high, v_n, fuzzy, width = grid
+    return _features_as(p, v, grid, grid[6], cells, weights, scratch_cells, scratch_weights)
+
+
+@njit(cache=True, inline="always")
+def _features_as(p, v, grid, fuzzy, cells, weights, scratch_cells, scratch_weights):
+    """φ of (p, v) on ``grid`` (``kernel_args``) as crisp cells or memberships by ``fuzzy`` (which a kernel
+    compiled for one feature map passes as a constant instead of the grid's flag)."""
+    p_low, p_high, p_n, v_low, v_high, v_n, _, width = grid
     return state_features(p, v, p_low, p_high, p_n, v_low, v_high, v_n, fuzzy, width, cells, weights,
                           scratch_cells, scratch_weights)
 
@@ -205,7 +212,6 @@ def _reward_lattice(omega, ps, vs, grid, slots):
     return out
 
 
-@njit(cache=True)
 def mc_q_learning(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon, dyn, grid, slots, reward_grid,
                   reward_slots, absorbing):
     """ε-greedy Q-learning on gymnasium's mountain car dynamics over the grid (Algorithm 1, step 2).
@@ -215,10 +221,22 @@ def mc_q_learning(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon, dy
     under the feature map ``reward_grid``/``reward_slots`` (``kernel_args(fuzzy Φ)``, the same as ``grid`` in the
     paper's pairing), no successor value at the goal, and with ``absorbing`` the goal's target R(x')/(1−γ);
     the membership-weighted update Q[c, a] += α m_c(x) (target − Q(x, a)) (engine ``fuzzy_q_update_active``).
-    Round r starts at starts[r mod n]. ``q`` is updated in place; returns the number of steps.
+    Round r starts at starts[r mod n]. ``q`` is updated in place; returns the number of steps. ``grid`` and
+    ``reward_grid`` are ``kernel_args`` of one grid (they differ in the fuzzy flag alone, if at all).
+
+    The rounds are :func:`_mc_rounds`, compiled once per pair of flags (:data:`_MC_KERNELS`).
     """
+    kernel = _MC_KERNELS[bool(grid[6]), bool(reward_grid[6])]
+    return kernel(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon, dyn, grid, slots, reward_grid,
+                  reward_slots, absorbing)
+
+
+@njit(cache=True, inline="always")
+def _mc_rounds(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon, dyn, grid, slots, reward_grid,
+               reward_slots, absorbing, fuzzy_q, fuzzy_features):
+    """The rounds of :func:`mc_q_learning`; inlined into a kernel per (``fuzzy_q``, ``fuzzy_features``) pair."""
     force, gravity, min_p, max_p, max_v, goal_p, goal_v = dyn
-    own_reward = reward_grid != grid  # the feature map differs from the Q-learner's cells
+    own_reward = fuzzy_features != fuzzy_q  # the feature map differs from the Q-learner's cells
     cells, weights = np.empty(slots, dtype=np.int64), np.empty(slots)
     cells2, weights2 = np.empty(slots, dtype=np.int64), np.empty(slots)
     cells_r, weights_r = np.empty(reward_slots, dtype=np.int64), np.empty(reward_slots)
@@ -229,14 +247,14 @@ def mc_q_learning(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon, dy
     for r in range(rounds):
         p = starts[r % starts.shape[0], 0]
         v = starts[r % starts.shape[0], 1]
-        n = _features(p, v, grid, cells, weights, sc, sw)
+        n = _features_as(p, v, grid, fuzzy_q, cells, weights, sc, sw)
         for _t in range(max_steps):
             fuzzy_action_values_into(q, cells, weights, n, values)
             a = epsilon_greedy(values, epsilon)
             p, v, done = gym_step(p, v, a, force, gravity, min_p, max_p, max_v, goal_p, goal_v)
-            n2 = _features(p, v, grid, cells2, weights2, sc, sw)
+            n2 = _features_as(p, v, grid, fuzzy_q, cells2, weights2, sc, sw)
             if own_reward:
-                n_r = _features(p, v, reward_grid, cells_r, weights_r, sc, sw)
+                n_r = _features_as(p, v, reward_grid, fuzzy_features, cells_r, weights_r, sc, sw)
                 target = linear_reward_active(omega, cells_r, weights_r, n_r)
             else:
                 target = linear_reward_active(omega, cells2, weights2, n2)
@@ -253,6 +271,41 @@ def mc_q_learning(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon, dy
             if done:
                 break
     return steps
+
+
+# One compiled kernel per (Q-learner, feature map) pair, the flags constants in each (as for the soccer model's,
+# tasks.soccer_learner): LLVM drops the other pairs' branches.
+@njit(cache=True)
+def _mc_rounds_crisp_q_onehot(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon, dyn, grid, slots,
+                              reward_grid, reward_slots, absorbing):
+    return _mc_rounds(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon, dyn, grid, slots, reward_grid,
+                      reward_slots, absorbing, False, False)
+
+
+@njit(cache=True)
+def _mc_rounds_crisp_q_fuzzy(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon, dyn, grid, slots,
+                             reward_grid, reward_slots, absorbing):
+    return _mc_rounds(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon, dyn, grid, slots, reward_grid,
+                      reward_slots, absorbing, False, True)
+
+
+@njit(cache=True)
+def _mc_rounds_fuzzy_q_onehot(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon, dyn, grid, slots,
+                              reward_grid, reward_slots, absorbing):
+    return _mc_rounds(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon, dyn, grid, slots, reward_grid,
+                      reward_slots, absorbing, True, False)
+
+
+@njit(cache=True)
+def _mc_rounds_fuzzy_q_fuzzy(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon, dyn, grid, slots,
+                             reward_grid, reward_slots, absorbing):
+    return _mc_rounds(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon, dyn, grid, slots, reward_grid,
+                      reward_slots, absorbing, True, True)
+
+
+#: (fuzzy Q-learner, fuzzy features) → the compiled rounds of :func:`mc_q_learning`
+_MC_KERNELS = {(False, False): _mc_rounds_crisp_q_onehot, (False, True): _mc_rounds_crisp_q_fuzzy,
+               (True, False): _mc_rounds_fuzzy_q_onehot, (True, True): _mc_rounds_fuzzy_q_fuzzy}
 
 
 @njit(cache=True)
