@@ -38,7 +38,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from ..engine.episodes import Rollout, Step, greedy_rollouts, record_greedy_step, train_rounds
+from ..engine.episodes import Rollout, Step, greedy_rollouts, train_rounds
 from ..engine.expectations import absorbing_feature_expectations, sparse_absorbing_feature_expectations
 from ..engine.features import FuzzyGrid, memberships_into
 from ..engine.fuzzy_q import GridQAgent
@@ -582,6 +582,7 @@ class PymunkWorlds:
         self._goal = self.space.goal_aware
         self.steps = 0
         self._raw: RawSpace | None = None  # compiled_greedy_rollouts' space
+        self._raw_starts: dict = {}  # start → (observation params, first Step) in a freshly built RawSpace
 
     def _frame(self, observation, started: bool) -> Step:
         """The Step of an observation (``envs.soccer.observe``); its touched flag and terminal code may be numbers.
@@ -632,8 +633,7 @@ class PymunkWorlds:
                 if check is not None:
                     check()
                 pointers = self._raw.build(robot, ball)
-                params = world.observation_params(body_poses(*pointers[1:])[3:], goal)
-                first = self._frame(observe_bodies(*pointers[1:], params), True)
+                params, first = self._raw_start(robot, ball, pointers, world, goal)
                 roll = Rollout([first.state], ended=first.ended, infos=[first.info])
                 if not first.ended and caps[j] > 0:
                     self._compiled_rollout(kernel, pointers, params, agent, roll, int(caps[j]), int(play_on))
@@ -641,6 +641,16 @@ class PymunkWorlds:
         finally:
             self._raw.free()
         return out
+
+    def _raw_start(self, robot, ball, pointers, world, goal) -> tuple:
+        """The observation params and the first Step of a start in a space just built for it (the same for every
+        build of that start: the build is deterministic), read once per start."""
+        key = (tuple(map(float, robot)), tuple(map(float, ball)))
+        hit = self._raw_starts.get(key)
+        if hit is None:
+            params = world.observation_params(body_poses(*pointers[1:])[3:], goal)
+            hit = self._raw_starts[key] = (params, self._frame(observe_bodies(*pointers[1:], params), True))
+        return hit
 
     def _rollout_kernel_args(self, world, max_rows: int) -> tuple:
         """What every rollout of one ``compiled_greedy_rollouts`` call passes to the kernel: the world's physics
@@ -656,8 +666,7 @@ class PymunkWorlds:
     def _compiled_rollout(self, kernel: tuple, pointers, params, agent: GridQAgent, roll: Rollout, cap: int,
                           play_on: int) -> None:
         """Run one greedy rollout from its start to its end (``soccer_rollouts.greedy_control_steps``, with NumPy
-        deciding near ties) and record its steps with ``record_greedy_step``; ``kernel``:
-        :meth:`_rollout_kernel_args`."""
+        deciding near ties) and record its steps (:meth:`_record_rows`); ``kernel``: :meth:`_rollout_kernel_args`."""
         from .soccer_rollouts import NEEDS_ACTION, greedy_control_steps
 
         substeps, dt, limits, twists, cell_numbers, rows, acts = kernel
@@ -666,19 +675,49 @@ class PymunkWorlds:
         action, phase, steps, after = -1, 0, 0, 0
         while True:
             state = np.array((x[0], x[1], x[2] if goal else 0.0))
+            before = steps
             n, status, phase, steps, after = greedy_control_steps(
                 *pointers, substeps, dt, limits, twists, params, agent.q, agent.fuzzy, goal, agent._grid_floats,
                 agent._grid_ints, cell_numbers, state, action, phase, steps, after, cap, play_on, rows, acts)
-            for k, (row, act) in enumerate(zip(rows[:n].tolist(), acts[:n].tolist())):
-                step = self._frame(row, False)
-                going = record_greedy_step(roll, act, step, cap, play_on)
-                if going != (k < n - 1 or status == NEEDS_ACTION):
-                    raise AssertionError("compiled greedy rollout disagrees with record_greedy_step")
-                x = step.state
+            if n >= rows.shape[0]:  # sized for cap + play_on steps: a full buffer would have cut the rollout
+                raise AssertionError("compiled greedy rollout filled its row buffer")
+            if n:
+                x = self._record_rows(roll, rows[:n].tolist(), acts[:n].tolist(), steps - before)
             self.steps += n
             if status != NEEDS_ACTION:
-                return
+                break
             action = int(np.argmax(agent.values(x)))
+        if roll.steps != steps or len(roll.after) != after:
+            raise AssertionError("compiled greedy rollout disagrees with its recording")
+
+    def _record_rows(self, roll: Rollout, rows: list, actions: list, before_touch: int):
+        """Record a run of the kernel's steps in ``roll`` as ``record_greedy_step`` would one by one (each row an
+        ``envs.soccer.observe`` observation, its Step that of :meth:`_frame`): the first ``before_touch`` rows up
+        to the touch (states and infos; the touch or an end of the episode there ends that phase, so only their
+        last can be one), the rest played on after it (``after``). In bulk: one Python call per step was most of
+        a rollout's time. Returns the state the rollout is in (``rows`` is not empty)."""
+        new = _new_tuple
+        goal = self._goal
+        frames = [new(Frame, ((r[0], r[1], r[2]), (r[3], r[4]), TERMINAL_REASONS[int(r[9]) - 1] if r[9] else None))
+                  for r in rows]
+        states = [(r[5], r[6], r[7]) if goal else (r[5], r[6]) for r in rows]
+        roll.actions += actions
+        if before_touch:
+            roll.states += states[:before_touch]
+            roll.infos += frames[:before_touch]
+            last = rows[before_touch - 1]
+            if last[8]:  # the touch: absorbed, played on from here if at all
+                roll.absorbed = True
+                roll.after_state = states[before_touch - 1]
+                roll.ended_after = bool(last[9])
+            elif last[9]:
+                roll.ended = True
+        if len(rows) > before_touch:
+            roll.after += frames[before_touch:]
+            roll.after_state = states[-1]
+            if rows[-1][9]:
+                roll.ended_after = True
+        return states[-1]
 
 
 class ModelWorlds:

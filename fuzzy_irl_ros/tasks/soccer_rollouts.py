@@ -9,8 +9,9 @@ the whole rollout runs in :func:`greedy_control_steps` (numba): the greedy actio
 rules of ``record_greedy_step``. It stops where the fuzzy greedy action is one rounding could change (a near
 tie): the caller then asks NumPy, as ``GridQAgent.greedy`` does, and goes on with that action.
 
-The observations come back as rows and are recorded by ``record_greedy_step`` itself, which also checks that the
-compiled stopping rules agreed with it, so the rollouts are the generic loop's (``test/test_soccer_rollouts.py``).
+The observations come back as rows with the kernel's phase counts (steps to the touch, steps after it), from which
+``PymunkWorlds._record_rows`` records them in bulk as ``record_greedy_step`` would one by one; the rollouts are the
+generic loop's (``test/test_soccer_rollouts.py`` compares them whole, every field).
 """
 
 from __future__ import annotations
