@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from numba import njit
 
 from fuzzy_irl_ros.engine.expectations import (
     absorbing_feature_expectations,
@@ -175,3 +176,73 @@ def test_sparse_feature_expectations_are_the_dense_ones_bit_for_bit():
                 got = sparse_absorbing_feature_expectations((cells, weights, n), [len(p) for p in trajectories],
                                                             touched, GAMMA, absorbing, phis.shape[1])
                 assert got.tobytes() == want.tobytes()
+
+
+def _numpy_soft_feature_expectations(task, log_policy, gamma, horizon):
+    """The NumPy form soft_feature_expectations replaced (a bincount per step), kept as its reference."""
+    policy = np.exp(log_policy)
+    occupancy = np.zeros(task.n_states)
+    occupancy[task.start] = 1.0
+    visitation = np.zeros(task.n_states)
+    for t in range(horizon + 1):
+        visitation += gamma**t * occupancy
+        if task.absorbing:
+            visitation += absorbing_tail(np.where(task.terminal, occupancy, 0.0), t, gamma)
+        alive = np.where(task.terminal, 0.0, occupancy)
+        occupancy = np.bincount(task.next_state.ravel(), weights=(alive[:, None] * policy).ravel(),
+                                minlength=task.n_states)
+    return visitation @ task.features
+
+
+@njit
+def _every_exp_sweeps(next_state, terminal, reward, gamma, v, tol):
+    """The sweeps of soft value iteration with every exp computed (what _soft_bellman_sweeps did before it reused
+    the exp of repeated Q values), kept as its reference; returns the final backup Q."""
+    n_states, n_actions = next_state.shape
+    q = np.empty((n_states, n_actions))
+    v_new = np.empty(n_states)
+    for _ in range(10_000):
+        for s in range(n_states):
+            for a in range(n_actions):
+                s2 = next_state[s, a]
+                q[s, a] = reward[s2] + gamma * (0.0 if terminal[s2] else v[s2])
+        change = 0.0
+        for s in range(n_states):
+            m = q[s, 0]
+            for a in range(1, n_actions):
+                if q[s, a] > m:
+                    m = q[s, a]
+            total = 0.0
+            for a in range(n_actions):
+                total += np.exp(q[s, a] - m)
+            v_new[s] = m + np.log(total)
+            change = max(change, abs(v_new[s] - v[s]))
+        v[:] = v_new
+        if change < tol:
+            break
+    for s in range(n_states):
+        for a in range(n_actions):
+            s2 = next_state[s, a]
+            q[s, a] = reward[s2] + gamma * (0.0 if terminal[s2] else v[s2])
+    return q
+
+
+@pytest.mark.parametrize("absorbing", [False, True])
+def test_compiled_maxent_steps_are_the_plain_sums_bit_for_bit(absorbing):
+    """soft_value_iteration and soft_feature_expectations (compiled, with the exp of repeated Q values reused) give
+    the very numbers of their plain forms on the maze, under random rewards, both goal readings."""
+    from fuzzy_irl_ros.envs.maze import load_maze
+
+    maze = load_maze()
+    task = maze_task(maze, np.eye(maze.n_cells), absorbing)
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        reward = rng.normal(size=task.n_states) * 0.3
+        q, log_policy, v = soft_value_iteration(task, reward, GAMMA)
+        v_ref = np.zeros(task.n_states)
+        q_ref = _every_exp_sweeps(task.next_state, task.terminal, task.entry_reward(reward, GAMMA), GAMMA, v_ref, 1e-8)
+        assert np.array_equal(q, q_ref) and np.array_equal(v, v_ref)
+        assert np.array_equal(log_policy, q_ref - v_ref[:, None])
+        for horizon in (0, 7, 60):
+            assert np.array_equal(soft_feature_expectations(task, log_policy, GAMMA, horizon),
+                                  _numpy_soft_feature_expectations(task, log_policy, GAMMA, horizon))

@@ -7,6 +7,7 @@ IRL (Ziebart 2010), which uses the known transition table instead of sampling.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -137,6 +138,7 @@ def _soft_bellman_sweeps(next_state, terminal, reward, gamma, v, q, tol, max_swe
     """
     n_states, n_actions = next_state.shape
     v_new = np.empty(n_states)
+    terms = np.empty(n_actions)
     for _ in range(max_sweeps):
         _soft_backup(next_state, terminal, reward, gamma, v, q)
         change = 0.0
@@ -147,7 +149,8 @@ def _soft_bellman_sweeps(next_state, terminal, reward, gamma, v, q, tol, max_swe
                     m = q[s, a]
             total = 0.0
             for a in range(n_actions):
-                total += np.exp(q[s, a] - m)
+                terms[a] = _exp_of_repeat(q, s, a, m, terms)
+                total += terms[a]
             v_new[s] = m + np.log(total)
             change = max(change, abs(v_new[s] - v[s]))
         v[:] = v_new
@@ -156,24 +159,65 @@ def _soft_bellman_sweeps(next_state, terminal, reward, gamma, v, q, tol, max_swe
     _soft_backup(next_state, terminal, reward, gamma, v, q)
 
 
+@njit(cache=True, inline='always')
+def _exp_of_repeat(q, s, a, m, terms):
+    """exp(q[s, a] − m) of the log-sum-exp, reusing ``terms[b]`` of an earlier action b with the same Q (actions into
+    the same successor, e.g. both walls of a corridor, have equal Q) and exp(0) = 1 for the maximum: the same
+    numbers with about half the exp calls, which were most of a sweep."""
+    x = q[s, a]
+    if x == m:
+        return 1.0
+    for b in range(a):
+        if q[s, b] == x:
+            return terms[b]
+    return np.exp(x - m)
+
+
 def soft_feature_expectations(task: TabularTask, log_policy: np.ndarray, gamma: float, horizon: int) -> np.ndarray:
     """μ of the stochastic soft-optimal policy: Σ_t γ^t Σ_s P(s_t = s) φ(s), t ≤ horizon (eq. 3).
 
     With ``task.absorbing`` the mass arriving in a terminal state at step t adds its absorbing tail.
     """
-    policy = np.exp(log_policy)
-    occupancy = np.zeros(task.n_states)
-    occupancy[task.start] = 1.0
-    visitation = np.zeros(task.n_states)
-    for t in range(horizon + 1):
-        visitation += gamma**t * occupancy
-        if task.absorbing:
-            visitation += absorbing_tail(np.where(task.terminal, occupancy, 0.0), t, gamma)
-        alive = np.where(task.terminal, 0.0, occupancy)
-        occupancy = np.bincount(
-            task.next_state.ravel(), weights=(alive[:, None] * policy).ravel(), minlength=task.n_states
-        )
+    discounts, tails = _step_factors(float(gamma), int(horizon), bool(task.absorbing))
+    visitation = _soft_visitation(task.next_state, task.terminal, np.exp(log_policy), task.start, discounts, tails)
     return visitation @ task.features
+
+
+@functools.lru_cache(maxsize=16)
+def _step_factors(gamma: float, horizon: int, absorbing: bool) -> tuple[np.ndarray, np.ndarray]:
+    """γ^t for t = 0 … ``horizon`` and, if ``absorbing``, the absorbing tail's factor γ^{t+1}/(1−γ) of each step
+    (made by :func:`absorbing_tail`, which is linear in φ), else an empty array; read-only, cached."""
+    discounts = np.array([gamma**t for t in range(horizon + 1)])
+    tails = np.array([absorbing_tail(1.0, t, gamma) for t in range(horizon + 1)]) if absorbing else discounts[:0]
+    discounts.flags.writeable = tails.flags.writeable = False
+    return discounts, tails
+
+
+@njit(cache=True)
+def _soft_visitation(next_state, terminal, policy, start, discounts, tails):
+    """Σ_t γ^t P(s_t = s) (``discounts[t]`` = γ^t) over the steps of ``discounts``, plus with ``tails`` (the
+    absorbing tail's factor per step; empty: none) the tail of the mass that has arrived in a terminal state; each
+    step's occupancy flows on from the states that are not terminal. Compiled: the NumPy form (a ``bincount`` per
+    step) cost a third of a MaxEnt iteration. The same sums in the same order (``bincount`` adds the weights in
+    index order)."""
+    n_states, n_actions = next_state.shape
+    occupancy = np.zeros(n_states)
+    occupancy[start] = 1.0
+    visitation = np.zeros(n_states)
+    following = np.zeros(n_states)
+    for t in range(discounts.shape[0]):
+        for s in range(n_states):
+            visitation[s] += discounts[t] * occupancy[s]
+        if tails.shape[0]:
+            for s in range(n_states):
+                visitation[s] += tails[t] * (occupancy[s] if terminal[s] else 0.0)
+        following[:] = 0.0
+        for s in range(n_states):
+            alive = 0.0 if terminal[s] else occupancy[s]
+            for a in range(n_actions):
+                following[next_state[s, a]] += alive * policy[s, a]
+        occupancy, following = following, occupancy
+    return visitation
 
 
 class SoftValueIterationLearner:
