@@ -46,7 +46,7 @@ def table_commands() -> dict[str, list[str]]:
             for line in re.findall(r"\brun (\S+ [^;\n]*)", m.group(3)):
                 argv = shlex.split(_expand(line, {**DEFAULTS, m.group(1): value}))
                 commands[argv[0]] = argv[1:]
-    for line in re.findall(r"^\s*(?:[\w-]+\) )?run (\S+ [^;\n]*)", text, re.M):  # a case's runs, one per line
+    for line in re.findall(r"^\s*(?:[\w-]+\) )?(?:lane )?run (\S+ [^;\n]*)", text, re.M):  # a case's runs, one a line
         argv = shlex.split(_expand(line, DEFAULTS))
         if "$" not in argv[0]:  # a loop's body: expanded above
             commands[argv[0]] = argv[1:]
