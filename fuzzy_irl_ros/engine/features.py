@@ -68,8 +68,9 @@ def _triangles_1d_into(x, low, high, count, wrap, width, cells, weights, row):
     reach = int(np.ceil(width))
     base = int(np.floor(u))
     n = 0
+    unit = width == 1.0  # the default: x / 1.0 is x, so the division per candidate can be skipped
     for i in range(base - reach + 1, base + reach + 1):
-        w = 1.0 - abs(u - i) / width
+        w = 1.0 - (abs(u - i) if unit else abs(u - i) / width)
         if w <= 0.0:
             continue
         c = i % count if wrap else min(max(i, 0), count - 1)
@@ -91,8 +92,9 @@ def _triangles_1d_into(x, low, high, count, wrap, width, cells, weights, row):
     total = 0.0
     for j in range(n):
         total += weights[row, j]
-    for j in range(n):
-        weights[row, j] /= total
+    if total != 1.0:  # often exactly 1 already (two triangles of width 1), and w / 1.0 is w
+        for j in range(n):
+            weights[row, j] /= total
     return n
 
 
