@@ -88,6 +88,26 @@ def test_run_many_runs_a_seed_free_method_once():
                                                  ("maxent", 3), ("maxent", 4), ("maxent", 5)]
 
 
+def test_run_many_freezes_what_exists_before_the_runs():
+    """The objects alive when the runs start are moved out of the garbage collector's reach
+    (runner._freeze_setup_objects), a container made just before among them."""
+    import gc
+
+    gc.unfreeze()
+    made_before = [[] for _ in range(1000)]
+    seen = []
+
+    def job(method, seed):
+        seen.append(gc.get_freeze_count())
+        return _Run(method, seed)
+
+    try:
+        run_many(job, ["projection"], [0, 1], jobs=1, progress=False)
+        assert seen[0] >= len(made_before) and seen[0] == seen[1]
+    finally:
+        gc.unfreeze()
+
+
 def test_cli_experiment_outputs(small_map, tmp_path):
     out = tmp_path / "out"
     json_path = tmp_path / "r.json"

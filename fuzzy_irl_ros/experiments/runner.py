@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import gc
 import multiprocessing as mp
 import os
 import sys
@@ -48,6 +49,16 @@ def add_backend_args(p: argparse.ArgumentParser, jobs_type: Callable[[str], int]
                         "started or joined with `ray start`) or HEAD:6379 (the head node's GCS port)")
 
 
+def _freeze_setup_objects() -> None:
+    """Move every object alive now (imports, numba's dispatchers and their IR, the tasks, the model: millions of
+    them) out of the cyclic garbage collector's reach (``gc.freeze``) before the runs. Otherwise each collection
+    of the oldest generation, which the runs' allocations trigger again and again, walks them all: the soccer
+    rollouts record Python objects per step, and the collector took ~7 % of a soccer sweep. Forked workers
+    inherit the frozen state. (Frozen objects are still freed by reference counting; only a reference cycle
+    among them would stay.)"""
+    gc.freeze()
+
+
 def run_many(
     job: Callable[[str, int], object],
     methods: Sequence[str],
@@ -71,6 +82,7 @@ def run_many(
     ``jobs`` then caps the tasks in flight (None: no cap). The progress bar counts runs as they finish.
     """
     seeds = list(seeds)
+    _freeze_setup_objects()
     once = [m for m in methods if seed_free is not None and seed_free(m)] if seeds else []
     pairs = [(m, s) for m in methods for s in (seeds[:1] if m in once else seeds)]
     bar = tqdm(total=len(methods) * len(seeds), desc=desc, disable=not progress, file=sys.stderr,
