@@ -9,13 +9,14 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from fuzzy_irl_ros.engine.loop import METHODS
 from fuzzy_irl_ros.engine.qlearning import QLearningConfig
 from fuzzy_irl_ros.engine.readings import get_reading
 from fuzzy_irl_ros.envs.maze import load_maze, random_maze, shortest_path
-from fuzzy_irl_ros.experiments.maze import run_maze, seed_free
+from fuzzy_irl_ros.experiments.maze import maze_features, run_maze, seed_free
 from fuzzy_irl_ros.experiments.runner import run_many
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -106,6 +107,37 @@ def test_run_many_freezes_what_exists_before_the_runs():
         assert seen[0] >= len(made_before) and seen[0] == seen[1]
     finally:
         gc.unfreeze()
+
+
+def test_the_plots_show_the_sweeps_own_runs(small_map, tmp_path, monkeypatch):
+    """The plots draw the first seed's runs of the sweep itself (kept with their detail), so every (method, seed)
+    runs once, plus the one-iteration warm-up of the kernels; the plotted ω is that run's."""
+    from fuzzy_irl_ros import cli
+    from fuzzy_irl_ros.experiments import maze_cli
+
+    calls, plotted = [], {}
+    real_run_maze, real_maps = maze_cli.run_maze, maze_cli.plots.maze_reward_maps
+
+    def counting_run_maze(maze, method, seed, *args, **kwargs):
+        calls.append((method, seed, kwargs.get("keep_detail", False)))
+        return real_run_maze(maze, method, seed, *args, **kwargs)
+
+    def recording_maps(free, rewards, *args, **kwargs):
+        plotted.update(rewards)
+        return real_maps(free, rewards, *args, **kwargs)
+
+    monkeypatch.setattr(maze_cli, "run_maze", counting_run_maze)
+    monkeypatch.setattr(maze_cli.plots, "maze_reward_maps", recording_maps)
+    out = tmp_path / "out"
+    assert cli.main(["experiment", "maze", "--map", str(small_map), "--seeds", "2", "--first-seed", "5", "--jobs", "1",
+                     "--readings", "ours", "--methods", "projection,fuzzy", "--out", str(out), "--no-progress"]) == 0
+    assert calls == [("projection", 0, False), ("projection", 5, True), ("projection", 6, False),
+                     ("fuzzy", 5, True), ("fuzzy", 6, False)]
+    maze = load_maze(small_map)
+    reading = get_reading("ours")
+    again = run_maze(maze, "fuzzy", 5, reading, QLearningConfig(), 300, keep_detail=True)
+    assert np.array_equal(plotted["fuzzy"], maze_features(maze, "fuzzy", reading) @ np.asarray(again.omega))
+    assert (out / "ours" / "reward_map.png").stat().st_size > 0
 
 
 def test_cli_experiment_outputs(small_map, tmp_path):

@@ -17,6 +17,7 @@ from ..engine.readings import READINGS, get_reading
 from ..envs.maze import DEFAULT_MAP, load_maze, random_maze, shortest_path
 from . import paper, plots, report
 from .maze import STALL_PATIENCE, maze_features, run_maze, seed_free
+from .results import detail_runs
 from .runner import add_backend_args, run_many
 
 
@@ -149,10 +150,11 @@ def load_map(spec: str):
 
 
 def _maze_job(method, seed, *, map_path, reading, q_config, max_iterations, epsilon, features="auto",
-              stall_patience=STALL_PATIENCE):
-    # Runs in a worker: reload the map there (cheap) instead of pickling arrays per task.
+              stall_patience=STALL_PATIENCE, detail_seed=None):
+    # Runs in a worker: reload the map there (cheap) instead of pickling arrays per task. The run of detail_seed
+    # keeps its detail for the plots (results.detail_runs).
     return run_maze(load_map(map_path), method, seed, reading, q_config, max_iterations, epsilon,
-                    features=features, stall_patience=stall_patience)
+                    keep_detail=seed == detail_seed, features=features, stall_patience=stall_patience)
 
 
 def _baseline_runs(spec: str, this_run: list, readings) -> tuple[list, str]:
@@ -212,7 +214,8 @@ def main(args: argparse.Namespace) -> int:
         for spec in specs:
             job = functools.partial(_maze_job, map_path=spec, reading=reading, q_config=q_config,
                                     max_iterations=args.max_iterations, epsilon=args.epsilon, features=args.features,
-                                    stall_patience=args.stall_patience)
+                                    stall_patience=args.stall_patience,
+                                    detail_seed=args.first_seed if out and not args.generated else None)
             desc = f"maze/{name}" + (f"/{spec}" if args.generated else "")
             for r in run_many(job, args.methods, seeds, args.jobs, desc=desc, progress=not args.no_progress,
                               backend=args.backend, address=args.address, seed_free=seed_free):
@@ -272,9 +275,7 @@ def _plots(maze, args, reading, q_config, runs, folder: Path) -> None:
     plots.iterations_boxplot(runs, args.methods, args.max_iterations, folder / "iterations.png",
                              f"maze, reading '{reading.name}', {args.seeds} seeds")
     seed = args.first_seed
-    detail = {m: run_maze(maze, m, seed, reading, q_config, args.max_iterations, args.epsilon, keep_detail=True,
-                          features=args.features, stall_patience=args.stall_patience)
-              for m in args.methods}
+    detail = detail_runs(runs, seed, args.methods)
     plots.delta_mu_curves({m: d.delta_mu_norms for m, d in detail.items()}, folder / "delta_mu.png",
                           f"maze, reading '{reading.name}', seed {seed}")
     rewards = {m: maze_features(maze, m, reading, args.features) @ np.asarray(d.omega) for m, d in detail.items()}

@@ -20,6 +20,7 @@ from . import paper, plots, report
 from .fresh_probe import probe_table
 from .maze_cli import add_common_options, add_q_learner_option, add_q_learning_options, features_note, positive_int
 from .mountain_car import DYNAMICS, MATCH_MODES, MountainCarSetup, MountainCarTask, run_mountain_car
+from .results import detail_runs
 from .runner import run_many
 
 TABLE_5_METHODS = ("dissimilarity", "fuzzy")
@@ -68,9 +69,11 @@ def add_parser(sub) -> None:
 
 
 def _job(method, seed, *, reading, q_config, setup, max_iterations, epsilon, dynamics, features="auto",
-         q_learner="auto", probe_fresh=False):
-    return run_mountain_car(method, seed, reading, q_config, setup, max_iterations, epsilon, dynamics=dynamics,
-                            features=features, q_learner=q_learner, probe_fresh=probe_fresh)
+         q_learner="auto", probe_fresh=False, detail_seed=None):
+    # the run of detail_seed keeps its detail for the plots (results.detail_runs)
+    return run_mountain_car(method, seed, reading, q_config, setup, max_iterations, epsilon,
+                            keep_detail=seed == detail_seed, dynamics=dynamics, features=features,
+                            q_learner=q_learner, probe_fresh=probe_fresh)
 
 
 def _setup(args) -> MountainCarSetup:
@@ -116,7 +119,7 @@ def main(args: argparse.Namespace) -> int:
             job = functools.partial(_job, reading=reading, q_config=q_config, setup=setup,
                                     max_iterations=args.max_iterations, epsilon=args.epsilon, dynamics=args.dynamics,
                                     features=args.features, q_learner=args.q_learner,
-                                    probe_fresh=args.probe_fresh)
+                                    probe_fresh=args.probe_fresh, detail_seed=args.first_seed if out else None)
             runs = run_many(job, methods, seeds, args.jobs, desc=f"mountain-car/{name}/r{q_config.rounds}",
                             progress=not args.no_progress, backend=args.backend, address=args.address)
             for r in runs:
@@ -183,9 +186,7 @@ def _plots(args, reading, q_config, setup, runs, methods, folder: Path) -> None:
     plots.iterations_boxplot(runs, methods, args.max_iterations, folder / "iterations.png",
                              f"mountain car, reading '{reading.name}', {args.seeds} seeds")
     seed = args.first_seed
-    detail = {m: run_mountain_car(m, seed, reading, q_config, setup, args.max_iterations, args.epsilon,
-                                  keep_detail=True, dynamics=args.dynamics, features=args.features,
-                                  q_learner=args.q_learner) for m in methods}
+    detail = detail_runs(runs, seed, methods)
     plots.delta_mu_curves({m: d.delta_mu_norms for m, d in detail.items()}, folder / "delta_mu.png",
                           f"mountain car, reading '{reading.name}', seed {seed}")
     reward_maps(detail, setup, q_config, folder / "reward_map.png",

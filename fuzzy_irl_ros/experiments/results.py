@@ -45,6 +45,13 @@ class RunResult:
         )
 
 
+def detail_runs(runs, seed: int, methods) -> dict:
+    """The run of ``seed`` of each of ``methods``, keyed by method: the runs the plots show. The sweep keeps their
+    detail (its job runs that seed with ``keep_detail``), so no plot runs one again."""
+    by_method = {r.method: r for r in runs if r.seed == seed}
+    return {m: by_method[m] for m in methods}
+
+
 def run_until_done(loop: IrlLoop, learner: PolicyLearner) -> PolicyEvaluation:
     """Drive ``loop`` with an in-process learner until it matches or hits its cap; the last evaluation."""
     evaluation = None

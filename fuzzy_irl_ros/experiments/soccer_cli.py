@@ -41,6 +41,7 @@ from .maze_cli import (
     positive_float,
     positive_int,
 )
+from .results import detail_runs
 from .runner import run_many
 from .soccer import DEFAULT_EVAL_STARTS, DEFAULT_ROUNDS, SoccerSettings, cached_model, cached_task, heldout_baselines, run_soccer
 
@@ -140,9 +141,10 @@ def settings_from(args, n_demos: int | None = None) -> tuple[SoccerConfig, Socce
 
 
 def _job(method, seed, *, config, settings, reading, q_config, max_iterations, epsilon, cache_dir, features="auto",
-         eval_starts=0, eval_seed=HELDOUT_SEED, transfer_rounds=None, q_learner="auto"):
-    return run_soccer(config, settings, method, seed, reading, q_config, max_iterations, epsilon, cache_dir=cache_dir,
-                      features=features, eval_starts=eval_starts, eval_seed=eval_seed, transfer_rounds=transfer_rounds,
+         eval_starts=0, eval_seed=HELDOUT_SEED, transfer_rounds=None, q_learner="auto", detail_seed=None):
+    # the run of detail_seed keeps its detail for the plots (results.detail_runs)
+    return run_soccer(config, settings, method, seed, reading, q_config, max_iterations, epsilon,
+                      keep_detail=seed == detail_seed, cache_dir=cache_dir, features=features, eval_starts=eval_starts, eval_seed=eval_seed, transfer_rounds=transfer_rounds,
                       q_learner=q_learner)
 
 
@@ -273,6 +275,7 @@ def main(args: argparse.Namespace) -> int:
               f"{task.expert_touch_steps}, match caps {task.caps}; learner {settings.learner}; "
               f"{args.seeds} seeds × {', '.join(methods)}; rounds {args.rounds}; cap {args.max_iterations} iterations")
     all_runs = []
+    plotted_seed = args.first_seed if out and len(demos_list) == 1 else None  # the run _plots shows
     for name in args.readings:
         reading = get_reading(name)
         runs = []
@@ -283,7 +286,8 @@ def main(args: argparse.Namespace) -> int:
                                         q_config=q_config, max_iterations=args.max_iterations, epsilon=args.epsilon,
                                         cache_dir=args.cache_dir, features=args.features,
                                         eval_starts=args.eval_starts, eval_seed=args.eval_seed,
-                                        transfer_rounds=args.transfer_rounds, q_learner=args.q_learner)
+                                        transfer_rounds=args.transfer_rounds, q_learner=args.q_learner,
+                                        detail_seed=plotted_seed if rounds == args.rounds[0] else None)
                 seeds = range(args.first_seed, args.first_seed + args.seeds)
                 desc = f"soccer/{name}/{rounds}" + (f"/demos {d}" if len(demos_list) > 1 else "")
                 part = run_many(job, methods, seeds, args.jobs, desc=desc, progress=not args.no_progress,
@@ -448,10 +452,7 @@ def _plots(config, settings, task, args, reading, q_config, methods, runs, folde
     methods = [m for m in methods if m != "cloning"]  # no ω and no Δμ history: only in the boxplot
     if not methods:
         return
-    detail = {m: run_soccer(config, settings, m, seed, reading, q_config, args.max_iterations, args.epsilon,
-                            keep_detail=True, outcome=False, cache_dir=args.cache_dir, features=args.features,
-                            q_learner=args.q_learner)
-              for m in methods}
+    detail = detail_runs(runs, seed, methods)
     plots.delta_mu_curves({m: d.delta_mu_norms for m, d in detail.items()}, folder / "delta_mu.png",
                           f"soccer, reading '{reading.name}', seed {seed}")
     paths = {m: d.agent_path for m, d in detail.items()}
