@@ -13,7 +13,8 @@ make -s venv
 FI=.venv/bin/fuzzy-irl
 SEEDS=${SEEDS:-100}
 LANES=${LANES:-2}
-declare -A AFTER=([maze-absorbing]=maze)  # an entry that reads another's runs.json starts after that one ends
+# an entry that reads another's runs.json starts after that one ends
+declare -A AFTER=([maze-absorbing]=maze [soccer-table5-paper100]=soccer-table4 [soccer-table5]=soccer-table4)
 declare -A ENTRY_PID=()
 run() {  # run NAME ARGS...: one experiment with one worker, its printed tables in runs/NAME.log, outputs under runs/NAME
   local name=$1; shift
@@ -55,7 +56,7 @@ lanes_done() {  # wait for every lane; fail if one failed
 }
 want() { [ $# -eq 0 ] || [[ " $* " == *" $NAME "* ]]; }
 ALL=("$@")
-for NAME in soccer-table5-paper100 soccer-table4 mountain-car maze soccer-goal soccer-goal-demos-projection soccer-goal-demos maze-generated mountain-car-fuzzy-features maze-fuzzy-features soccer-table5 soccer-goal-fuzzy-features soccer-decomposition mountain-car-decomposition soccer-fuzzy-features maze-absorbing mountain-car-warm-start maze-maxent-steps; do  # the largest first
+for NAME in soccer-table4 mountain-car maze soccer-table5-paper100 soccer-goal soccer-goal-demos-projection soccer-goal-demos maze-generated mountain-car-fuzzy-features maze-fuzzy-features soccer-table5 soccer-goal-fuzzy-features soccer-decomposition mountain-car-decomposition soccer-fuzzy-features maze-absorbing mountain-car-warm-start maze-maxent-steps; do  # the largest first
   want "${ALL[@]}" || continue
   case $NAME in
     maze) lane run maze experiment maze --seeds "$SEEDS" --readings paper,ours,extended \
@@ -101,11 +102,12 @@ for NAME in soccer-table5-paper100 soccer-table4 mountain-car maze soccer-goal s
               --readings paper,ours --methods projection,ensemble,dissimilarity --features onehot --q-learner fuzzy --eval-starts 0 ;;
     soccer-fuzzy-features) lane run soccer-fuzzy-features experiment soccer --seeds "$SEEDS" --readings paper,ours \
             --methods projection --features fuzzy --eval-starts 0 ;;
-    # (the literal reading's first 20 seeds would be those of soccer-table5-paper100, bit for bit: not run twice)
+    # Table 5's 100-rounds column is Table 4's dissimilarity and fuzzy runs: taken from its runs.json (--reuse), not
+    # run twice; and the literal reading's first 20 seeds would be those of soccer-table5-paper100, bit for bit
     soccer-table5) lane run soccer-table5 experiment soccer --seeds "${TABLE5_SEEDS:-20}" --readings ours \
-            --rounds 100,200,300,400,500 --eval-starts 0 ;;
+            --rounds 100,200,300,400,500 --eval-starts 0 --reuse runs/soccer-table4/runs.json ;;
     soccer-table5-paper100) lane run soccer-table5-paper100 experiment soccer --seeds "$SEEDS" --readings paper \
-            --rounds 100,200,300,400,500 --eval-starts 0 ;;
+            --rounds 100,200,300,400,500 --eval-starts 0 --reuse runs/soccer-table4/runs.json ;;
     # the goal-aware task (issue 9): the paper has no such table, so fewer seeds (the defaults are the README's)
     soccer-goal) lane run soccer-goal experiment soccer --state goal --match score --seeds "${GOAL_SEEDS:-10}" \
             --readings paper,ours --methods projection,fuzzy,cloning ;;

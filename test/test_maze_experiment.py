@@ -89,6 +89,20 @@ def test_run_many_runs_a_seed_free_method_once():
                                                  ("maxent", 3), ("maxent", 4), ("maxent", 5)]
 
 
+def test_run_many_does_not_run_the_pairs_done():
+    calls = []
+    job = functools.partial(_count_calls, calls)
+    earlier = _Run("projection", 4)
+    out = run_many(job, ["projection", "fuzzy"], [3, 4], jobs=1, progress=False, done={("projection", 4): earlier})
+    assert calls == [("projection", 3), ("fuzzy", 3), ("fuzzy", 4)]
+    assert [(r.method, r.seed) for r in out] == [("projection", 3), ("projection", 4), ("fuzzy", 3), ("fuzzy", 4)]
+    assert out[1] is earlier
+    out = run_many(job, ["projection"], [4], jobs=1, progress=False, done={("projection", 4): earlier}, backend="ray")
+    assert out == [earlier]  # nothing to run: no backend is started
+    with pytest.raises(ValueError):
+        run_many(job, ["maxent"], [1], jobs=1, progress=False, seed_free=seed_free, done={("maxent", 1): earlier})
+
+
 def test_run_many_freezes_what_exists_before_the_runs():
     """The objects alive when the runs start are moved out of the garbage collector's reach
     (runner._freeze_setup_objects), a container made just before among them."""

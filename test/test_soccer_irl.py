@@ -131,3 +131,45 @@ def test_maxent_is_refused_without_a_tabular_model(capsys):
     assert main(["experiment", "soccer", "--methods", "maxent", "--seeds", "1", "--no-progress"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["error: maxent needs a known tabular model; not available for soccer (use the maze)"]
+
+
+def test_cli_reuse_takes_the_runs_an_earlier_sweep_made(tmp_path, cache, capsys, monkeypatch):
+    """``--reuse FILE``: a Table 5 sweep whose first rounds column is a Table 4 sweep's takes those runs from its
+    runs.json as they are (the first seed aside, whose detail the plots draw) and runs only the others; the
+    same per-run results as running them all. Other settings, or a file that is no runs.json: exit 2, one line."""
+    from fuzzy_irl_ros.experiments import soccer_cli
+
+    base = ["experiment", "soccer", "--jobs", "1", "--readings", "ours", "--demos", "1", "--demo-seed", "1",
+            "--eval-starts", "0", "--no-progress", "--methods", "dissimilarity,fuzzy", "--max-iterations", "20"]
+    table4 = tmp_path / "t4.json"
+    assert cli_main([*base, "--seeds", "3", "--json", str(table4)]) == 0
+    everything = tmp_path / "all.json"
+    assert cli_main([*base, "--seeds", "2", "--rounds", "100,150", "--json", str(everything)]) == 0
+    capsys.readouterr()
+
+    calls = []
+    real_job = soccer_cli._job
+    monkeypatch.setattr(soccer_cli, "_job", lambda m, s, **kw: calls.append((m, s, kw["q_config"].rounds))
+                        or real_job(m, s, **kw))
+    reused = tmp_path / "reused.json"
+    assert cli_main([*base, "--seeds", "2", "--rounds", "100,150", "--reuse", str(table4), "--json", str(reused),
+                     "--out", str(tmp_path / "out")]) == 0
+    assert "soccer/ours/100: 2 of 4 runs reused from" in capsys.readouterr().out  # seed 0 runs for its plots
+    assert sorted(calls) == [("dissimilarity", 0, 100), ("dissimilarity", 0, 150), ("dissimilarity", 1, 150),
+                             ("fuzzy", 0, 100), ("fuzzy", 0, 150), ("fuzzy", 1, 150)]
+
+    def per_run(path):
+        import json
+
+        doc = json.loads(path.read_text())
+        return [{k: v for k, v in r.items() if not k.endswith("_s")} for r in doc["runs"]], \
+            {k: v for k, v in doc.items() if k != "runs"}
+    assert per_run(reused) == per_run(everything)
+
+    other = cli_main([*base, "--seeds", "2", "--rounds", "100,150", "--alpha", "0.5", "--reuse", str(table4)])
+    err = capsys.readouterr().err
+    assert other == 2 and err.count("\n") == 1 and "q_learning" in err and str(table4) in err
+    (tmp_path / "bad.json").write_text("[1, 2]")
+    assert cli_main([*base, "--seeds", "2", "--reuse", str(tmp_path / "bad.json")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "bad.json" in err and "Traceback" not in err

@@ -11,7 +11,7 @@ command is re-run in-process (``fuzzy_irl_ros.cli.main``) with a later ``--first
 Which runs: per (reading, method, maze, sweep values: rounds, demos) group of a table, its fastest matched run (a matched run
 pins its iteration count); of those the ones that took less than ``MAX_RUN_S`` when measured, at most
 ``PER_TABLE``, fastest first — or, if none did, the table's fastest matched run. Soccer's held-out evaluation (``--eval-starts``) happens after the IRL run and
-does not change it, so it is switched off here.
+does not change it, so it is switched off here; nor is ``--reuse FILE`` kept, so that a reused run is run again.
 """
 
 from __future__ import annotations
@@ -66,6 +66,15 @@ def _settings(doc: dict) -> dict:
     return {k: norm(v) for k, v in doc.items() if k != "runs"}
 
 
+def _without_reuse(argv: list[str]) -> list[str]:
+    """``argv`` without ``--reuse FILE`` (which takes runs from another table instead of running them)."""
+    out = list(argv)
+    while "--reuse" in out:
+        i = out.index("--reuse")
+        del out[i:i + 2]
+    return out
+
+
 def _chosen(runs: list[dict]) -> list[dict]:
     best = {}
     for r in runs:
@@ -92,7 +101,7 @@ def test_table_seeds_reproduce(table, tmp_path, monkeypatch, capsys):
     chosen = _chosen(doc["runs"])
     assert chosen, f"runs/{table}: no matched run to re-run"
     monkeypatch.chdir(ROOT)  # the commands name repository paths relative to the root, as the script runs them
-    argv = COMMANDS[table]
+    argv = _without_reuse(COMMANDS[table])
     extra = ["--eval-starts", "0"] if argv[:2] == ["experiment", "soccer"] else []
     for i, r in enumerate(chosen):
         out = tmp_path / f"run{i}.json"

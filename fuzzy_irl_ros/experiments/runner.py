@@ -8,7 +8,7 @@ import gc
 import multiprocessing as mp
 import os
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 from tqdm import tqdm
 
@@ -49,6 +49,28 @@ def add_backend_args(p: argparse.ArgumentParser, jobs_type: Callable[[str], int]
                         "started or joined with `ray start`) or HEAD:6379 (the head node's GCS port)")
 
 
+def _run_pairs(job, pairs: list, jobs: int | None, backend: str | None, address: str | None):
+    """``job(method, seed)`` of every pair on ``backend`` (see :func:`run_many`), yielded as each finishes."""
+    if backend == "ray":
+        from . import ray_backend
+
+        yield from ray_backend.run_tasks(job, pairs, address, max_in_flight=jobs)
+        return
+    if backend not in (None, "local"):
+        raise ValueError(f"unknown backend {backend!r}; choose from {', '.join(BACKENDS)}")
+    if address is not None:
+        raise ValueError("address is for backend='ray' only")
+    jobs = LOCAL_JOBS if jobs is None else jobs
+    tasks = [(job, m, s) for m, s in pairs]
+    if jobs <= 1:
+        for t in tasks:
+            yield _call(t)
+        return
+    ctx = mp.get_context("fork" if os.name == "posix" else "spawn")
+    with ctx.Pool(processes=jobs) as pool:
+        yield from pool.imap_unordered(_call, tasks, chunksize=max(1, len(tasks) // (jobs * 16)))
+
+
 def _freeze_setup_objects() -> None:
     """Move every object alive now (imports, numba's dispatchers and their IR, the tasks, the model: millions of
     them) out of the cyclic garbage collector's reach (``gc.freeze``) before the runs. Otherwise each collection
@@ -69,6 +91,7 @@ def run_many(
     backend: str | None = "local",
     address: str | None = None,
     seed_free: Callable[[str], bool] | None = None,
+    done: Mapping[tuple[str, int], object] | None = None,
 ) -> list:
     """Run ``job(method, seed)`` for every pair; results ordered by method then seed.
 
@@ -80,38 +103,25 @@ def run_many(
     functools.partial of one) when there is more than one. "ray": one Ray task per pair
     (experiments.ray_backend), on a Ray started for this process or on the cluster at ``address``;
     ``jobs`` then caps the tasks in flight (None: no cap). The progress bar counts runs as they finish.
+
+    ``done`` maps pairs already run (e.g. read back from an earlier sweep's JSON) to their results: those pairs
+    are not run again, their results are returned as they are (not with ``seed_free``).
     """
     seeds = list(seeds)
+    done = dict(done or {})
+    if done and seed_free is not None:
+        raise ValueError("run_many: done and seed_free together are not supported")
     _freeze_setup_objects()
     once = [m for m in methods if seed_free is not None and seed_free(m)] if seeds else []
-    pairs = [(m, s) for m in methods for s in (seeds[:1] if m in once else seeds)]
+    pairs = [(m, s) for m in methods for s in (seeds[:1] if m in once else seeds) if (m, s) not in done]
     bar = tqdm(total=len(methods) * len(seeds), desc=desc, disable=not progress, file=sys.stderr,
                dynamic_ncols=True)
-    results = []
+    results = [done[m, s] for m in methods for s in seeds if (m, s) in done]
+    bar.update(len(results))
     try:
-        if backend == "ray":
-            from . import ray_backend
-
-            for r in ray_backend.run_tasks(job, pairs, address, max_in_flight=jobs):
-                results.append(r)
-                bar.update()
-        elif backend not in (None, "local"):
-            raise ValueError(f"unknown backend {backend!r}; choose from {', '.join(BACKENDS)}")
-        elif address is not None:
-            raise ValueError("address is for backend='ray' only")
-        else:
-            jobs = LOCAL_JOBS if jobs is None else jobs
-            tasks = [(job, m, s) for m, s in pairs]
-            if jobs <= 1:
-                for t in tasks:
-                    results.append(_call(t))
-                    bar.update()
-            else:
-                ctx = mp.get_context("fork" if os.name == "posix" else "spawn")
-                with ctx.Pool(processes=jobs) as pool:
-                    for r in pool.imap_unordered(_call, tasks, chunksize=max(1, len(tasks) // (jobs * 16))):
-                        results.append(r)
-                        bar.update()
+        for r in _run_pairs(job, pairs, jobs, backend, address) if pairs else ():
+            results.append(r)
+            bar.update()
         copies = [dataclasses.replace(r, seed=s) for r in results if r.method in once for s in seeds[1:]]
         results += copies
         bar.update(len(copies))

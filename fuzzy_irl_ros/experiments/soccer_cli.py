@@ -43,7 +43,8 @@ from .maze_cli import (
 )
 from .results import detail_runs
 from .runner import run_many
-from .soccer import DEFAULT_EVAL_STARTS, DEFAULT_ROUNDS, SoccerSettings, cached_model, cached_task, heldout_baselines, run_soccer
+from .soccer import (DEFAULT_EVAL_STARTS, DEFAULT_ROUNDS, SoccerRunResult, SoccerSettings, cached_model, cached_task,
+                     heldout_baselines, run_soccer)
 
 DEFAULT_METHODS = "projection,fuzzy"
 TABLE5_METHODS = ["dissimilarity", "fuzzy"]
@@ -119,6 +120,11 @@ def add_parser(sub) -> None:
     p.add_argument("--transfer-rounds", type=positive_int, default=None,
                    help="Q-learning rounds of the reward-transfer learner (default: the run's whole budget, its "
                         "iterations × --rounds)")
+    p.add_argument("--reuse", type=Path, default=None, metavar="FILE",
+                   help="take the runs this command would make that FILE (a runs.json of this command with the same "
+                        "settings, e.g. a Table 4 sweep for Table 5's first rounds column) already holds — same "
+                        "reading, demonstrations, rounds, method and seed — as they are, wall times included, "
+                        "instead of running them again; FILE's settings must equal this command's")
     p.add_argument("--rounds", type=int_list, default=None,
                    help="Q-learning rounds per IRL iteration (default "
                         + ", ".join(f"{v} with --state {k}" for k, v in DEFAULT_ROUNDS.items())
@@ -171,6 +177,51 @@ def write_json(runs, path: Path, extra: dict) -> None:
         for r in runs]}
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(doc, indent=1) + "\n")
+
+
+def sweep_settings(args, settings, tasks: dict, bases: dict, q_config: QLearningConfig) -> dict:
+    """What the JSON records of how its runs were made, besides each run's own reading, demonstrations, rounds,
+    method and seed (and what ``--reuse`` checks)."""
+    demos_list = list(tasks)
+    if len(demos_list) == 1:
+        task, base = tasks[demos_list[0]], bases[demos_list[0]]
+        extra = {"settings": dataclasses.asdict(settings), "score_caps": task.score_caps,
+                 "heldout": heldout_doc(base, args)}
+    else:
+        extra = {"settings": {**dataclasses.asdict(settings), "n_demos": demos_list},
+                 "score_caps": {str(d): t.score_caps for d, t in tasks.items()},
+                 "heldout": {str(d): heldout_doc(b, args) for d, b in bases.items()}}
+    forced = {} if args.q_learner == "auto" else {"q_learner": args.q_learner}  # the tables before it have none
+    q = {k: v for k, v in q_config.to_dict().items() if k != "rounds"}  # rounds: each run's own
+    return {"config": str(args.config), "features": args.features, **forced, **extra,
+            "q_learning": q, "max_iterations": args.max_iterations, "irl_epsilon": args.epsilon}
+
+
+def reusable_runs(path: Path, mine: dict, config: SoccerConfig) -> dict:
+    """``--reuse``: the runs of the runs.json at ``path`` by (reading, demos, rounds, method, seed), as results.
+    Raises ValueError (naming the file and the first setting that differs) unless its settings are ``mine``
+    (:func:`sweep_settings`) with the world config read from either file equal."""
+    try:
+        doc = json.loads(Path(path).read_text())
+        theirs = {k: v for k, v in doc.items() if k not in ("env", "runs")}
+        runs = doc["runs"]
+    except (OSError, ValueError, KeyError, AttributeError) as err:
+        raise ValueError(f"--reuse {path}: not a runs.json of this command ({err})") from None
+    mine = json.loads(json.dumps(mine))  # as a JSON file holds them (tuples are lists)
+    for key in sorted(set(theirs) | set(mine)):
+        if key == "config" and key in theirs:
+            try:
+                same = SoccerConfig.from_yaml(str(theirs[key])) == config
+            except (OSError, ValueError) as err:
+                raise ValueError(f"--reuse {path}: its world config {theirs[key]!r} cannot be read ({err})") from None
+        else:
+            same = theirs.get(key) == mine.get(key)
+        if not same:
+            raise ValueError(f"--reuse {path}: made with other settings: {key} is {theirs.get(key)!r} there, "
+                             f"{mine.get(key)!r} here")
+    names = set(SoccerRunResult.__dataclass_fields__)
+    return {(r["reading"], r["demos"], r["rounds"], r["method"], r["seed"]):
+            SoccerRunResult(**{k: v for k, v in r.items() if k in names}) for r in runs}
 
 
 def outcome_line(runs, methods, n_starts) -> str:
@@ -274,6 +325,12 @@ def main(args: argparse.Namespace) -> int:
         print(f"soccer: {len(task.starts)} demonstrations (start seeds {settings.demo_seed}…), expert steps to touch "
               f"{task.expert_touch_steps}, match caps {task.caps}; learner {settings.learner}; "
               f"{args.seeds} seeds × {', '.join(methods)}; rounds {args.rounds}; cap {args.max_iterations} iterations")
+    json_settings = sweep_settings(args, settings, tasks, bases, base_q)
+    try:
+        reuse = reusable_runs(args.reuse, json_settings, config) if args.reuse else {}
+    except ValueError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
     all_runs = []
     plotted_seed = args.first_seed if out and len(demos_list) == 1 else None  # the run _plots shows
     for name in args.readings:
@@ -282,16 +339,21 @@ def main(args: argparse.Namespace) -> int:
         for d in demos_list:
             for rounds in args.rounds:
                 q_config = dataclasses.replace(base_q, rounds=rounds)
+                detail_seed = plotted_seed if rounds == args.rounds[0] else None
                 job = functools.partial(_job, config=config, settings=per_count[d], reading=reading,
                                         q_config=q_config, max_iterations=args.max_iterations, epsilon=args.epsilon,
                                         cache_dir=args.cache_dir, features=args.features,
                                         eval_starts=args.eval_starts, eval_seed=args.eval_seed,
                                         transfer_rounds=args.transfer_rounds, q_learner=args.q_learner,
-                                        detail_seed=plotted_seed if rounds == args.rounds[0] else None)
+                                        detail_seed=detail_seed)
                 seeds = range(args.first_seed, args.first_seed + args.seeds)
                 desc = f"soccer/{name}/{rounds}" + (f"/demos {d}" if len(demos_list) > 1 else "")
+                done = {(m, seed): reuse[key] for m in methods for seed in seeds
+                        if (key := (name, d, rounds, m, seed)) in reuse and seed != detail_seed}  # plots need detail
+                if done:
+                    print(f"{desc}: {len(done)} of {len(methods) * len(seeds)} runs reused from {args.reuse}")
                 part = run_many(job, methods, seeds, args.jobs, desc=desc, progress=not args.no_progress,
-                                backend=args.backend, address=args.address)
+                                backend=args.backend, address=args.address, done=done)
                 for r in part:
                     r.reading = name
                     r.demos = d
@@ -334,16 +396,7 @@ def main(args: argparse.Namespace) -> int:
         write_csv(all_runs, out / "runs.csv")
         print(f"wrote {out}/runs.csv and plots under {out}/")
     if args.json:
-        if len(demos_list) == 1:
-            task, base = tasks[demos_list[0]], bases[demos_list[0]]
-            extra = {"settings": dataclasses.asdict(settings), "score_caps": task.score_caps,
-                     "heldout": heldout_doc(base, args)}
-        else:
-            extra = {"settings": {**dataclasses.asdict(settings), "n_demos": demos_list},
-                     "score_caps": {str(d): t.score_caps for d, t in tasks.items()},
-                     "heldout": {str(d): heldout_doc(b, args) for d, b in bases.items()}}
-        forced = {} if args.q_learner == "auto" else {"q_learner": args.q_learner}  # the tables before it have none
-        write_json(all_runs, args.json, {"config": str(args.config), "features": args.features, **forced, **extra})
+        write_json(all_runs, args.json, json_settings)
         print(f"wrote {args.json}")
     return 0
 
