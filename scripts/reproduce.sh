@@ -69,12 +69,10 @@ for NAME in soccer-table4 mountain-car maze soccer-table5-paper100 soccer-goal s
     maze-generated) lane run maze-generated experiment maze --generated 20 --seeds "${GENERATED_SEEDS:-5}" \
             --readings ours,extended --methods projection,ensemble,dissimilarity,fuzzy,maxent --compare-with ours ;;
     # MaxEnt's Adam step size; soft value iteration has no random numbers, so one seed is every seed
-    maze-maxent-steps) for LR in 0.1 0.3 1 3 10 30 100; do
-            lane run maze-maxent-steps/default-lr$LR experiment maze --seeds 1 --readings ours,extended --methods maxent \
-              --maxent-learning-rate $LR
-            lane run maze-maxent-steps/generated-lr$LR experiment maze --generated 20 --seeds 1 --readings ours,extended \
-              --methods maxent --maxent-learning-rate $LR
-          done ;;
+    maze-maxent-steps) lane run maze-maxent-steps/generated experiment maze --generated 20 --seeds 1 --readings ours,extended \
+              --methods maxent --maxent-learning-rate 0.1,0.3,1,3,10,30,100
+          lane run maze-maxent-steps/default experiment maze --seeds 1 --readings ours,extended --methods maxent \
+              --maxent-learning-rate 0.1,0.3,1,3,10,30,100 ;;
     mountain-car) lane run mountain-car experiment mountain-car --seeds "$SEEDS" --readings paper,ours,extended \
             --methods projection,ensemble,dissimilarity,fuzzy ;;
     mountain-car-fuzzy-features) lane run mountain-car-fuzzy-features experiment mountain-car --seeds "$SEEDS" \

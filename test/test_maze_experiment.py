@@ -293,3 +293,30 @@ def test_stalled_runs_are_reported_in_the_result_json_and_table(tmp_path):
     assert runs[0]["stalled_at"] == 106 and "stalled_at" not in runs[1]
     row = markdown_table(summarize([r, ok], ["projection"]), 300).splitlines()[2]
     assert row.startswith("| projection | 2 | 1 (1 stalled) |")
+
+
+def test_cli_maxent_learning_rate_list_runs_each_step(small_map, tmp_path, capsys):
+    """``--maxent-learning-rate A,B``: every reading with each step, each run marked with its step in the JSON
+    and the same as the run of that step alone; plots per step. With --compare-with: exit 2, one line."""
+    from fuzzy_irl_ros import cli
+
+    common = ["experiment", "maze", "--map", str(small_map), "--seeds", "1", "--jobs", "1", "--methods", "maxent",
+              "--readings", "ours,extended", "--no-progress"]
+    both = tmp_path / "both.json"
+    assert cli.main([*common, "--maxent-learning-rate", "1,3,1", "--json", str(both), "--out", str(tmp_path / "o")]) == 0
+    assert "MaxEnt's Adam step 3" in capsys.readouterr().out
+    runs = json.loads(both.read_text())["runs"]
+    assert [(r["reading"], r["maxent_learning_rate"]) for r in runs] == [
+        ("ours", 1.0), ("ours", 3.0), ("extended", 1.0), ("extended", 3.0)]
+    for rate in ("1", "3"):
+        alone = tmp_path / f"alone{rate}.json"
+        assert cli.main([*common, "--maxent-learning-rate", rate, "--json", str(alone)]) == 0
+        for r in json.loads(alone.read_text())["runs"]:
+            [same] = [x for x in runs if x["reading"] == r["reading"] and x["maxent_learning_rate"] == float(rate)]
+            assert (same["iterations"], same["matched"]) == (r["iterations"], r["matched"])
+    assert (tmp_path / "o" / "ours" / "step-3" / "delta_mu.png").exists()
+    capsys.readouterr()
+    assert cli.main([*common, "--maxent-learning-rate", "1,3", "--compare-with", "ours"]) == 2
+    assert capsys.readouterr().err.count("\n") == 1
+    with pytest.raises(SystemExit):
+        cli.main([*common, "--maxent-learning-rate", "1,-3"])

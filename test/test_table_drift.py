@@ -29,7 +29,7 @@ MAX_RUN_S = 0.5
 PER_TABLE = 3
 DEFAULTS = {"SEEDS": "100"}  # the script's ${NAME:-default} carry their own defaults
 #: per-run fields of a sweep inside one table (a run is one value of each) and the option that runs one value
-SWEEPS = {"rounds": "--rounds", "demos": "--demos"}
+SWEEPS = {"rounds": "--rounds", "demos": "--demos", "maxent_learning_rate": "--maxent-learning-rate"}
 
 
 def _expand(text: str, env: dict) -> str:

@@ -50,6 +50,14 @@ def int_at_least(low: int):
 positive_int = int_at_least(1)
 
 
+def positive_float_list(text):
+    """An argparse type: comma-separated numbers > 0 (repeats dropped), else one clear error."""
+    items = [t.strip() for t in text.split(",") if t.strip()]
+    if not items:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers > 0, got {text!r}")
+    return list(dict.fromkeys(positive_float(t) for t in items))
+
+
 def positive_float(text):
     """An argparse type: a number > 0, else one clear error."""
     try:
@@ -123,9 +131,9 @@ def add_parser(sub) -> None:
                    help="the goal repeats forever in μ and in the Q target: 'reading' (default) as each reading says "
                         "(on in extended only), 'on' or 'off' for every reading (docs/method.md, "
                         "\"The maze's absorbing goal\")")
-    p.add_argument("--maxent-learning-rate", type=positive_float, default=None,
+    p.add_argument("--maxent-learning-rate", type=positive_float_list, default=None,
                    help="Adam step size of the maxent method (default: the best measured step for the goal, "
-                        "3 not absorbing, 30 absorbing)")
+                        "3 not absorbing, 30 absorbing); a comma-separated list runs every reading with each")
     p.add_argument("--generated", type=int_at_least(0), default=0,
                    help="run on this many generated 20×20 mazes instead of --map (envs.maze.random_maze, seeds "
                         "--maze-seed, --maze-seed + 1, …), --seeds seeds on each; the table pools them")
@@ -198,6 +206,10 @@ def main(args: argparse.Namespace) -> int:
     else:
         print(f"maze {args.map} ({maze.shape[0]}×{maze.shape[1]}, expert path {moves[specs[0]]} moves), "
               f"{args.seeds} seeds × {', '.join(args.methods)}, cap {args.max_iterations} iterations")
+    if args.compare_with and len(args.maxent_learning_rate or ()) > 1:
+        print("error: --compare-with compares one setting per reading; give one --maxent-learning-rate",
+              file=sys.stderr)
+        return 2
     # Load the compiled kernels once before the workers fork, so no run's wall time pays for it.
     run_maze(maze, "projection", 0, get_reading("ours"), q_config, max_iterations=1)
     all_runs = []
@@ -207,32 +219,8 @@ def main(args: argparse.Namespace) -> int:
             reading = reading.with_options(fuzzy_width=args.fuzzy_width)
         if args.absorbing_goal != "reading":
             reading = reading.with_options(absorbing_goal=args.absorbing_goal == "on")
-        if args.maxent_learning_rate is not None:
-            reading = reading.with_options(maxent_learning_rate=args.maxent_learning_rate)
-        seeds = range(args.first_seed, args.first_seed + args.seeds)
-        runs = []
-        for spec in specs:
-            job = functools.partial(_maze_job, map_path=spec, reading=reading, q_config=q_config,
-                                    max_iterations=args.max_iterations, epsilon=args.epsilon, features=args.features,
-                                    stall_patience=args.stall_patience,
-                                    detail_seed=args.first_seed if out and not args.generated else None)
-            desc = f"maze/{name}" + (f"/{spec}" if args.generated else "")
-            for r in run_many(job, args.methods, seeds, args.jobs, desc=desc, progress=not args.no_progress,
-                              backend=args.backend, address=args.address, seed_free=seed_free):
-                r.reading = name
-                if args.generated:
-                    r.maze = spec
-                runs.append(r)
-        all_runs += runs
-        print(f"\n### reading `{name}` ({'Q warm-started' if reading.warm_start else 'Q re-learned from 0'} "
-              f"each iteration{', absorbing goal' if reading.absorbing_goal else ''}{features_note(args.features)})\n")
-        print(report.markdown_table(report.summarize(runs, args.methods), args.max_iterations))
-        if args.generated and "projection" in args.methods and len(args.methods) > 1:
-            print("\nmaze by maze, mean iterations against projection of this reading:\n")
-            print(report.group_wins_table(report.group_wins(
-                runs, [m for m in args.methods if m != "projection"], [r for r in runs if r.method == "projection"])))
-        if out and not args.generated:
-            _plots(maze, args, reading, q_config, runs, out / name)
+        for rate in args.maxent_learning_rate or [None]:
+            all_runs += _reading_runs(args, specs, maze, name, reading, rate, q_config, out)
     if args.compare_with in READINGS and args.compare_with not in args.readings:
         print(f"\n(--compare-with {args.compare_with}: that reading is not part of this run; no comparison)")
     elif args.compare_with:
@@ -268,6 +256,40 @@ def main(args: argparse.Namespace) -> int:
                                                         "stall_patience": args.stall_patience})
         print(f"wrote {args.json}")
     return 0
+
+
+def _reading_runs(args, specs, maze, name, reading, rate, q_config, out) -> list:
+    """The runs of reading ``name`` (with MaxEnt's step ``rate``; None: the reading's) on every maze, its tables
+    printed and, on the --map maze, its plots drawn (under ``out``/name, and step-RATE/ when several steps run)."""
+    if rate is not None:
+        reading = reading.with_options(maxent_learning_rate=rate)
+    several = len(args.maxent_learning_rate or ()) > 1
+    seeds = range(args.first_seed, args.first_seed + args.seeds)
+    runs = []
+    for spec in specs:
+        job = functools.partial(_maze_job, map_path=spec, reading=reading, q_config=q_config,
+                                max_iterations=args.max_iterations, epsilon=args.epsilon, features=args.features,
+                                stall_patience=args.stall_patience,
+                                detail_seed=args.first_seed if out and not args.generated else None)
+        desc = f"maze/{name}" + (f"/step {rate:g}" if several else "") + (f"/{spec}" if args.generated else "")
+        for r in run_many(job, args.methods, seeds, args.jobs, desc=desc, progress=not args.no_progress,
+                          backend=args.backend, address=args.address, seed_free=seed_free):
+            r.reading = name
+            r.maxent_learning_rate = rate
+            if args.generated:
+                r.maze = spec
+            runs.append(r)
+    print(f"\n### reading `{name}` ({'Q warm-started' if reading.warm_start else 'Q re-learned from 0'} "
+          f"each iteration{', absorbing goal' if reading.absorbing_goal else ''}{features_note(args.features)})"
+          + (f", MaxEnt's Adam step {rate:g}" if several else "") + "\n")
+    print(report.markdown_table(report.summarize(runs, args.methods), args.max_iterations))
+    if args.generated and "projection" in args.methods and len(args.methods) > 1:
+        print("\nmaze by maze, mean iterations against projection of this reading:\n")
+        print(report.group_wins_table(report.group_wins(
+            runs, [m for m in args.methods if m != "projection"], [r for r in runs if r.method == "projection"])))
+    if out and not args.generated:
+        _plots(maze, args, reading, q_config, runs, out / name / f"step-{rate:g}" if several else out / name)
+    return runs
 
 
 def _plots(maze, args, reading, q_config, runs, folder: Path) -> None:

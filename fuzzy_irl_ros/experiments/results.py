@@ -24,6 +24,7 @@ class RunResult:
     reading: str = ""
     maze: str = ""  # the map of a run on generated mazes ("generated:<seed>"); "" for the --map run
     stalled_at: int | None = None  # the run ended as a failure because ω stopped moving from this iteration on
+    maxent_learning_rate: float | None = None  # the maze CLI's MaxEnt step of a sweep over --maxent-learning-rate
 
     @classmethod
     def from_loop(cls, method: str, seed: int, loop: IrlLoop, last: PolicyEvaluation, started: float,
