@@ -21,6 +21,7 @@ the demonstration start states (gymnasium's reset distribution, seeded).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -176,7 +177,9 @@ class MountainCarGrid:
     def n_features(self) -> int:
         return self.position_cells * self.velocity_cells
 
+    @functools.lru_cache(maxsize=None)  # noqa: B019 -- frozen and hashable; built once per grid, not per rollout
     def fuzzy_grid(self) -> FuzzyGrid:
+        """The engine's grid of these cells (one per grid: do not modify it)."""
         return FuzzyGrid(lows=self.low, highs=self.high, counts=(self.position_cells, self.velocity_cells),
                          width=self.width)
 

@@ -408,7 +408,7 @@ class MountainCarQLearner:
         self._reward_slots = task.grid.slots(task.fuzzy)
         self._dyn = task.dynamics.as_tuple()
         if dynamics == "compiled":
-            verify_against_gymnasium(task.dynamics, n=16)
+            _verify_once(task.dynamics)
             self._env = None
         else:
             self._env = task.dynamics.gymnasium_env()
@@ -450,11 +450,22 @@ class MountainCarQLearner:
         steps = [len(s) - 1 for s in states]
         return PolicyEvaluation(
             mu=np.mean([task.mu_of(s, done) for s, done in rolls], axis=0),
-            trajectory=[int(x) for x in np.concatenate(cells)],
+            trajectory=np.concatenate(cells).tolist(),
             goal_reached=all(done for _, done in rolls),
             steps=int(sum(steps)),
             info={"steps": steps, "cells": [c.tolist() for c in cells], "states": states},
         )
+
+
+_VERIFIED: set = set()  # the dynamics (as_tuple) this process has checked against gymnasium
+
+
+def _verify_once(dynamics) -> None:
+    """``verify_against_gymnasium`` of ``dynamics``, once per process (the check is deterministic)."""
+    key = dynamics.as_tuple()
+    if key not in _VERIFIED:
+        verify_against_gymnasium(dynamics, n=16)
+        _VERIFIED.add(key)
 
 
 # --------------------------------------------------------------------------- one run
