@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Re-measure every table in README.md. Outputs (tables, CSV, JSON, plots) land in runs/<name>/,
 # the printed tables in runs/<name>.log, the wall time of each in runs/reproduce-times.tsv (name, seconds,
-# when, load average at the end). See README "Results, as measured" for the total; pass names to run a subset:
+# when, load average at the end; a run of every entry also records its own total as "(all entries, wall)"). See README "Results, as measured" for the total; pass names to run a subset:
 #   bash scripts/reproduce.sh maze soccer-table4
 # The entries run in LANES lanes (default 2, one per core), each with one worker (--jobs 1), the largest first:
 # an entry's start-up, demonstrations, tables and plots then overlap the other lane's runs instead of leaving a
@@ -119,3 +119,4 @@ for NAME in soccer-table4 mountain-car maze soccer-table5-paper100 soccer-goal s
 done
 lanes_done
 echo "reproduce.sh: done in $SECONDS s"
+if [ ${#ALL[@]} -eq 0 ]; then record_time "(all entries, wall)" "$SECONDS"; fi  # the whole script's time, beside its entries
