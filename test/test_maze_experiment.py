@@ -104,8 +104,8 @@ def test_run_many_does_not_run_the_pairs_done():
 
 
 def test_run_many_freezes_what_exists_before_the_runs():
-    """The objects alive when the runs start are moved out of the garbage collector's reach
-    (runner._freeze_setup_objects), a container made just before among them."""
+    """The objects alive when the runs start are out of the garbage collector's reach while they go
+    (runner._setup_objects_frozen), a container made just before among them, and the collector's again after."""
     import gc
 
     gc.unfreeze()
@@ -119,6 +119,11 @@ def test_run_many_freezes_what_exists_before_the_runs():
     try:
         run_many(job, ["projection"], [0, 1], jobs=1, progress=False)
         assert seen[0] >= len(made_before) and seen[0] == seen[1]
+        assert gc.get_freeze_count() == 0  # the collector's again after the runs
+        gc.freeze()
+        frozen = gc.get_freeze_count()
+        run_many(job, ["projection"], [0], jobs=1, progress=False)
+        assert gc.get_freeze_count() >= frozen  # a caller's own freeze stays
     finally:
         gc.unfreeze()
 

@@ -92,8 +92,8 @@ def write_csv(runs: Sequence, path: Path) -> None:
 
 def write_json(runs: Sequence, path: Path, env: str, extra: dict) -> None:
     """``{"env", <extra>, "runs": [{"method", "seed", "iterations", "matched", "wall_s", ...}]}``; a run on a
-    generated maze also has ``maze``, one of a sweep over MaxEnt's step ``maxent_learning_rate``, one that ended because ω stopped moving ``stalled_at``, one with the
-    fresh-learner probe (experiments.fresh_probe) ``probe``."""
+    generated maze also has ``maze``, one of a sweep over MaxEnt's step ``maxent_learning_rate``, one that ended
+    because ω stopped moving ``stalled_at``, one with the fresh-learner probe (experiments.fresh_probe) ``probe``."""
     doc = {"env": env, **extra, "runs": [
         {"reading": r.reading, "method": r.method, "seed": r.seed, "iterations": r.iterations, "matched": r.matched,
          "wall_s": round(r.wall_s, 6), "epsilon_iteration": r.epsilon_iteration,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import gc
 import multiprocessing as mp
@@ -71,14 +72,21 @@ def _run_pairs(job, pairs: list, jobs: int | None, backend: str | None, address:
         yield from pool.imap_unordered(_call, tasks, chunksize=max(1, len(tasks) // (jobs * 16)))
 
 
-def _freeze_setup_objects() -> None:
-    """Move every object alive now (imports, numba's dispatchers and their IR, the tasks, the model: millions of
-    them) out of the cyclic garbage collector's reach (``gc.freeze``) before the runs. Otherwise each collection
-    of the oldest generation, which the runs' allocations trigger again and again, walks them all: the soccer
-    rollouts record Python objects per step, and the collector took ~7 % of a soccer sweep. Forked workers
-    inherit the frozen state. (Frozen objects are still freed by reference counting; only a reference cycle
-    among them would stay.)"""
+@contextlib.contextmanager
+def _setup_objects_frozen():
+    """While the runs go: every object alive at their start (imports, numba's dispatchers and their IR, the tasks,
+    the model: millions of them) out of the cyclic garbage collector's reach (``gc.freeze``). Otherwise each
+    collection of the oldest generation, which the runs' allocations trigger again and again, walks them all: the
+    soccer rollouts record Python objects per step, and the collector took ~7 % of a soccer sweep. Forked workers
+    inherit the frozen state. Afterwards they are the collector's again (``gc.unfreeze``), unless the caller had
+    frozen objects itself, which then stay frozen as it left them."""
+    already = gc.get_freeze_count()
     gc.freeze()
+    try:
+        yield
+    finally:
+        if not already:
+            gc.unfreeze()
 
 
 def run_many(
@@ -111,7 +119,6 @@ def run_many(
     done = dict(done or {})
     if done and seed_free is not None:
         raise ValueError("run_many: done and seed_free together are not supported")
-    _freeze_setup_objects()
     once = [m for m in methods if seed_free is not None and seed_free(m)] if seeds else []
     pairs = [(m, s) for m in methods for s in (seeds[:1] if m in once else seeds) if (m, s) not in done]
     bar = tqdm(total=len(methods) * len(seeds), desc=desc, disable=not progress, file=sys.stderr,
@@ -119,9 +126,10 @@ def run_many(
     results = [done[m, s] for m in methods for s in seeds if (m, s) in done]
     bar.update(len(results))
     try:
-        for r in _run_pairs(job, pairs, jobs, backend, address) if pairs else ():
-            results.append(r)
-            bar.update()
+        with _setup_objects_frozen():
+            for r in _run_pairs(job, pairs, jobs, backend, address) if pairs else ():
+                results.append(r)
+                bar.update()
         copies = [dataclasses.replace(r, seed=s) for r in results if r.method in once for s in seeds[1:]]
         results += copies
         bar.update(len(copies))
