@@ -51,6 +51,7 @@ READY = re.compile(r"\[simulator\]: mode=\w+ control period")  # the simulator's
 TAIL = 3000
 
 pytestmark = [
+    pytest.mark.ros,
     pytest.mark.slow,
     pytest.mark.skipif(not COLCON.exists(), reason=f"{COLCON} missing: pip install -r requirements.txt"),
 ]

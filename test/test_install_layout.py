@@ -11,6 +11,8 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
+pytestmark = pytest.mark.ros  # starts ROS 2 nodes or processes (DDS on loopback)
+
 PREFIX = sys.prefix
 PKG = "fuzzy_irl_ros"
 MSGS = "fuzzy_irl_ros_msgs"

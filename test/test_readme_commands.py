@@ -32,7 +32,7 @@ How each runs (one parametrized case per command, id ``<readme>::<section>::<com
 * ``fuzzy-irl experiment …`` runs exactly as printed with small overrides appended (argparse: a later option
   wins; a trailing ``# comment`` is dropped first): ``--seeds 1 --max-iterations 2 --jobs 1 --no-progress`` (soccer: also ``--eval-starts 3``)
   --out <tmp> --json <tmp>``, so every printed option is still parsed and validated; the JSON must be written.
-* ``fuzzy-irl run …`` ("on a running graph"), unless test/test_graph_assembly.py runs its block (below), runs
+* ``fuzzy-irl run …`` ("on a running graph"), unless test/graph/test_graph_assembly.py runs its block (below), runs
   while the graph of README.md's "Assemble the graph yourself" commands (extracted from that block, default
   parameters) runs in the same domain. The README says it exits 0 if the run matched and 1 otherwise: both
   pass if it printed the run's result line.
@@ -47,11 +47,11 @@ Skipped, with the reason shown
 ------------------------------
 * ``make test`` (and ``make test-quick``): the suite itself; CI runs it.
 * ``make demo`` / ``fuzzy-irl demo`` (= ``fuzzy-irl demo --out out/demo``): run by
-  test/test_graph_e2e.py::test_graph_scores_like_the_expert (the default goal task; test_graph_matches_expert runs ``--task paper``).
+  test/graph/test_graph_e2e.py::test_graph_scores_like_the_expert (the default goal task; test_graph_matches_expert runs ``--task paper``).
 * ``bash scripts/reproduce.sh``: re-measures every table (minutes to hours).
 * ``make bench`` (minutes) and ``make venv`` (the suite runs inside the venv it makes).
-* README.md's "Assemble the graph yourself" block: test/test_graph_assembly.py runs exactly those lines.
-* Any other README.md block whose section heading (``### <section>``) test/test_graph_assembly.py reads: it runs
+* README.md's "Assemble the graph yourself" block: test/graph/test_graph_assembly.py runs exactly those lines.
+* Any other README.md block whose section heading (``### <section>``) test/graph/test_graph_assembly.py reads: it runs
   that block's commands against its assembled graph (today "Start, follow and stop runs": ``fuzzy-irl run``).
 
 Every case that runs is marked ``slow`` (each starts ROS nodes, a script or an experiment).
@@ -71,6 +71,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import pytest
+
+pytestmark = pytest.mark.ros  # starts ROS 2 nodes or processes (DDS on loopback)
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ("README.md", "bags/README.md")
@@ -257,11 +259,11 @@ def _prog(argv: list[str]) -> tuple[str, list[str]]:
     return (os.path.basename(argv[0]), argv[1:]) if argv else ("", [])
 
 
-ASSEMBLY_TEST = ROOT / "test" / "test_graph_assembly.py"
+ASSEMBLY_TEST = ROOT / "test" / "graph" / "test_graph_assembly.py"
 
 
 def _read_by_assembly_test(section: str) -> bool:
-    """test/test_graph_assembly.py extracts this README section's block and runs it (it names the heading)."""
+    """test/graph/test_graph_assembly.py extracts this README section's block and runs it (it names the heading)."""
     try:
         return f"### {section}" in ASSEMBLY_TEST.read_text()
     except OSError:
@@ -270,10 +272,10 @@ def _read_by_assembly_test(section: str) -> bool:
 
 def skip_reason(c: Command) -> str | None:
     if ASSEMBLY_SECTION.lower() in c.section.lower():
-        return (f'README.md\'s "{ASSEMBLY_SECTION}" block is run by test/test_graph_assembly.py '
+        return (f'README.md\'s "{ASSEMBLY_SECTION}" block is run by test/graph/test_graph_assembly.py '
                 "(exactly those lines, shuffled)")
     if c.doc == "README.md" and c.kind != "inline" and _read_by_assembly_test(c.section):
-        return (f'README.md\'s "{c.section}" block is run by test/test_graph_assembly.py '
+        return (f'README.md\'s "{c.section}" block is run by test/graph/test_graph_assembly.py '
                 "(test_default_commands_in_any_order_reach_matched, against the assembled graph)")
     if c.kind == "script":
         return None
@@ -283,7 +285,7 @@ def skip_reason(c: Command) -> str | None:
     if (prog == "make" and args[:1] == ["demo"]) or (
             prog == "fuzzy-irl" and args[:1] == ["demo"] and not {"-h", "--help"} & set(args)):
         return ("`make demo` (= `fuzzy-irl demo --out out/demo`) is run by "
-                "test/test_graph_e2e.py::test_graph_scores_like_the_expert")
+                "test/graph/test_graph_e2e.py::test_graph_scores_like_the_expert")
     if prog == "bash" and args and args[0].endswith("scripts/reproduce.sh"):
         return "`bash scripts/reproduce.sh` re-measures every table (minutes to hours)"
     if prog == "make" and args[:1] == ["bench"]:

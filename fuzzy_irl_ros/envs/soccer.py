@@ -38,7 +38,7 @@ operations in the same order as the pure-Python loop it replaced
 (``SoccerWorld._run_python``, kept as the reference), calls the same chipmunk
 functions with the same arguments, and uses a port of CPython's ``math.hypot``,
 so trajectories are bit-identical to that loop's
-(``test/test_soccer_traction.py``).
+(``test/envs/test_soccer_traction.py``).
 
 Learner state (paper Fig 8)
 ---------------------------
@@ -213,7 +213,7 @@ TERMINAL_REASONS = ("goal", "ball_out", "ball_lodged", "robot_out")
 # (``tasks.soccer.PymunkWorlds``). They make the floating-point operations of the pure-Python functions they
 # replaced in the same order; ``math.atan2`` is libm's atan2 (what CPython calls), ``np.fmod`` is C's fmod
 # (exact, as CPython's ``math.fmod``) and ``math.hypot`` is CPython's own (:func:`_py_hypot`), so the results are
-# bit-identical to theirs (``test/test_soccer_rollouts.py`` checks them against those functions, kept there).
+# bit-identical to theirs (``test/tasks/test_soccer_rollouts.py`` checks them against those functions, kept there).
 # numba's cache does not see edits to a called compiled function in another file: after changing one, clear the
 # callers' __pycache__/*.nb[ic] (tasks/, envs/).
 @njit(cache=True, inline='always')
@@ -799,7 +799,7 @@ class RawSpace:
 
     :meth:`build` makes exactly the chipmunk calls, with the same arguments in the same order, of
     ``SoccerWorld._build_space`` followed by ``SoccerWorld.reset`` (pymunk's user-data handles aside, which chipmunk
-    never reads), so a rollout in it is the same as in the pymunk world (``test/test_soccer_rollouts.py``). One space
+    never reads), so a rollout in it is the same as in the pymunk world (``test/tasks/test_soccer_rollouts.py``). One space
     at a time: :meth:`build` frees the previous one, :meth:`free` the last.
     """
 

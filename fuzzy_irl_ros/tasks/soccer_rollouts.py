@@ -11,7 +11,7 @@ tie): the caller then asks NumPy, as ``GridQAgent.greedy`` does, and goes on wit
 
 The observations come back as rows with the kernel's phase counts (steps to the touch, steps after it), from which
 ``PymunkWorlds._record_rows`` records them in bulk as ``record_greedy_step`` would one by one; the rollouts are the
-generic loop's (``test/test_soccer_rollouts.py`` compares them whole, every field).
+generic loop's (``test/tasks/test_soccer_rollouts.py`` compares them whole, every field).
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@
 ``test/data/soccer_traction_reference.npz`` was recorded with the pure-Python traction loop
 (``SoccerWorld._run`` before it was compiled, issue 10) by running this file as a script::
 
-    PYTHONPATH=. .venv/bin/python test/test_soccer_traction.py --write
+    PYTHONPATH=. .venv/bin/python test/envs/test_soccer_traction.py --write
 
 Each scenario stores its start (robot pose, ball position, initial ball velocity), its commands
 (``kind, a, b`` rows: kind 0 = ``step_discrete(a)``, kind 1 = ``step_velocity(a, b)``) and the
@@ -30,7 +30,7 @@ from numba import njit
 
 from fuzzy_irl_ros.envs.soccer import SoccerConfig, SoccerWorld, _py_hypot, _vector_norm2_fma
 
-REFERENCE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "soccer_traction_reference.npz")
+REFERENCE = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "data", "soccer_traction_reference.npz")
 
 #: one row per recorded world state
 STATE_FIELDS = ("robot_x", "robot_y", "robot_angle", "robot_vx", "robot_vy", "robot_w",

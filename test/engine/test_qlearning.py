@@ -6,7 +6,7 @@ of ties), so a rewrite of the kernel must make the same numba RNG draws and the 
 bit. It was recorded with the kernel as of commit 51a7577 (whose helpers drew with ``np.random.random()``
 and ``np.random.randint``, before ``numba_random`` / ``numba_randint``) by running this file as a script::
 
-    PYTHONPATH=. .venv/bin/python test/test_qlearning.py --write
+    PYTHONPATH=. .venv/bin/python test/engine/test_qlearning.py --write
 
 The inputs (transition table, terminal flags, reward, initial Q, start) are stored with the results, so
 the reference depends neither on the maze file nor on NumPy's RNG streams.
@@ -35,7 +35,7 @@ from fuzzy_irl_ros.engine.tabular import TabularQLearner, TabularTask
 
 LEFT, RIGHT, STAY = 0, 1, 2
 
-REFERENCE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "qlearning_tabular_reference.npz")
+REFERENCE = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "data", "qlearning_tabular_reference.npz")
 
 
 def corridor(n=8):

@@ -4,7 +4,7 @@
 (``tasks.soccer.PymunkWorlds`` stepping and reading the world, the Q-learner's greedy action), by running this file
 as a script::
 
-    PYTHONPATH=. .venv/bin/python test/test_soccer_rollouts.py --write
+    PYTHONPATH=. .venv/bin/python test/tasks/test_soccer_rollouts.py --write
 
 It stores its inputs (the starts, the Q tables, the match caps) and, per case (state space × Q table × Q-learner),
 what the engine's loops give on :class:`~fuzzy_irl_ros.tasks.soccer.PymunkWorlds`:
@@ -61,7 +61,7 @@ from fuzzy_irl_ros.tasks.soccer import (
     soccer_agent,
 )
 
-REFERENCE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "soccer_rollouts_reference.npz")
+REFERENCE = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "data", "soccer_rollouts_reference.npz")
 CONFIG = SoccerConfig()
 N_HELDOUT = 21  # held-out starts, beside the 3 demonstration starts
 PLAY_STEPS = 100  # play_out: up to this many steps to the touch and as many after it

@@ -29,6 +29,8 @@ from visualization_msgs.msg import MarkerArray  # noqa: E402
 from fuzzy_irl_ros.nodes import interfaces as ifc  # noqa: E402
 from fuzzy_irl_ros_msgs.srv import ResetWorld  # noqa: E402
 
+pytestmark = pytest.mark.ros  # starts ROS 2 nodes or processes (DDS on loopback)
+
 FUZZY_IRL = os.path.join(os.path.dirname(sys.executable), "fuzzy-irl")
 
 

@@ -41,7 +41,7 @@ from fuzzy_irl_ros.tasks.soccer_baselines import (
     cloning_table,
 )
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 CONFIG = SoccerConfig()
 
 

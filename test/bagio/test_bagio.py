@@ -36,7 +36,7 @@ from fuzzy_irl_ros.bagio import (
 )
 from fuzzy_irl_ros.bagio.schema import SEPARATOR, find_interface_file
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 TOPICS = {
     "/robot_pose": "geometry_msgs/msg/PoseStamped",

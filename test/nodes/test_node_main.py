@@ -12,6 +12,10 @@ import sys
 import textwrap
 import time
 
+import pytest
+
+pytestmark = pytest.mark.ros  # starts ROS 2 nodes or processes (DDS on loopback)
+
 SCRIPT = textwrap.dedent("""
     import threading
     import rclpy

@@ -30,6 +30,8 @@ import pytest
 
 from fuzzy_irl_ros.resources import data_path
 
+pytestmark = pytest.mark.ros  # starts ROS 2 nodes or processes (DDS on loopback)
+
 BAG = data_path("bags", "soccer_expert_demo")
 
 
@@ -84,7 +86,7 @@ def test_the_readme_goal_task_commands_are_the_demos():
 
     from fuzzy_irl_ros.graph import demo
 
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
     block = re.search(r"The goal-aware scoring task by hand.*?```text\n(.*?)```", readme, re.S).group(1)
     p = argparse.ArgumentParser()
     demo.add_arguments(p)

@@ -25,6 +25,8 @@ from fuzzy_irl_ros.bagio import BagReader  # noqa: E402
 from fuzzy_irl_ros.nodes import interfaces as ifc  # noqa: E402
 from fuzzy_irl_ros.resources import data_path  # noqa: E402
 
+pytestmark = pytest.mark.ros  # starts ROS 2 nodes or processes (DDS on loopback)
+
 FUZZY_IRL = os.path.join(os.path.dirname(sys.executable), "fuzzy-irl")
 BAG = data_path("bags", "soccer_expert_demo")
 SLOW_CALLBACK_S = 0.005  # a callback 5 ms long: the player publishes far faster than this reader takes

@@ -19,7 +19,7 @@ from fuzzy_irl_ros.envs.maze import load_maze, random_maze, shortest_path
 from fuzzy_irl_ros.experiments.maze import maze_features, run_maze, seed_free
 from fuzzy_irl_ros.experiments.runner import run_many
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 SMALL_MAP = "S...#.\n.##.#.\n.#....\n.#.##.\n...#..\n##...G\n"  # 6×6, expert path 10 moves
 CAP = 150
 PAPER_METHODS = ("projection", "ensemble", "dissimilarity", "fuzzy")  # the CLI's default --methods

@@ -24,6 +24,8 @@ from std_msgs.msg import String, UInt32  # noqa: E402
 from fuzzy_irl_ros.bagio import BagReader  # noqa: E402
 from fuzzy_irl_ros.nodes import interfaces as ifc  # noqa: E402
 
+pytestmark = pytest.mark.ros  # starts ROS 2 nodes or processes (DDS on loopback)
+
 FUZZY_IRL = os.path.join(os.path.dirname(sys.executable), "fuzzy-irl")
 POSE_T, TEXT_T = "/rt/pose", "/rt/text"
 N = 60
@@ -312,7 +314,7 @@ def test_player_wrong_schema(recorded):
 
 
 def test_demo_bag_is_valid():
-    bag = Path(__file__).resolve().parent.parent / "bags" / "soccer_expert_demo"
+    bag = Path(__file__).resolve().parents[2] / "bags" / "soccer_expert_demo"
     if not bag.is_dir():
         pytest.skip("no demo bag")
     r = BagReader(bag).require({"/soccer/robot_pose": "geometry_msgs/msg/PoseStamped",

@@ -20,7 +20,7 @@ from fuzzy_irl_ros.envs.maze import (
     shortest_path,
 )
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 UP, DOWN, LEFT, RIGHT = (ACTIONS.index(a) for a in ("up", "down", "left", "right"))
 
 

@@ -17,7 +17,9 @@ import pytest
 
 from fuzzy_irl_ros.resources import data_path
 
-ROOT = Path(__file__).resolve().parents[1]
+pytestmark = pytest.mark.ros  # starts ROS 2 nodes or processes (DDS on loopback)
+
+ROOT = Path(__file__).resolve().parents[2]
 BAG = data_path("bags", "soccer_expert_demo")
 BIN = Path(sys.prefix) / "bin"
 #: a learner in namespace /x talks to its own /x simulator and to the one coordinator's /irl topics

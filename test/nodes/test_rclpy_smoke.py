@@ -16,6 +16,8 @@ from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy  # n
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
+pytestmark = pytest.mark.ros  # starts ROS 2 nodes or processes (DDS on loopback)
+
 RELIABLE = QoSProfile(
     depth=50,
     reliability=QoSReliabilityPolicy.RELIABLE,
@@ -67,7 +69,7 @@ def test_rosenv_helpers_do_not_import_rclpy():
         print("ok")
         """
     )
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     out = subprocess.run(
         [sys.executable, "-c", code], cwd=root, capture_output=True, text=True, timeout=60
     )

@@ -21,7 +21,7 @@ import pytest
 
 from fuzzy_irl_ros.resources import data_path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 BAG = data_path("bags", "soccer_expert_demo")
 
 
@@ -45,7 +45,7 @@ def readme_commands() -> dict[str, list[str]]:
 
 
 COMMANDS = readme_commands()
-pytestmark = pytest.mark.skipif(not BAG.exists(), reason="bundled demo bag missing")
+pytestmark = [pytest.mark.ros, pytest.mark.skipif(not BAG.exists(), reason="bundled demo bag missing")]
 
 
 def test_readme_lists_the_four_nodes_with_defaults():

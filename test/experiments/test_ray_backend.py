@@ -24,7 +24,7 @@ from fuzzy_irl_ros.experiments import ray_backend
 from fuzzy_irl_ros.experiments.maze_cli import _maze_job
 from fuzzy_irl_ros.experiments.runner import run_many
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 SMALL_MAP = "S...#.\n.##.#.\n.#....\n.#.##.\n...#..\n##...G\n"  # 6×6, expert path 10 moves
 HAVE_RAY = __import__("importlib.util").util.find_spec("ray") is not None
 needs_ray = pytest.mark.skipif(not HAVE_RAY, reason="ray is not installed (pip install -r requirements.txt)")

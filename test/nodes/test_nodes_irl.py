@@ -14,6 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+pytestmark = pytest.mark.ros  # starts ROS 2 nodes or processes (DDS on loopback)
+
 EXE = str(Path(sys.prefix) / "bin" / "fuzzy-irl")
 
 
