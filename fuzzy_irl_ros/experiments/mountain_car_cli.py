@@ -160,7 +160,10 @@ def main(args: argparse.Namespace) -> int:
                            # only when forced: the tables measured before the option have no such key
                            **({} if args.q_learner == "auto" else {"q_learner": args.q_learner}),
                            "setup": setup.to_dict(),
-                           "q_learning": [c.to_dict() for c in configs],
+                           # warm_start: each reading's own (run_mountain_car takes it from the reading), so
+                           # the run's "reading" says it; a single value here would be wrong for all but one
+                           "q_learning": [{k: v for k, v in c.to_dict().items() if k != "warm_start"}
+                                          for c in configs],
                            "dynamics": args.dynamics, "expert_steps": task.expert_steps,
                            "start_states": task.starts.tolist()})
         print(f"wrote {args.json}")
