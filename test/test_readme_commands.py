@@ -1,6 +1,8 @@
-"""Every command printed in README.md and bags/README.md is run, so a command that stops working fails the suite.
+"""Every command printed in the docs is run, so a command that stops working fails the suite.
 
-The commands are extracted from the READMEs when the tests are collected: nothing is hard-coded here.
+The docs: README.md, bags/README.md, CONTRIBUTING.md and every docs/*.md (``DOCS``). The commands are extracted from
+them when the tests are collected: nothing is hard-coded here. A command printed in more than one doc runs once
+(its first place in ``DOCS`` order names it).
 
 What counts as a command
 ------------------------
@@ -12,7 +14,7 @@ What counts as a command
   recording and replaying snippets: ``recorder &``, ``REC=$!``, ..., ``kill -INT $REC; wait $REC``). Any other
   block gives one test case per command.
 * Also inline code spans in the prose that are a whole ``fuzzy-irl experiment …`` or ``fuzzy-irl render …``
-  command (the Results section prints the command behind each table), or end in ``--help``. Spans with a
+  command (docs/results.md and README.md print the command behind each table), or end in ``--help``. Spans with a
   placeholder (``<node>``, ``…``) are not commands.
 
 How each runs (one parametrized case per command, id ``<readme>::<section>::<command>``)
@@ -21,9 +23,9 @@ How each runs (one parametrized case per command, id ``<readme>::<section>::<com
   loopback ROS environment (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, a ``ROS_DOMAIN_ID`` reserved for the
   case, a private ``ROS_HOME``) with the venv's ``bin/`` first on ``PATH`` (a user with the venv active: the
   inline spans say ``fuzzy-irl``, the blocks ``.venv/bin/fuzzy-irl``).
-* A fixed ``ROS_DOMAIN_ID=<n>`` in the text is replaced by the case's own id (the READMEs say "any free id").
+* A fixed ``ROS_DOMAIN_ID=<n>`` in the text is replaced by the case's own id (the docs say "any free id").
 * Output paths are redirected into a temporary folder by replacing the path text wherever it appears in
-  either README, so no test writes into the repository. Output paths: the (relative) value of ``output:=``,
+  any of the docs, so no test writes into the repository. Output paths: the (relative) value of ``output:=``,
   ``--out``, ``--json``, and a positional argument naming a path under ``bags/``, ``out/`` or ``runs/`` that
   git does not track (``bags/my_demo`` of ``record_demo.sh lockstep bags/my_demo 10``). The command with the
   option (else the first with the argument) writes it, and it must exist afterwards; any other command naming
@@ -45,11 +47,13 @@ How each runs (one parametrized case per command, id ``<readme>::<section>::<com
 
 Skipped, with the reason shown
 ------------------------------
-* ``make test`` (and ``make test-quick``): the suite itself; CI runs it.
+* ``make test`` (and ``make test-quick``, and ``python -m pytest …`` as CONTRIBUTING.md prints it): the suite
+  itself; CI runs it.
 * ``make demo`` / ``fuzzy-irl demo`` (= ``fuzzy-irl demo --out out/demo``): run by
   test/graph/test_graph_e2e.py::test_graph_scores_like_the_expert (the default goal task; test_graph_matches_expert runs ``--task paper``).
 * ``bash scripts/reproduce.sh``: re-measures every table (minutes to hours).
-* ``make bench`` (minutes) and ``make venv`` (the suite runs inside the venv it makes).
+* ``make bench`` and ``python bench/<script>.py`` (benchmarks, minutes each; docs/performance.md) and ``make venv``
+  (the suite runs inside the venv it makes).
 * README.md's "Assemble the graph yourself" block: test/graph/test_graph_assembly.py runs exactly those lines.
 * Any other README.md block whose section heading (``### <section>``) test/graph/test_graph_assembly.py reads: it runs
   that block's commands against its assembled graph (today "Start, follow and stop runs": ``fuzzy-irl run``).
@@ -75,7 +79,10 @@ import pytest
 pytestmark = pytest.mark.ros  # starts ROS 2 nodes or processes (DDS on loopback)
 
 ROOT = Path(__file__).resolve().parents[1]
-DOCS = ("README.md", "bags/README.md")
+#: the docs whose commands are run; README.md and bags/README.md must print ```bash commands (test_readmes_print_commands)
+DOCS = ("README.md", "bags/README.md", "CONTRIBUTING.md",
+        *sorted(str(p.relative_to(ROOT)) for p in (ROOT / "docs").glob("*.md")))
+BASH_DOCS = ("README.md", "bags/README.md")
 ASSEMBLY_SECTION = "Assemble the graph yourself"
 EXPERIMENT_OVERRIDES = ("--seeds", "1", "--max-iterations", "2", "--jobs", "1", "--no-progress")
 RUN_RESULT = re.compile(r"^run \S+: \w+ after \d+ iterations", re.M)  # fuzzy-irl run's last line
@@ -205,7 +212,18 @@ def extract(doc: str) -> list[Command]:
     return unique
 
 
-COMMANDS: list[Command] = [c for doc in DOCS for c in extract(doc)]
+def _unique(commands: list[Command]) -> list[Command]:
+    """The commands in DOCS order, each text once (README.md and docs/results.md print some of the same)."""
+    seen, out = set(), []
+    for c in commands:
+        norm = " ".join(c.text.split())
+        if norm not in seen:
+            seen.add(norm)
+            out.append(c)
+    return out
+
+
+COMMANDS: list[Command] = _unique([c for doc in DOCS for c in extract(doc)])
 BY_KEY = {c.key: c for c in COMMANDS}
 
 
@@ -259,6 +277,20 @@ def _prog(argv: list[str]) -> tuple[str, list[str]]:
     return (os.path.basename(argv[0]), argv[1:]) if argv else ("", [])
 
 
+def _command_proper(argv: list[str]) -> tuple[str, list[str]]:
+    """The program and its arguments behind leading ``NAME=value`` assignments and ``nice [-n N]``."""
+    i = 0
+    while i < len(argv) and re.fullmatch(r"[A-Za-z_]\w*=.*", argv[i]):
+        i += 1
+    if i < len(argv) and os.path.basename(argv[i]) == "nice":
+        i += 1
+        if i < len(argv) and argv[i] == "-n":
+            i += 2
+        elif i < len(argv) and re.fullmatch(r"-n?-?\d+", argv[i]):
+            i += 1
+    return _prog(argv[i:])
+
+
 ASSEMBLY_TEST = ROOT / "test" / "graph" / "test_graph_assembly.py"
 
 
@@ -282,6 +314,9 @@ def skip_reason(c: Command) -> str | None:
     prog, args = _prog(_argv(c.text))
     if prog == "make" and args[:1] in (["test"], ["test-quick"]):
         return "`make test` is the test suite itself (CI runs it)"
+    proper, proper_args = _command_proper(_argv(c.text))
+    if proper.startswith("python") and proper_args[:2] == ["-m", "pytest"]:
+        return "`python -m pytest …` runs the test suite itself (CI runs it)"
     if (prog == "make" and args[:1] == ["demo"]) or (
             prog == "fuzzy-irl" and args[:1] == ["demo"] and not {"-h", "--help"} & set(args)):
         return ("`make demo` (= `fuzzy-irl demo --out out/demo`) is run by "
@@ -290,6 +325,8 @@ def skip_reason(c: Command) -> str | None:
         return "`bash scripts/reproduce.sh` re-measures every table (minutes to hours)"
     if prog == "make" and args[:1] == ["bench"]:
         return "`make bench` runs the benchmarks (minutes)"
+    if proper.startswith("python") and proper_args and proper_args[0].startswith("bench/"):
+        return f"`{proper_args[0]}` is a benchmark (minutes; docs/performance.md has its committed output)"
     if prog == "make" and args[:1] == ["venv"]:
         return "`make venv`: the suite runs inside the venv it makes"
     return None
@@ -540,10 +577,13 @@ def shared_dir(tmp_path_factory) -> Path:
 
 # ---------------------------------------------------------------------- tests
 def test_readmes_print_commands():
-    """Extraction still finds ```bash commands in both READMEs (else this module would test nothing)."""
+    """Extraction still finds ```bash commands in both READMEs (else this module would test nothing), and every
+    doc of DOCS exists."""
     for doc in DOCS:
         assert (ROOT / doc).exists(), f"{doc} missing"
-        assert [c for c in COMMANDS if c.doc == doc and c.kind != "inline"], f"no ```bash commands found in {doc}"
+    for doc in BASH_DOCS:
+        assert [c for c in extract(doc) if c.kind != "inline"], f"no ```bash commands found in {doc}"
+    assert len(DOCS) > len(BASH_DOCS), "docs/*.md and CONTRIBUTING.md are not read"
 
 
 def _params():
