@@ -10,7 +10,11 @@ above it (invisible when rendered), the spec that ties its cells to runs::
     -->
 
 or ``<!-- check: none (why) -->`` for a table that holds no measured result (the paper's numbers, a list of
-settings). A table with neither fails.
+settings). A table with neither fails. docs/performance.md quotes bench outputs and ``runs/reproduce-times.tsv``,
+which are text, not runs: its tables say ``<!-- check: verbatim FILE``, and then every number of a ``num`` column
+must occur in FILE (a row's ``file=PATH`` names another) — on the line(s) that contain the row's ``key`` cell (its
+first code span) where the spec has a ``key`` column. A figure retyped wrong or left behind by a re-measured output
+fails.
 
 The spec
 --------
@@ -58,7 +62,7 @@ import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-DOCS = ("README.md", "docs/results.md")
+DOCS = ("README.md", "docs/results.md", "docs/performance.md")
 LABELS = ("method", "reading", "demos", "rounds", "maxent_learning_rate")
 OPTIONS = ("file", "field", "prefix", "agg", "fail")
 
@@ -147,6 +151,7 @@ class Spec:
     file: str
     cols: list[str]
     rows: list[str] = field(default_factory=list)
+    verbatim: bool = False
 
 
 def parse_spec(t: Table) -> Spec | None:
@@ -157,7 +162,8 @@ def parse_spec(t: Table) -> Spec | None:
     if first.startswith("none"):
         assert "(" in first, f"{t.id}: `check: none` needs the reason in parentheses"
         return None
-    spec = Spec(file=first, cols=[])
+    verbatim = first.startswith("verbatim ")
+    spec = Spec(file=first.removeprefix("verbatim ").strip(), cols=[], verbatim=verbatim)
     for ln in lines[1:]:
         key, _, value = ln.partition(":")
         if key.strip() == "cols":
@@ -405,6 +411,46 @@ def check_cell(cell: str, filters: dict, where: str) -> list[str]:
     return problems
 
 
+_NUMBER = re.compile(r"(?<![\w.])\d[\d,]*(?:\.\d+)?(?:e-?\d+)?")
+
+
+def _numbers(text: str) -> set[str]:
+    return {n.replace(",", "") for n in _NUMBER.findall(text)}
+
+
+def check_verbatim(t: Table, spec: Spec) -> list[str]:
+    """Every number of a ``num`` column occurs in the row's file (``file=`` in its row entry, else the table's)."""
+    problems, checked = [], 0
+    for n, row in enumerate(t.rows):
+        entry = parse_entry(spec.rows[n]) if spec.rows and spec.rows[n] not in ("", "-") else {}
+        if spec.rows and spec.rows[n] == "-":
+            continue
+        path = entry.get("file", ("opt", spec.file))[1]
+        if not (ROOT / path).exists():
+            problems.append(f"{t.id} row {n + 1}: {path} does not exist")
+            continue
+        text = (ROOT / path).read_text()
+        keys = [re.findall(r"`([^`]+)`", row[i])[:1] or [row[i]] for i, c in enumerate(spec.cols) if c == "key"]
+        if keys:  # the numbers must stand on the file's line(s) that name the row's key
+            lines = [ln for ln in text.splitlines()
+                     if all(re.search(rf"(?<![\w/-]){re.escape(k[0])}(?![\w/-])", ln) for k in keys)]
+            if not lines:
+                problems.append(f"{t.id} row {n + 1}: no line of {path} names {[k[0] for k in keys]}")
+                continue
+            text = "\n".join(lines)
+        have = _numbers(text)
+        for i, c in enumerate(spec.cols):
+            if c != "num":
+                continue
+            for number in sorted(_numbers(re.sub(r"\*", "", row[i]))):
+                checked += 1
+                if number not in have:
+                    problems.append(f"{t.id} row {n + 1} ({row[0]!r}), column {t.header[i]!r}: {number} is not in {path}")
+    if not checked:
+        problems.append(f"{t.id}: the spec checks no number")
+    return problems
+
+
 def check_table(t: Table) -> list[str]:
     spec = parse_spec(t)
     if spec is None:
@@ -417,7 +463,9 @@ def check_table(t: Table) -> list[str]:
             problems.append(f"{t.id}: {path} is not named in the visible text of section {t.section!r}")
     if problems:
         return problems
-    cols = [parse_entry(c) if c not in ("-", "") and c not in LABELS else c for c in spec.cols]
+    if spec.verbatim:
+        return check_verbatim(t, spec)
+    cols = [parse_entry(c) if c not in ("-", "", "num", "key") and c not in LABELS else c for c in spec.cols]
     checked = 0
     for n, row in enumerate(t.rows):
         assert len(row) == len(t.header), f"{t.id}: row {n + 1} has {len(row)} cells for {len(t.header)} columns"
@@ -483,3 +531,13 @@ def test_a_table_without_a_spec_fails():
     t = Table("x.md", 1, "s", "", ["a"], [["1"]], None)
     with pytest.raises(AssertionError, match="without a <!-- check"):
         check_table(t)
+
+
+def test_the_verbatim_checker_catches_a_retyped_number():
+    # 218 is mountain-car's line, 50 maze-fuzzy-features': the key `maze` names only maze's
+    for cols, good, bad in (("- | num", "119", "1,190"), ("key | num", "119", "218"), ("key | num", "119", "50")):
+        spec = f" verbatim runs/reproduce-times.tsv\ncols: {cols}\n"
+        table = Table("x.md", 1, "s", "runs/reproduce-times.tsv", ["entry", "s"], [["`maze`", good]], spec)
+        assert not check_table(table), check_table(table)
+        table = Table("x.md", 1, "s", "runs/reproduce-times.tsv", ["entry", "s"], [["`maze`", bad]], spec)
+        assert check_table(table)
