@@ -34,13 +34,14 @@ sys.path.insert(0, str(ROOT))
 
 from fuzzy_irl_ros.engine import tabular  # noqa: E402
 from fuzzy_irl_ros.engine.features import OneHotFeatures  # noqa: E402
-from fuzzy_irl_ros.engine.loop import METHODS, IrlLoop, exact_path_match  # noqa: E402
+from fuzzy_irl_ros.engine.loop import IrlLoop, exact_path_match  # noqa: E402
+from fuzzy_irl_ros.engine.methods import METHODS, paper_methods  # noqa: E402
 from fuzzy_irl_ros.engine.qlearning import QLearningConfig, numba_random, q_learning_tabular, seed_kernels  # noqa: E402
 from fuzzy_irl_ros.engine.readings import get_reading  # noqa: E402
 from fuzzy_irl_ros.envs.maze import DEFAULT_MAP, load_maze, shortest_path  # noqa: E402
 from fuzzy_irl_ros.experiments.maze import maze_features, maze_task  # noqa: E402
 
-PAPER_METHODS = ("projection", "ensemble", "dissimilarity", "fuzzy")
+PAPER_METHODS = paper_methods()
 
 
 def pin_one_core() -> str:

@@ -1,15 +1,19 @@
-"""Loopback-only ROS 2 environment helpers (no rclpy import here).
+"""ROS 2 environment helpers (no rclpy import here).
 
-Every process of this project that touches ROS must keep DDS discovery on the
-loopback interface (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) and use its
-own ``ROS_DOMAIN_ID``, so parallel runs (tests, experiments) never see each
-other and nothing leaves the machine.
+A node started by a user keeps the user's network settings (``ROS_AUTOMATIC_DISCOVERY_RANGE``,
+``ROS_STATIC_PEERS``, ``ROS_DOMAIN_ID``): learners on other machines reach a coordinator only
+that way. Keeping traffic on the loopback interface is the job of whoever starts a private graph
+(the tests, ``fuzzy-irl demo``, the Makefile and scripts), with :func:`loopback_env`.
 
-* :func:`ensure_loopback` -- nodes call it before ``rclpy.init()``.
-* :func:`loopback_env` -- environment dict for a subprocess.
+* :func:`prepare_node_env` -- nodes call it before ``rclpy.init()``: the venv on
+  ``AMENT_PREFIX_PATH``, nothing else changed.
+* :func:`network_summary` -- the one line a node logs at start-up: discovery range, static
+  peers, domain id.
+* :func:`loopback_env` -- environment dict for a subprocess of a private, loopback-only graph.
 * :func:`unique_domain_id` -- a domain id in 1..101 derived from pid and time,
   reserved machine-wide (lock file) so concurrent runs do not share it.
 """
+
 from __future__ import annotations
 
 import atexit
@@ -21,6 +25,8 @@ from collections.abc import Mapping
 
 DISCOVERY_RANGE_VAR = "ROS_AUTOMATIC_DISCOVERY_RANGE"
 DOMAIN_ID_VAR = "ROS_DOMAIN_ID"
+STATIC_PEERS_VAR = "ROS_STATIC_PEERS"
+LOCALHOST_ONLY_VAR = "ROS_LOCALHOST_ONLY"  # deprecated since Jazzy; read only to report what rcl makes of it
 LOCALHOST = "LOCALHOST"
 
 #: Valid ROS_DOMAIN_ID values used by this project (232 is the DDS maximum on
@@ -34,9 +40,11 @@ __all__ = [
     "DOMAIN_ID_MAX",
     "DOMAIN_ID_MIN",
     "LOCALHOST",
+    "STATIC_PEERS_VAR",
     "ament_prefix_path",
-    "ensure_loopback",
     "loopback_env",
+    "network_summary",
+    "prepare_node_env",
     "release_domain_id",
     "unique_domain_id",
 ]
@@ -135,8 +143,8 @@ def loopback_env(domain_id: int | None = None, base: Mapping[str, str] | None = 
     base = os.environ if base is None else base
     env = dict(base)
     env[DISCOVERY_RANGE_VAR] = LOCALHOST
-    env.pop("ROS_STATIC_PEERS", None)
-    env.pop("ROS_LOCALHOST_ONLY", None)
+    env.pop(STATIC_PEERS_VAR, None)
+    env.pop(LOCALHOST_ONLY_VAR, None)
     if domain_id is None:
         current = env.get(DOMAIN_ID_VAR)
         domain_id = int(current) if _valid_domain(current) else unique_domain_id()
@@ -147,18 +155,32 @@ def loopback_env(domain_id: int | None = None, base: Mapping[str, str] | None = 
     return env
 
 
-def ensure_loopback() -> None:
-    """Make this process loopback-only before ``rclpy.init()``.
-
-    Sets ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` if unset (``LOCALHOST`` and
-    ``OFF`` are kept; range-widening values ``SUBNET``/``SYSTEM_DEFAULT`` are
-    overridden), drops ``ROS_STATIC_PEERS``, and puts ``sys.prefix`` on
-    ``AMENT_PREFIX_PATH``. ``ROS_DOMAIN_ID`` is left as inherited.
-    """
-    if not os.environ.get(DISCOVERY_RANGE_VAR):
-        os.environ[DISCOVERY_RANGE_VAR] = LOCALHOST
-    if os.environ.get(DISCOVERY_RANGE_VAR, "").upper() in ("SUBNET", "SYSTEM_DEFAULT"):
-        # Never leave the machine: widen-range values are overridden.
-        os.environ[DISCOVERY_RANGE_VAR] = LOCALHOST
-    os.environ.pop("ROS_STATIC_PEERS", None)
+def prepare_node_env() -> None:
+    """Before ``rclpy.init()`` in a node process: put ``sys.prefix`` on ``AMENT_PREFIX_PATH`` (so ament_index
+    finds the venv's packages). The network settings are the user's and stay as they are."""
     os.environ["AMENT_PREFIX_PATH"] = ament_prefix_path(os.environ)
+
+
+def network_summary(domain_id: int | None = None, env: Mapping[str, str] | None = None) -> str:
+    """The network settings a ROS process uses, as one line: discovery range, static peers, domain id.
+
+    ``domain_id`` is the context's (``Context.get_domain_id()``) where known; otherwise ``ROS_DOMAIN_ID``.
+    Unset variables are reported with rcl's defaults (range SUBNET, or LOCALHOST under the deprecated
+    ``ROS_LOCALHOST_ONLY=1``; no static peers; domain 0).
+    """
+    env = os.environ if env is None else env
+    given = env.get(DISCOVERY_RANGE_VAR, "").strip()
+    if given:
+        discovery = given.upper()
+    elif env.get(LOCALHOST_ONLY_VAR, "").strip() == "1":
+        discovery = f"{LOCALHOST} (unset; {LOCALHOST_ONLY_VAR}=1, deprecated)"
+    else:
+        discovery = "SUBNET (unset: the default)"
+    peers = [p.strip() for p in env.get(STATIC_PEERS_VAR, "").split(";") if p.strip()]
+    if domain_id is None:
+        raw = env.get(DOMAIN_ID_VAR, "").strip()
+        domain = raw if raw else "0 (unset: the default)"
+    else:
+        domain = str(int(domain_id))
+    return (f"ROS network: discovery range {discovery}, static peers {';'.join(peers) if peers else 'none'}, "
+            f"domain id {domain}")

@@ -5,7 +5,7 @@ same agent learns in-process and over ROS: the loops that drive it are
 :func:`fuzzy_irl_ros.engine.episodes.train_rounds` and :func:`~fuzzy_irl_ros.engine.episodes.greedy_rollouts`. With ``fuzzy=True``
 action values and updates are membership-weighted over the active cells; with
 ``fuzzy=False`` only the crisp cell is active (plain tabular Q-learning). ``fuzzy`` is the Q-learner's choice
-(engine.loop.uses_fuzzy_q_learner); the feature map φ of the reward and of μ is a separate one, the caller's
+(engine.methods.uses_fuzzy_q_learner); the feature map φ of the reward and of μ is a separate one, the caller's
 (e.g. ``tasks.soccer.linear_reward_of`` and ``evaluate_policy`` with ``fuzzy_features``), and only in the
 paper's pairing are they the agent's own cells (:meth:`GridQAgent.phi`).
 """

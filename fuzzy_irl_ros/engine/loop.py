@@ -13,16 +13,8 @@ from typing import Protocol
 
 import numpy as np
 
-from .updates import (
-    DissimilarityRule,
-    EnsembleRule,
-    MaxEntRule,
-    ProjectionRule,
-    FeatureRange,
-    UpdateRule,
-    dissimilarity_scalar,
-    feature_expectation_difference,
-)
+from .methods import make_rule
+from .updates import FeatureRange, dissimilarity_scalar, feature_expectation_difference
 
 
 @dataclass
@@ -57,61 +49,6 @@ class IterationRecord:
     steps: int
     stats: dict
     dissimilarity: float = float("nan")  # eq. (11) as one scalar, over the observed feature ranges
-
-
-def make_rule(method: str, options: dict | None = None) -> UpdateRule:
-    """The update rule behind a method name; ``options`` are the rule's documented readings."""
-    options = dict(options or {})
-    if method == "projection":
-        return ProjectionRule()
-    if method == "ensemble":
-        return EnsembleRule(**options)
-    if method in ("dissimilarity", "fuzzy"):
-        rule = DissimilarityRule(**options)
-        rule.name = method
-        return rule
-    if method == "maxent":
-        return MaxEntRule(**options)
-    raise ValueError(f"unknown IRL method {method!r}; choose from {', '.join(METHODS)}")
-
-
-METHODS = ("projection", "ensemble", "dissimilarity", "fuzzy", "maxent")
-
-#: Which feature map Φ a run uses (in R = ω·φ and μ), independent of the update rule: ``auto`` is the paper's
-#: pairing (fuzzy memberships for the ``fuzzy`` method only; one-hot cells for every other method); ``onehot`` /
-#: ``fuzzy`` force one map for any method, so the feature map and the update rule can be measured separately.
-#: The Q-learner is a third, separate choice (Q_LEARNERS), whose ``auto`` follows this one.
-FEATURE_MAPS = ("auto", "onehot", "fuzzy")
-
-
-def uses_fuzzy_features(method: str, features: str = "auto") -> bool:
-    """Whether a run of ``method`` with feature-map choice ``features`` uses fuzzy features (see FEATURE_MAPS)."""
-    if features not in FEATURE_MAPS:
-        raise ValueError(f"unknown feature map {features!r}; choose from {', '.join(FEATURE_MAPS)}")
-    if method not in METHODS:
-        raise ValueError(f"unknown IRL method {method!r}; choose from {', '.join(METHODS)}")
-    if features == "auto":
-        return method == "fuzzy"
-    return features == "fuzzy"
-
-
-#: Which Q-learner a run uses where an experiment has a choice (mountain car, soccer; the maze's Q is tabular on
-#: its cells), independent of the feature map and of the update rule: ``crisp`` is tabular Q over the grid's cells
-#: (the one cell containing x, weight 1); ``fuzzy`` the membership-weighted Q-learner, Q(x,a) = Σ_c m_c(x) Q[c,a]
-#: with the update Q[c,a] += α m_c(x) δ; ``auto`` follows the feature map (the pairing before the option existed:
-#: the fuzzy Q-learner iff :func:`uses_fuzzy_features`), so every run without the option is unchanged.
-Q_LEARNERS = ("auto", "crisp", "fuzzy")
-
-
-def uses_fuzzy_q_learner(method: str, q_learner: str = "auto", features: str = "auto") -> bool:
-    """Whether a run of ``method`` uses the membership-weighted Q-learner (see Q_LEARNERS); ``features`` is the
-    run's feature-map choice, which ``auto`` follows."""
-    if q_learner not in Q_LEARNERS:
-        raise ValueError(f"unknown Q-learner {q_learner!r}; choose from {', '.join(Q_LEARNERS)}")
-    fuzzy_features = uses_fuzzy_features(method, features)  # validates method and features
-    if q_learner == "auto":
-        return fuzzy_features
-    return q_learner == "fuzzy"
 
 
 class IrlLoop:

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, replace
 
+from .methods import get_method
+
 
 #: MaxEnt's best Adam step by whether the maze's goal is absorbing: of the grid 0.1 … 100 measured on the default
 #: map and 20 generated mazes, the best on the generated mazes and within one iteration of the best on the default
@@ -34,14 +36,8 @@ class Reading:
     absorbing_goal: bool = False
 
     def rule_options(self, method: str) -> dict:
-        """Options for :func:`fuzzy_irl_ros.engine.loop.make_rule`."""
-        if method == "ensemble":
-            return {"atol": self.feature_match_atol, "literal_squared": self.ensemble_literal_squared}
-        if method in ("dissimilarity", "fuzzy"):
-            return {"scale": self.dissimilarity_scale, "omega_init": self.omega_init}
-        if method == "maxent":
-            return {"learning_rate": self.maxent_step()}
-        return {}
+        """The options this reading gives ``method``'s rule (engine.methods: each method names the ones it takes)."""
+        return get_method(method).rule_options(self)
 
     def maxent_step(self) -> float:
         """MaxEnt's Adam step size: ``maxent_learning_rate`` if set, else the best for the goal (MAXENT_BEST_STEP)."""

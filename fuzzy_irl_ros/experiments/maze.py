@@ -6,7 +6,8 @@ import time
 import numpy as np
 
 from ..engine.features import FuzzyGrid, OneHotFeatures
-from ..engine.loop import IrlLoop, exact_path_match, uses_fuzzy_features
+from ..engine.loop import IrlLoop, exact_path_match
+from ..engine.methods import uses_fuzzy_features
 from ..engine.qlearning import QLearningConfig
 from ..engine.readings import Reading
 from ..engine.tabular import SoftValueIterationLearner, TabularQLearner, TabularTask
@@ -22,7 +23,7 @@ STALL_PATIENCE = 50
 
 def maze_features(maze: Maze, method: str, reading: Reading, features: str = "auto") -> np.ndarray:
     """Φ for a method: one-hot cells, or triangular memberships of each cell centre when
-    :func:`~fuzzy_irl_ros.engine.loop.uses_fuzzy_features` says so (by default: for ``fuzzy`` only)."""
+    :func:`~fuzzy_irl_ros.engine.methods.uses_fuzzy_features` says so (by default: for ``fuzzy`` only)."""
     if not uses_fuzzy_features(method, features):
         return OneHotFeatures(maze.n_cells).matrix()
     h, w = maze.shape
@@ -58,7 +59,7 @@ def run_maze(
 ) -> RunResult:
     """One IRL run of ``method`` on ``maze``, deterministic for ``seed``.
 
-    ``features`` picks Φ (engine.loop.FEATURE_MAPS): ``auto`` pairs fuzzy features with the
+    ``features`` picks Φ (engine.methods.FEATURE_MAPS): ``auto`` pairs fuzzy features with the
     ``fuzzy`` method only; ``onehot`` / ``fuzzy`` force one map for any method. The tabular
     learners use Φ only through the reward ω·Φ, so every method works with either map.
     ``reading.absorbing_goal`` makes the goal absorbing for μ_E, μ_i and the learner alike. A run whose ω

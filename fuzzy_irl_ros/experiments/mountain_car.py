@@ -6,10 +6,10 @@ Every decision is documented in docs/method.md ("Mountain car"); in short:
   velocity ≥ 0) unless ``goal_position`` is given; every episode is capped at ``max_steps``.
 * features: a position × velocity grid; one-hot crisp cells for projection / ensemble /
   dissimilarity, triangular memberships (§3.3) for ``fuzzy`` (``features="onehot"`` / ``"fuzzy"``
-  forces one map for every method, see engine.loop.uses_fuzzy_features).
+  forces one map for every method, see engine.methods.uses_fuzzy_features).
 * Q-learner: tabular over the crisp cells or membership-weighted over the memberships; by default
   (``q_learner="auto"``) the one that goes with the feature map, ``"crisp"`` / ``"fuzzy"`` forces one
-  (engine.loop.uses_fuzzy_q_learner). The reward R(x') = ω·φ(x') always uses the feature map.
+  (engine.methods.uses_fuzzy_q_learner). The reward R(x') = ω·φ(x') always uses the feature map.
 * demonstrations: the energy-pumping expert from ``n_starts`` start states drawn from
   gymnasium's reset distribution with ``start_seed`` (the same for every IRL seed).
 * Q-learning (Algorithm 1 step 2): ε-greedy, round r starts at start state r mod n_starts,
@@ -32,7 +32,8 @@ from numba import njit
 
 from ..engine.episodes import absorbing_target
 from ..engine.expectations import absorbing_tail
-from ..engine.loop import IrlLoop, PolicyEvaluation, uses_fuzzy_features, uses_fuzzy_q_learner
+from ..engine.loop import IrlLoop, PolicyEvaluation
+from ..engine.methods import uses_fuzzy_features, uses_fuzzy_q_learner
 from ..engine.features import linear_reward_active
 from ..engine.qlearning import (
     QLearningConfig,
@@ -494,8 +495,8 @@ def run_mountain_car(
 ) -> RunResult:
     """One IRL run of ``method`` on the mountain car, deterministic for ``seed``.
 
-    ``features`` (engine.loop.FEATURE_MAPS) picks crisp cells or fuzzy memberships for R = ω·φ and μ
-    (``auto`` = fuzzy for the ``fuzzy`` method only); ``q_learner`` (engine.loop.Q_LEARNERS) the tabular or the
+    ``features`` (engine.methods.FEATURE_MAPS) picks crisp cells or fuzzy memberships for R = ω·φ and μ
+    (``auto`` = fuzzy for the ``fuzzy`` method only); ``q_learner`` (engine.methods.Q_LEARNERS) the tabular or the
     membership-weighted Q-learner (``auto`` = the one that goes with the feature map). ``reading.absorbing_goal``
     makes the goal absorbing in μ_E, μ_i and the Q target.
 

@@ -13,27 +13,25 @@ from pathlib import Path
 
 import numpy as np
 
-from ..engine.loop import uses_fuzzy_features
+from ..engine.methods import uses_fuzzy_features
 from ..engine.qlearning import QLearningConfig
 from ..engine.readings import get_reading
 from . import paper, plots, report
+from .cli_options import (
+    add_common_options,
+    add_q_learner_option,
+    add_q_learning_options,
+    features_note,
+    positive_int,
+    positive_int_list,
+    refuse_model_based,
+)
 from .fresh_probe import probe_table
-from .maze_cli import add_common_options, add_q_learner_option, add_q_learning_options, features_note, positive_int
 from .mountain_car import DYNAMICS, MATCH_MODES, MountainCarSetup, MountainCarTask, run_mountain_car
 from .results import detail_runs
 from .runner import run_many
 
 TABLE_5_METHODS = ("dissimilarity", "fuzzy")
-
-
-def positive_int_list(text):
-    try:
-        values = [int(t) for t in text.split(",") if t.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated whole numbers, got {text!r}") from None
-    if not values or any(v < 1 for v in values):
-        raise argparse.ArgumentTypeError(f"expected numbers >= 1, got {text!r}")
-    return values
 
 
 def add_parser(sub) -> None:
@@ -97,8 +95,9 @@ def main(args: argparse.Namespace) -> int:
         return 2
     table5 = len(args.rounds) > 1
     methods = list(TABLE_5_METHODS) if table5 else list(args.methods)
-    if "maxent" in methods:
-        print("error: maxent needs a known tabular model; not available for the mountain car", file=sys.stderr)
+    refused = refuse_model_based(methods, "the mountain car")
+    if refused:
+        print(refused, file=sys.stderr)
         return 2
     out = args.out
     if out:
@@ -138,7 +137,7 @@ def main(args: argparse.Namespace) -> int:
             print(f"\n{steps / max(q_s, 1e-12) / 1e6:.2f} M Q-steps/s, {wall / max(its, 1) * 1e3:.1f} ms per IRL "
                   f"iteration (mean over {its} iterations)")
             if args.probe_fresh:
-                print(f"\nFresh-learner probe: each iteration's ω also learned by Q from 0 (experiments.fresh_probe)\n")
+                print("\nFresh-learner probe: each iteration's ω also learned by Q from 0 (experiments.fresh_probe)\n")
                 print(probe_table(runs, methods))
             if out and not table5:
                 _plots(args, reading, q_config, setup, runs, methods, out / name)

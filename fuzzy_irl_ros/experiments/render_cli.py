@@ -14,9 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..engine.loop import FEATURE_MAPS, METHODS, Q_LEARNERS, uses_fuzzy_q_learner
+from ..engine.methods import method_names, methods_help, uses_fuzzy_q_learner
 from ..engine.qlearning import QLearningConfig
 from ..engine.readings import READINGS, get_reading
+from .cli_options import add_features_option, add_q_learner_option, refuse_model_based
 
 
 def add_parser(sub) -> None:
@@ -25,12 +26,12 @@ def add_parser(sub) -> None:
     p = envs.add_parser("soccer", help="soccer: field, robot, ball, agent path (cyan) vs expert path (red)")
     from .soccer_cli import add_soccer_options
 
-    p.add_argument("--method", choices=METHODS, default="fuzzy", help="IRL method (default fuzzy)")
-    p.add_argument("--features", choices=FEATURE_MAPS, default="auto",
-                   help="feature map: 'auto' (default) = fuzzy for the fuzzy method only, else forced for any method")
-    p.add_argument("--q-learner", choices=Q_LEARNERS, default="auto",
-                   help="Q-learner: 'auto' (default) = the one that goes with the feature map, 'crisp' (tabular over "
-                        "the cells) or 'fuzzy' (membership-weighted) forced")
+    p.add_argument("--method", choices=method_names(), default="fuzzy",
+                   help=f"IRL method (default fuzzy): {methods_help()}")
+    add_features_option(p, help="feature map: 'auto' (default) = fuzzy for the fuzzy method only, else forced for any "
+                                "method")
+    add_q_learner_option(p, help="Q-learner: 'auto' (default) = the one that goes with the feature map, 'crisp' "
+                                 "(tabular over the cells) or 'fuzzy' (membership-weighted) forced")
     p.add_argument("--seed", type=int, default=0, help="IRL seed (default 0)")
     p.add_argument("--reading", choices=tuple(READINGS), default="ours", help="decision set (default ours)")
     p.add_argument("--start", type=int, default=0, help="which demonstration start to draw (default 0)")
@@ -54,6 +55,10 @@ def main(args: argparse.Namespace) -> int:
     from .soccer import DEFAULT_ROUNDS, cached_task, run_soccer
     from .soccer_cli import settings_from
 
+    refused = refuse_model_based([args.method], "soccer", "use the maze") if not args.policy else None
+    if refused:
+        print(refused, file=sys.stderr)
+        return 2
     config, settings = settings_from(args)
     task = cached_task(config, settings)
     if not 0 <= args.start < len(task.starts):

@@ -6,7 +6,7 @@ import csv
 import json
 import math
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -79,32 +79,47 @@ def markdown_table(summaries: Sequence[MethodSummary], cap: int) -> str:
     return "\n".join(lines)
 
 
+#: the CSV columns of the maze and the mountain car (the soccer experiment passes its own)
 CSV_FIELDS = ("reading", "method", "seed", "iterations", "matched", "epsilon_iteration", "goal_reached", "steps", "wall_s")
 
 
-def write_csv(runs: Sequence, path: Path) -> None:
+def write_csv(runs: Sequence, path: Path, fields: Sequence[str] = CSV_FIELDS) -> None:
+    """One row per run: the run attributes ``fields``, as they are."""
     with open(path, "w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=CSV_FIELDS)
+        writer = csv.DictWriter(fh, fieldnames=list(fields))
         writer.writeheader()
         for r in runs:
-            writer.writerow({k: getattr(r, k) for k in CSV_FIELDS})
+            writer.writerow({k: getattr(r, k) for k in fields})
 
 
-def write_json(runs: Sequence, path: Path, env: str, extra: dict) -> None:
-    """``{"env", <extra>, "runs": [{"method", "seed", "iterations", "matched", "wall_s", ...}]}``; a run on a
-    generated maze also has ``maze``, one of a sweep over MaxEnt's step ``maxent_learning_rate``, one that ended
-    because ω stopped moving ``stalled_at``, one with the fresh-learner probe (experiments.fresh_probe) ``probe``."""
-    doc = {"env": env, **extra, "runs": [
-        {"reading": r.reading, "method": r.method, "seed": r.seed, "iterations": r.iterations, "matched": r.matched,
-         "wall_s": round(r.wall_s, 6), "epsilon_iteration": r.epsilon_iteration,
-         **({"maze": r.maze} if getattr(r, "maze", "") else {}),
-         **({"maxent_learning_rate": r.maxent_learning_rate}
-            if getattr(r, "maxent_learning_rate", None) is not None else {}),
-         **({"stalled_at": r.stalled_at} if getattr(r, "stalled_at", None) is not None else {}),
-         **({"probe": r.probe} if getattr(r, "probe", None) else {})}
-        for r in runs
-    ]}
-    Path(path).write_text(json.dumps(doc, indent=1) + "\n")
+def run_record(r) -> dict:
+    """A run as the maze's and the mountain car's JSON hold it: ``reading``, ``method``, ``seed``,
+    ``iterations``, ``matched``, ``wall_s``, ``epsilon_iteration``; a run on a generated maze also has ``maze``,
+    one of a sweep over MaxEnt's step ``maxent_learning_rate``, one that ended because ω stopped moving
+    ``stalled_at``, one with the fresh-learner probe (experiments.fresh_probe) ``probe``."""
+    return {"reading": r.reading, "method": r.method, "seed": r.seed, "iterations": r.iterations,
+            "matched": r.matched, "wall_s": round(r.wall_s, 6), "epsilon_iteration": r.epsilon_iteration,
+            **({"maze": r.maze} if getattr(r, "maze", "") else {}),
+            **({"maxent_learning_rate": r.maxent_learning_rate}
+               if getattr(r, "maxent_learning_rate", None) is not None else {}),
+            **({"stalled_at": r.stalled_at} if getattr(r, "stalled_at", None) is not None else {}),
+            **({"probe": r.probe} if getattr(r, "probe", None) else {})}
+
+
+def fields_record(fields: Sequence[str]) -> Callable[[object], dict]:
+    """A run as the run attributes ``fields``, every float rounded to 6 decimals (the soccer JSON's runs)."""
+    def record(r) -> dict:
+        return {k: (round(v, 6) if isinstance(v, float) else v) for k, v in ((k, getattr(r, k)) for k in fields)}
+    return record
+
+
+def write_json(runs: Sequence, path: Path, env: str, extra: dict,
+               record: Callable[[object], dict] = run_record) -> None:
+    """``{"env": env, <extra>, "runs": [record(run), …]}`` (default :func:`run_record`), one key per line."""
+    doc = {"env": env, **extra, "runs": [record(r) for r in runs]}
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(doc, indent=1) + "\n")
 
 
 def group_wins(runs: Sequence, methods: Sequence[str], baseline_runs: Sequence, group: str = "maze") -> list[tuple]:

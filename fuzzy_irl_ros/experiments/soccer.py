@@ -189,8 +189,8 @@ def run_soccer(
 ) -> SoccerRunResult:
     """One IRL run of ``method`` on the soccer task, deterministic for ``seed``.
 
-    ``features`` (engine.loop.FEATURE_MAPS): one-hot or fuzzy features in R = ω·φ and μ, ``auto`` = fuzzy for
-    ``fuzzy`` only; ``q_learner`` (engine.loop.Q_LEARNERS): tabular or membership-weighted Q, ``auto`` = the one
+    ``features`` (engine.methods.FEATURE_MAPS): one-hot or fuzzy features in R = ω·φ and μ, ``auto`` = fuzzy for
+    ``fuzzy`` only; ``q_learner`` (engine.methods.Q_LEARNERS): tabular or membership-weighted Q, ``auto`` = the one
     that goes with the feature map.
     ``settings.match`` picks the match test that stops the run ("touch" or "score"); both are reported for the
     final policy. With ``outcome`` and ``eval_starts`` > 0 the final policy is also evaluated on that many

@@ -25,21 +25,21 @@ from pathlib import Path
 
 import numpy as np
 
-from ..engine.loop import METHODS
 from ..engine.qlearning import QLearningConfig
 from ..engine.readings import get_reading
 from ..envs.soccer import DEFAULT_CONFIG_PATH, SoccerConfig
 from ..tasks.soccer import DEFAULT_EXPLORING_STARTS, HELDOUT_SEED, MATCH_TESTS, STATE_SPACES
 from . import paper, plots, report
-from .maze_cli import (
+from .cli_options import (
     add_common_options,
     add_q_learner_option,
     add_q_learning_options,
-    comma_list,
     features_note,
-    int_at_least,
+    nonnegative_int,
     positive_float,
     positive_int,
+    positive_int_list,
+    refuse_model_based,
 )
 from .results import detail_runs
 from .runner import run_many
@@ -48,21 +48,8 @@ from .soccer import (DEFAULT_EVAL_STARTS, DEFAULT_ROUNDS, SoccerRunResult, Socce
 
 DEFAULT_METHODS = "projection,fuzzy"
 TABLE5_METHODS = ["dissimilarity", "fuzzy"]
-#: the soccer experiment's methods: the IRL methods and the behaviour-cloning baseline (no IRL)
-SOCCER_METHODS = (*METHODS, "cloning")
-
-
-nonnegative_int = int_at_least(0)
-
-
-def int_list(text):
-    try:
-        values = [int(t) for t in text.split(",") if t.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated whole numbers, got {text!r}") from None
-    if not values or min(values) < 1:
-        raise argparse.ArgumentTypeError(f"expected numbers >= 1, got {text!r}")
-    return values
+#: the soccer experiment's baselines beside the IRL methods (engine.methods): (name, one-line help)
+BASELINES = (("cloning", "tabular behaviour cloning of the demonstrations, no IRL"),)
 
 
 def add_soccer_options(p: argparse.ArgumentParser) -> None:
@@ -99,15 +86,12 @@ def add_soccer_options(p: argparse.ArgumentParser) -> None:
 
 def add_parser(sub) -> None:
     p = sub.add_parser("soccer", help="the robot soccer game of §4.3–4.4 (paper Tables 4–5)",
-                       conflict_handler="resolve")  # --methods below replaces the common one (adds cloning)
-    add_common_options(p, DEFAULT_METHODS)
+                       conflict_handler="resolve")  # --demos below replaces add_soccer_options' (takes a list)
+    add_common_options(p, DEFAULT_METHODS, baselines=BASELINES)
     add_q_learner_option(p)
-    p.add_argument("--methods", type=comma_list(SOCCER_METHODS), default=DEFAULT_METHODS.split(","),
-                   help=f"comma-separated methods from {', '.join(SOCCER_METHODS)}; cloning = tabular behaviour "
-                        f"cloning of the demonstrations, no IRL (default {DEFAULT_METHODS})")
     p.set_defaults(max_iterations=150)
     add_soccer_options(p)
-    p.add_argument("--demos", type=int_list, default=[3],
+    p.add_argument("--demos", type=positive_int_list, default=[3],
                    help="expert demonstrations = evaluation starts (default 3); a list (e.g. 1,3,10,30) runs every "
                         "method for each count and tabulates held-out scoring against it")
     p.add_argument("--eval-starts", type=nonnegative_int, default=DEFAULT_EVAL_STARTS,
@@ -125,7 +109,7 @@ def add_parser(sub) -> None:
                         "settings, e.g. a Table 4 sweep for Table 5's first rounds column) already holds — same "
                         "reading, demonstrations, rounds, method and seed — as they are, wall times included, "
                         "instead of running them again; FILE's settings must equal this command's")
-    p.add_argument("--rounds", type=int_list, default=None,
+    p.add_argument("--rounds", type=positive_int_list, default=None,
                    help="Q-learning rounds per IRL iteration (default "
                         + ", ".join(f"{v} with --state {k}" for k, v in DEFAULT_ROUNDS.items())
                         + "); a list (e.g. 100,200,300,400,500) gives Table 5, "
@@ -154,29 +138,12 @@ def _job(method, seed, *, config, settings, reading, q_config, max_iterations, e
                       q_learner=q_learner)
 
 
+#: the columns of the soccer CSV and the keys of each run in its JSON
 FIELDS = ("reading", "demos", "rounds", "method", "seed", "iterations", "matched", "epsilon_iteration", "goal_reached",
           "touched", "goals", "cell_agreement", "steps", "wall_s", "q_learning_s", "rollout_s",
           "match_touch", "match_score", "heldout_touched", "heldout_scored", "transfer_touched", "transfer_scored",
           "transfer_rounds", "expert_heldout_touched", "expert_heldout_scored", "random_heldout_touched", "random_heldout_scored",
           "heldout_s")
-
-
-def write_csv(runs, path: Path) -> None:
-    import csv
-
-    with open(path, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=FIELDS)
-        w.writeheader()
-        for r in runs:
-            w.writerow({k: getattr(r, k) for k in FIELDS})
-
-
-def write_json(runs, path: Path, extra: dict) -> None:
-    doc = {"env": "soccer", **extra, "runs": [
-        {k: (round(v, 6) if isinstance(v, float) else v) for k, v in ((k, getattr(r, k)) for k in FIELDS)}
-        for r in runs]}
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(doc, indent=1) + "\n")
 
 
 def sweep_settings(args, settings, tasks: dict, bases: dict, q_config: QLearningConfig) -> dict:
@@ -306,8 +273,9 @@ def main(args: argparse.Namespace) -> int:
     methods = list(args.methods)
     if len(args.rounds) > 1 and methods == DEFAULT_METHODS.split(","):
         methods = list(TABLE5_METHODS)
-    if "maxent" in methods:
-        print("error: maxent needs a known tabular model; not available for soccer (use the maze)", file=sys.stderr)
+    refused = refuse_model_based(methods, "soccer", "use the maze")
+    if refused:
+        print(refused, file=sys.stderr)
         return 2
     # build every count's demos and held-out baselines (and the model) once, before forking workers; each count's
     # held-out starts exclude that count's demonstration starts (heldout_baselines is keyed by the settings)
@@ -394,10 +362,10 @@ def main(args: argparse.Namespace) -> int:
     else:
         print("\n" + (paper.table5_line() if len(args.rounds) > 1 else paper.mean_sd_line("Table 4", paper.TABLE_4)))
     if out:
-        write_csv(all_runs, out / "runs.csv")
+        report.write_csv(all_runs, out / "runs.csv", FIELDS)
         print(f"wrote {out}/runs.csv and plots under {out}/")
     if args.json:
-        write_json(all_runs, args.json, json_settings)
+        report.write_json(all_runs, args.json, "soccer", json_settings, report.fields_record(FIELDS))
         print(f"wrote {args.json}")
     return 0
 

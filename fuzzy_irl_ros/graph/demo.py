@@ -41,6 +41,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..engine.methods import GRAPH_METHODS, methods_help
+
 NODES_ORDER = ("simulator", "learner", "coordinator", "recorder", "expert_player")
 RUN_TOPICS = ("demo/soccer/robot_pose", "demo/soccer/ball_pose", "demo/soccer/episode", "irl/task",
               "irl/reward_weights", "irl/reward_weights_full", "irl/status", "irl/learner_feature_expectations",
@@ -52,13 +54,22 @@ def _exe() -> str:
     return str(cand) if cand.exists() else "fuzzy-irl"
 
 
+#: what ``fuzzy-irl demo --help`` says about the network (its graph is private, whatever the environment says)
+NETWORK_NOTE = ("The demo's nodes run on a ROS_DOMAIN_ID reserved for this run with "
+                "ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and no static peers, whatever the environment says: the "
+                "graph is private to this machine. Nodes started on their own (fuzzy-irl <node>) use the "
+                "environment's settings.")
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.epilog = NETWORK_NOTE
     p.add_argument("--out", default=None, help="output folder (default runs/demo_<time>)")
     p.add_argument("--bag", default=None, help="demonstration bag (default the bundled bags/soccer_expert_demo)")
     p.add_argument("--task", default="goal", choices=tuple(TASKS),
                    help="goal (default: goal-aware state, the run ends when the learner scores like the expert) or "
                         "paper (the paper's state and the frontal-touch match)")
-    p.add_argument("--method", default="fuzzy", choices=("projection", "ensemble", "dissimilarity", "fuzzy"))
+    p.add_argument("--method", default="fuzzy", choices=GRAPH_METHODS,
+                   help=f"IRL method (default fuzzy): {methods_help(GRAPH_METHODS)}")
     p.add_argument("--crisp", action="store_true", help="crisp (one-hot) Q-learning and features")
     p.add_argument("--rounds", type=int, default=None, help="training rounds per IRL iteration (default: the task's)")
     p.add_argument("--max-steps", type=int, default=None,

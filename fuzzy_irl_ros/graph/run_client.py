@@ -3,7 +3,8 @@
     fuzzy-irl run [--method fuzzy] [--reading ours] [--features fuzzy|onehot] [--gamma G]
                   [--max-iterations N] [--seed S] [--namespace /robot1] [--timeout 600]
 
-Options not given keep the coordinator's parameters. Prints one line per IRL iteration (the action's
+Options not given keep the coordinator's parameters. The client uses the ROS network settings of its
+environment (``ROS_DOMAIN_ID``, ``ROS_AUTOMATIC_DISCOVERY_RANGE``, ``ROS_STATIC_PEERS``), like the nodes. Prints one line per IRL iteration (the action's
 feedback) and the result; exit 0 if the run matched the expert, 1 if it failed, was canceled or
 preempted, 2 if no coordinator answered within ``--wait`` seconds. Ctrl-C cancels the run.
 """
@@ -14,11 +15,21 @@ import argparse
 import sys
 import time
 
+from ..engine.methods import GRAPH_METHODS, methods_help
+from ..engine.readings import READINGS
+
+
+#: ``--features`` → the goal's ``fuzzy_features`` (-1: the coordinator's parameter)
+FEATURES = {"": -1, "fuzzy": 1, "onehot": 0}
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--method", default="", choices=("", "projection", "ensemble", "dissimilarity", "fuzzy"))
-    p.add_argument("--reading", default="", choices=("", "paper", "ours", "extended"))
-    p.add_argument("--features", default="", choices=("", "fuzzy", "onehot"))
+    p.add_argument("--method", default="", choices=("", *GRAPH_METHODS),
+                   help=f"IRL method (default: the coordinator's): {methods_help(GRAPH_METHODS)}")
+    p.add_argument("--reading", default="", choices=("", *READINGS),
+                   help="decision set on the paper's ambiguities, docs/method.md (default: the coordinator's)")
+    p.add_argument("--features", default="", choices=tuple(FEATURES),
+                   help="feature map φ: fuzzy memberships or one-hot cells (default: the coordinator's)")
     p.add_argument("--gamma", type=float, default=-1.0, help="discount in [0, 1) (default: the coordinator's)")
     p.add_argument("--max-iterations", type=int, default=0)
     p.add_argument("--seed", type=int, default=-1)
@@ -28,9 +39,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args) -> int:
-    from ..rosenv import ensure_loopback
+    from ..rosenv import prepare_node_env
 
-    ensure_loopback()
+    prepare_node_env()  # the user's network settings: the coordinator may be on another machine
     import rclpy
     from fuzzy_irl_ros_msgs.action import RunIrl
     from rclpy.action import ActionClient
@@ -64,11 +75,14 @@ def _spin_until(node, cond, timeout: float) -> bool:
 
 def _follow(node, client, args, RunIrl, name: str) -> int:
     if not _spin_until(node, client.server_is_ready, args.wait):
-        print(f"error: no coordinator's {name} action server within {args.wait:g} s", file=sys.stderr)
+        from ..rosenv import network_summary
+
+        print(f"error: no coordinator's {name} action server within {args.wait:g} s "
+              f"({network_summary(node.context.get_domain_id())})", file=sys.stderr)
         return 2
     goal = RunIrl.Goal(method=args.method, reading=args.reading, gamma=args.gamma,
                        max_iterations=args.max_iterations, seed=args.seed,
-                       fuzzy_features={"": -1, "fuzzy": 1, "onehot": 0}[args.features])
+                       fuzzy_features=FEATURES[args.features])
 
     def on_feedback(msg):
         f = msg.feedback

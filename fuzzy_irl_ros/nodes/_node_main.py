@@ -1,19 +1,26 @@
-"""Run one node: loopback env, ``rclpy.init``, spin, clean shutdown, exit code.
+"""Run one node: ``rclpy.init``, spin, clean shutdown, exit code.
 
     def main(args=None):
         return run_node(MyNode, args)
 
-* :func:`~fuzzy_irl_ros.rosenv.ensure_loopback` before ``rclpy.init`` (DDS discovery stays on
-  the loopback interface).
+* The user's network settings are kept (``ROS_AUTOMATIC_DISCOVERY_RANGE``, ``ROS_STATIC_PEERS``,
+  ``ROS_DOMAIN_ID``) and logged in one info line at start-up
+  (:func:`~fuzzy_irl_ros.rosenv.network_summary`); only ``AMENT_PREFIX_PATH`` gains the venv
+  (:func:`~fuzzy_irl_ros.rosenv.prepare_node_env`). Whoever wants a private loopback graph sets it up
+  before starting the node (the tests, ``fuzzy-irl demo``, the Makefile and scripts).
 * SIGINT and SIGTERM: rclpy's own handlers (installed by ``rclpy.init``) shut the context
   down, ``spin`` raises ``ExternalShutdownException`` and the ``finally`` block runs, so
   ``node.close()`` (e.g. finishing a bag) happens on either signal. Exit code 0. The Python
   handlers they chain to do nothing, so no KeyboardInterrupt lands inside a callback.
 * A node that is done (expert after its episodes, player after the bag) calls
   ``node.finish(code)``; spinning stops and ``code`` is the process exit code.
-* Startup errors raised as :class:`NodeStartupError` (or an invalid parameter value given
-  with ``-p``) are logged as ONE error line and give exit code 2 (1 for
-  ``NodeStartupError(..., code=1)``), without a traceback.
+* Startup errors raised as :class:`NodeStartupError`, an invalid parameter value given with ``-p``
+  or in a params file, a ``--params-file`` that cannot be read and ROS arguments rcl refuses are
+  logged as ONE error line and give exit code 2 (1 for ``NodeStartupError(..., code=1)``), without a
+  traceback.
+* A parameter given at start-up that the node does not declare (a misspelled ``-p mehtod:=fuzzy``)
+  is warned about in one line naming the closest declared name (:func:`~.params.warn_undeclared`);
+  the node runs on.
 * Python ``logging`` records of ``fuzzy_irl_ros.*`` (e.g. bagio recovery warnings) go to
   the node's ROS logger.
 """
@@ -24,9 +31,9 @@ import logging
 import signal
 import sys
 
-from ..rosenv import ensure_loopback
+from ..rosenv import network_summary, prepare_node_env
 
-__all__ = ["NodeStartupError", "FinishMixin", "run_node", "make_executor", "wall_timer"]
+__all__ = ["NodeStartupError", "FinishMixin", "run_node", "wall_timer"]
 
 
 def wall_timer(node, period_s: float, callback):
@@ -64,18 +71,6 @@ class _RosLogHandler(logging.Handler):
             pass
 
 
-def make_executor(kind: str = "single", context=None):
-    """``single``: rclpy SingleThreadedExecutor (used by the nodes). ``events``: rclpy.experimental
-    EventsExecutor -- tried for lockstep speed; a ping-pong node on it stopped answering here."""
-    if kind == "events":
-        from rclpy.experimental import EventsExecutor
-
-        return EventsExecutor(context=context)
-    from rclpy.executors import SingleThreadedExecutor
-
-    return SingleThreadedExecutor(context=context)
-
-
 class FinishMixin:
     """Mixin for rclpy Nodes: ``finish(code)`` ends spinning with that exit code;
     ``close()`` is called after spinning (override to release resources)."""
@@ -104,53 +99,102 @@ def _ignore_signal(signum, frame) -> None:
     pass
 
 
-def _param_error_text(exc) -> str:
-    return " ".join(str(exc).split())
+def _one_line(text) -> str:
+    return " ".join(str(text).split())
 
 
-def run_node(node_factory, args=None, *, executor: str = "single") -> int:
+def params_files(argv) -> list[str]:
+    """The files given with ``--params-file`` in the ROS arguments of ``argv``."""
+    files, in_ros_args = [], False
+    for i, arg in enumerate(argv):
+        if arg == "--ros-args":
+            in_ros_args = True
+        elif arg == "--":
+            in_ros_args = False
+        elif in_ros_args and arg == "--params-file" and i + 1 < len(argv):
+            files.append(argv[i + 1])
+    return files
+
+
+def params_file_problem(path: str) -> str | None:
+    """Why rcl could not read the parameters file ``path`` (one line naming it), or None."""
+    import yaml
+
+    try:
+        with open(path, encoding="utf-8") as fh:
+            text = fh.read()
+    except OSError as exc:
+        return f"cannot read parameters file {path}: {exc.strerror or exc}"
+    except UnicodeDecodeError as exc:
+        return f"cannot read parameters file {path}: not UTF-8 text ({exc.reason})"
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" (line {mark.line + 1})" if mark is not None else ""
+        return f"parameters file {path} is not valid YAML{where}: {_one_line(getattr(exc, 'problem', exc))}"
+    if not isinstance(doc, dict):
+        return f"parameters file {path} must map node names to {{ros__parameters: ...}}"
+    return None
+
+
+def run_node(node_factory, args=None) -> int:
     """Create the node with ``node_factory()`` after ``rclpy.init(args=args)``, spin it until
     shutdown or ``node.finish()``, and return the exit code (0 on SIGINT/SIGTERM)."""
     argv = list(sys.argv if args is None else args)
     user_args = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
+    name = getattr(node_factory, "NODE_NAME", "fuzzy_irl_ros")
     if "-h" in user_args or "--help" in user_args:
-        name = getattr(node_factory, "NODE_NAME", "node")
         doc = sys.modules[node_factory.__module__].__doc__ or ""
         print(f"usage: {argv[0] if argv else name} [--ros-args -p name:=value ... | --params-file FILE]\n")
         print(doc.strip())
         return 0
-    ensure_loopback()
+    prepare_node_env()
     import rclpy
+    import rclpy.logging
     from rclpy.exceptions import InvalidParameterValueException, ParameterException
-    from rclpy.executors import ExternalShutdownException
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.task import Future
 
+    from .params import warn_undeclared
+
+    log = rclpy.logging.get_logger(name)
+    for path in params_files(argv):
+        problem = params_file_problem(path)
+        if problem is not None:
+            log.error(problem)
+            return 2
     # Python-level handlers that do nothing, installed before rclpy.init: rclpy's own handlers
     # (which shut the context down, so spin raises ExternalShutdownException) chain to these,
     # so a signal never raises KeyboardInterrupt in the middle of a callback (e.g. half-way
     # through writing a bag chunk).
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _ignore_signal)
-    rclpy.init(args=argv)
+    try:
+        rclpy.init(args=argv)
+    except Exception as exc:  # RCLError: ROS arguments rcl refuses (a params file it cannot parse, a bad -p)
+        log.error(f"invalid ROS arguments: {_one_line(exc)}")
+        return 2
     node = None
     pkg_log = logging.getLogger("fuzzy_irl_ros")
     code = 0
-    handler = _RosLogHandler(rclpy.logging.get_logger(getattr(node_factory, "NODE_NAME", "fuzzy_irl_ros")))
+    handler = _RosLogHandler(log)
     pkg_log.addHandler(handler)
     pkg_log.propagate = False
     try:
         try:
             node = node_factory()
         except NodeStartupError as exc:
-            rclpy.logging.get_logger(getattr(node_factory, "NODE_NAME", "fuzzy_irl_ros")).error(str(exc))
+            log.error(str(exc))
             return exc.code
         except (InvalidParameterValueException, ParameterException) as exc:
-            rclpy.logging.get_logger(getattr(node_factory, "NODE_NAME", "fuzzy_irl_ros")).error(
-                f"invalid parameter: {_param_error_text(exc)}")
+            log.error(f"invalid parameter: {_one_line(exc)}")
             return 2
+        node.get_logger().info(network_summary(node.context.get_domain_id()))
+        warn_undeclared(node)
         if node.exit_code is not None:  # finished during construction
             return node.exit_code
-        ex = make_executor(executor)
+        ex = SingleThreadedExecutor()
         ex.add_node(node)
         done = Future()
         node._done_future = done
@@ -180,7 +224,7 @@ def run_node(node_factory, args=None, *, executor: str = "single") -> int:
             try:
                 node.close()
             except Exception as exc:  # one line, no traceback
-                node.get_logger().error(f"error while closing: {' '.join(str(exc).split())}")
+                node.get_logger().error(f"error while closing: {_one_line(exc)}")
                 code = code or 1
             try:
                 node.destroy_node()

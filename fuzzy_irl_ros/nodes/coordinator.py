@@ -61,6 +61,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from ..engine.loop import IrlLoop, PolicyEvaluation
+from ..engine.methods import GRAPH_METHODS
 from ..engine.readings import READINGS, get_reading
 from ..envs.soccer import SoccerConfig
 from ..tasks.recordings import EpisodeCollector, control_step_episodes
@@ -79,12 +80,11 @@ from .params import Param, declare_params
 from .state_files import atomic_write, node_state_path
 from .task_msgs import RunTask, task_message
 
-IRL_METHODS = ("projection", "ensemble", "dissimilarity", "fuzzy")
 CHECKPOINT_VERSION = 4  # 4: goal-aware state, scoring match; 3: the coordinator owns the task (run_id, IrlTask)
 _DEFAULTS = SoccerSettings()
 RUN = "at the next run"
 PARAMS = (
-    Param("method", "fuzzy", "IRL update rule", choices=IRL_METHODS, applies=RUN),
+    Param("method", "fuzzy", "IRL update rule (engine.methods)", choices=GRAPH_METHODS, applies=RUN),
     Param("reading", "ours", "engine.readings decision set for the rule's options (docs/method.md)",
           choices=tuple(READINGS), applies=RUN),
     Param("fuzzy_features", True, "φ = fuzzy memberships (true) or one-hot cells (false), for μ_E and the learner's Q",
@@ -135,7 +135,7 @@ PARAMS = (
     Param("config", "", "soccer world YAML (the grid); empty = packaged config/soccer.yaml", read_only=True),
     Param("reward_weights", [0.0] * 180, "current ω (row-major over the task's grid, /irl/task dimension_names); "
           "written by the coordinator",
-          array_of=float, applies="never: it is the coordinator's output"),
+          array_of=float, applies="never: it is the coordinator's output", output=True),
 )
 #: the parameters that define a run (a checkpoint with other values is not resumed)
 RUN_SETTINGS = ("method", "reading", "fuzzy_features", "gamma", "tolerance", "front_bins", "demo_episodes",

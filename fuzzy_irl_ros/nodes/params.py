@@ -14,12 +14,15 @@ Each spec becomes a ``ParameterDescriptor`` (description, type, integer/floating
 read-only flag), and one ``add_on_set_parameters_callback`` validates every set, at declaration
 (``-p name:=value`` overrides) and at run time (``ros2 param set``), refusing bad values with a
 reason that names the parameter. An invalid override at start-up makes the node exit 2 with one
-line (``_node_main.run_node``).
+line (``_node_main.run_node``); one the node does not declare is warned about, naming the closest
+declared name (:func:`warn_undeclared`), and ignored.
 """
 
 from __future__ import annotations
 
+import difflib
 import math
+import weakref
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -31,7 +34,7 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 
-__all__ = ["Param", "declare_params", "check_value"]
+__all__ = ["Param", "declare_params", "declared_specs", "check_value", "undeclared_overrides", "warn_undeclared"]
 
 _TYPES = {
     bool: ParameterType.PARAMETER_BOOL,
@@ -56,6 +59,7 @@ class Param:
     read_only: bool = False
     array_of: type | None = None  # element type of a list parameter (str, float, int)
     applies: str = ""  # when a run-time change takes effect (read-only parameters: never)
+    output: bool = False  # written by the node to show a result (e.g. ω), not a setting: no parameter file sets it
 
     @property
     def ptype(self) -> int:
@@ -75,8 +79,11 @@ class Param:
             extra.append("one of: " + ", ".join(str(c) for c in self.choices))
         if self.low is not None and (self.low_open or self.high_open):
             extra.append(f"in {self.interval()}")
-        extra.append("read-only (fixed at start-up)" if self.read_only else
-                     f"run-time changes take effect {self.applies or 'immediately'}")
+        if self.output:
+            extra.append("the node's output, not a setting")
+        else:
+            extra.append("read-only (fixed at start-up)" if self.read_only else
+                         f"run-time changes take effect {self.applies or 'immediately'}")
         d = ParameterDescriptor(name=self.name, description=self.description, type=self.ptype,
                                 read_only=self.read_only, additional_constraints="; ".join(extra))
         if self.low is not None and self.array_of is None:
@@ -118,13 +125,21 @@ def check_value(spec: Param, value) -> str | None:
     return None
 
 
+#: the specs declare_params declared on each live node
+_SPECS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def declared_specs(node) -> dict[str, Param]:
+    """The :class:`Param` specs :func:`declare_params` declared on ``node``, by name."""
+    return dict(_SPECS.get(node, {}))
+
+
 class ParamValues:
     """Current values of a node's declared parameters: ``values.rate_hz`` or ``values["rate_hz"]``."""
 
     def __init__(self, node, specs: Sequence[Param]):
         self._node = node
         self._specs = {s.name: s for s in specs}
-        self._names = tuple(self._specs)
 
     def __getitem__(self, name: str):
         from rclpy.exceptions import ParameterUninitializedException
@@ -144,9 +159,6 @@ class ParamValues:
             return self[name]
         except KeyError:
             raise AttributeError(name) from None
-
-    def as_dict(self) -> dict:
-        return {n: self[n] for n in self._names}
 
 
 def declare_params(node, specs: Sequence[Param],
@@ -171,6 +183,7 @@ def declare_params(node, specs: Sequence[Param],
         return SetParametersResult(successful=True)
 
     node.add_on_set_parameters_callback(on_set)
+    _SPECS.setdefault(node, {}).update(by_name)
     for spec in specs:
         default = list(spec.default) if spec.array_of is not None else spec.default
         if spec.array_of is not None and not default:
@@ -180,3 +193,24 @@ def declare_params(node, specs: Sequence[Param],
         else:
             node.declare_parameter(spec.name, default, spec.descriptor())
     return ParamValues(node, specs)
+
+
+def undeclared_overrides(node) -> list[tuple[str, str | None]]:
+    """The parameters given to ``node`` at start-up (``-p`` or a params file, as rcl resolved them for its name
+    and namespace) that it does not declare, each with the closest declared name (None if it declares none)."""
+    # rclpy keeps the start-up overrides only in this attribute; it has no public accessor for them
+    given = getattr(node, "_parameter_overrides", {}) or {}
+    declared = list(node.list_parameters([], 0).names)
+    out = []
+    for name in sorted(set(given) - set(declared)):
+        closest = difflib.get_close_matches(name, declared, n=1, cutoff=0.0)
+        out.append((name, closest[0] if closest else None))
+    return out
+
+
+def warn_undeclared(node) -> None:
+    """One warning per parameter given at start-up that ``node`` does not declare (it is ignored)."""
+    for name, closest in undeclared_overrides(node):
+        hint = f"; did you mean {closest!r}?" if closest else ""
+        node.get_logger().warning(f"parameter {name!r} is not a parameter of node {node.get_fully_qualified_name()} "
+                                  f"and is ignored{hint}")

@@ -14,7 +14,8 @@ import numpy as np
 from numba import njit
 
 from ..engine.features import linear_reward_active, membership_buffers
-from ..engine.loop import PolicyEvaluation, uses_fuzzy_features, uses_fuzzy_q_learner
+from ..engine.loop import PolicyEvaluation
+from ..engine.methods import uses_fuzzy_features, uses_fuzzy_q_learner
 from ..engine.qlearning import (
     QLearningConfig,
     epsilon_greedy,
@@ -159,9 +160,9 @@ class SoccerLearner:
     """Q-learning on the (angle, distance) state; μ_i from greedy pymunk rollouts (eq. 3).
 
     The feature map (φ in R = ω·φ and μ; :attr:`fuzzy`) is one-hot for projection/ensemble/dissimilarity and the
-    memberships for fuzzy, ``features`` ("onehot" / "fuzzy", engine.loop.FEATURE_MAPS) forces one for any method;
+    memberships for fuzzy, ``features`` ("onehot" / "fuzzy", engine.methods.FEATURE_MAPS) forces one for any method;
     the Q-learner (:attr:`fuzzy_q`) is tabular or membership-weighted, by default (``q_learner="auto"``,
-    engine.loop.Q_LEARNERS) the one that goes with the feature map, ``"crisp"`` / ``"fuzzy"`` forces one.
+    engine.methods.Q_LEARNERS) the one that goes with the feature map, ``"crisp"`` / ``"fuzzy"`` forces one.
     The rollouts are deterministic given the greedy policy, so they are cached on the
     greedy action table (the policy often does not change between IRL iterations).
     """

@@ -5,7 +5,8 @@ import json
 import numpy as np
 import pytest
 
-from fuzzy_irl_ros.engine.loop import METHODS, IrlLoop, PolicyEvaluation, exact_path_match, make_rule
+from fuzzy_irl_ros.engine.loop import IrlLoop, PolicyEvaluation, exact_path_match
+from fuzzy_irl_ros.engine.methods import METHODS, make_rule
 from fuzzy_irl_ros.engine.updates import DissimilarityRule, EnsembleRule, MaxEntRule, ProjectionRule
 
 

@@ -1,5 +1,5 @@
 """The named readings (engine/readings.py): ``paper`` carries the literal options, ``ours`` and
-``extended`` theirs, and the rules built from them (engine.loop.make_rule) use those options.
+``extended`` theirs, and the rules built from them (engine.methods.make_rule) use those options.
 
 The expected option tables below are written out from docs/method.md ("Readings"), not taken from
 the module, so that swapping two readings' options fails here.
@@ -13,7 +13,7 @@ from dataclasses import FrozenInstanceError
 import numpy as np
 import pytest
 
-from fuzzy_irl_ros.engine.loop import METHODS, make_rule
+from fuzzy_irl_ros.engine.methods import METHODS, make_rule
 from fuzzy_irl_ros.engine.readings import READINGS, Reading, get_reading
 from fuzzy_irl_ros.engine.updates import DissimilarityRule, EnsembleRule, MaxEntRule, ProjectionRule
 

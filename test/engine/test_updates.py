@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from fuzzy_irl_ros.engine.features import OneHotFeatures
-from fuzzy_irl_ros.engine.loop import make_rule
+from fuzzy_irl_ros.engine.methods import make_rule
 from fuzzy_irl_ros.engine.qlearning import QLearningConfig
 from fuzzy_irl_ros.engine.tabular import TabularQLearner, TabularTask
 from fuzzy_irl_ros.engine.updates import (

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from fuzzy_irl_ros.cli import main as cli_main
-from fuzzy_irl_ros.engine.loop import FEATURE_MAPS, METHODS, uses_fuzzy_features
+from fuzzy_irl_ros.engine.methods import FEATURE_MAPS, METHODS, uses_fuzzy_features
 from fuzzy_irl_ros.engine.qlearning import QLearningConfig
 from fuzzy_irl_ros.engine.readings import get_reading
 from fuzzy_irl_ros.envs.maze import load_maze, shortest_path

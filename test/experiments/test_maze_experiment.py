@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fuzzy_irl_ros.engine.loop import METHODS
+from fuzzy_irl_ros.engine.methods import METHODS
 from fuzzy_irl_ros.engine.qlearning import QLearningConfig
 from fuzzy_irl_ros.engine.readings import get_reading
 from fuzzy_irl_ros.envs.maze import load_maze, random_maze, shortest_path

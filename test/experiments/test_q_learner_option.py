@@ -1,4 +1,4 @@
-"""The Q-learner as its own option (engine.loop.Q_LEARNERS), separate from the feature map Φ and the update rule.
+"""The Q-learner as its own option (engine.methods.Q_LEARNERS), separate from the feature map Φ and the update rule.
 
 ``auto`` reproduces the pairing before the option (the fuzzy Q-learner iff the fuzzy feature map); ``crisp`` /
 ``fuzzy`` force tabular or membership-weighted Q while R = ω·φ and μ keep the feature map — in mountain car and
@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from fuzzy_irl_ros.cli import main as cli_main
-from fuzzy_irl_ros.engine.loop import FEATURE_MAPS, METHODS, Q_LEARNERS, uses_fuzzy_features, uses_fuzzy_q_learner
+from fuzzy_irl_ros.engine.methods import FEATURE_MAPS, METHODS, Q_LEARNERS, uses_fuzzy_features, uses_fuzzy_q_learner
 from fuzzy_irl_ros.engine.qlearning import QLearningConfig, seed_kernels
 from fuzzy_irl_ros.engine.readings import get_reading
 from fuzzy_irl_ros.envs.mountain_car import gym_step
