@@ -50,44 +50,57 @@ def _import_ray():
     return ray
 
 
+#: Read by Ray when it is imported (and inherited by the GCS, raylet and workers ray.init starts): "0" gives a
+#: node started here the address 127.0.0.1 and binds its servers there, Ray's own default on macOS/Windows; on
+#: Linux Ray would otherwise take the machine's outward address.
+LOOPBACK_SWITCH = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"
+
+
+def _host_port(address: str) -> tuple[str, int] | None:
+    """``HOST:PORT`` of a cluster address (``ray://HOST:PORT``, ``[v6]:PORT``), or None for ``auto``."""
+    if address == "auto":
+        address = os.environ.get("RAY_ADDRESS", "")
+        if not address or address == "auto":
+            return None  # the newest `ray start` cluster of this machine: ray.init finds it
+    if address.startswith("ray://"):
+        address = address[len("ray://"):]
+    host, sep, port = address.rpartition(":")
+    if not sep or not host or not port.isdigit():
+        raise ValueError(f"expected HOST:PORT, got {address!r}")
+    return host.strip("[]"), int(port)
+
+
 def _probe(address: str, timeout_s: float = 5.0) -> None:
     """Fail fast if nothing answers at ``address``: ray.init retries an unreachable GCS for about 20 minutes."""
     try:
-        from ray._private import services
-
-        # the same resolution ray.init does: "auto" -> $RAY_ADDRESS, the newest `ray start` cluster, or error
-        target = address[len("ray://"):] if address.startswith("ray://") else \
-            services.canonicalize_bootstrap_address(address)
-    except (ImportError, AttributeError):  # Ray's internals moved: leave the checking to ray.init
-        return
-    except (ConnectionError, ValueError) as err:
+        target = _host_port(address)
+    except ValueError as err:
         raise RayUnavailable(f"cannot connect to the Ray cluster at {address}: {_one_line(err)}") from None
-    host, _, port = target.rpartition(":")
+    if target is None:
+        return
     try:
-        socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s).close()
-    except (OSError, ValueError) as err:
-        raise RayUnavailable(f"cannot connect to the Ray cluster at {address} ({target}): {_one_line(err)}; "
-                             f"is it running (`ray status`)?") from None
+        socket.create_connection(target, timeout=timeout_s).close()
+    except OSError as err:
+        raise RayUnavailable(f"cannot connect to the Ray cluster at {address} ({target[0]}:{target[1]}): "
+                             f"{_one_line(err)}; is it running (`ray status`)?") from None
 
 
 def connect(address: str | None):
     """The ``ray`` module, connected: to ``address``, or (None) to a one-node Ray started for this process."""
     global _started_here
-    if address is None:
-        # On Linux Ray gives its node the machine's outward address and binds its servers there; with this
-        # switch (Ray's own default on macOS/Windows) the node is 127.0.0.1. Read when ray is imported, and
-        # inherited by the GCS, raylet and workers that ray.init starts.
-        os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
-        os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")  # no report to Ray's servers from a test run
     already_imported = "ray" in sys.modules
+    switch_before = os.environ.get(LOOPBACK_SWITCH)
+    if address is None:
+        os.environ.setdefault(LOOPBACK_SWITCH, "0")
+        os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")  # no report to Ray's servers from a test run
     ray = _import_ray()
     if ray.is_initialized():
         return ray
-    if address is None and already_imported:
-        # Someone imported ray before the switch above was set; its constant decides the driver's node IP.
-        from ray._private import ray_constants
-
-        ray_constants.ENABLE_RAY_CLUSTER = os.environ["RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"] not in ("0", "false")
+    if address is None and already_imported and switch_before not in ("0", "false"):
+        # Ray read the switch when it was imported, before it was set here: a Ray started now would listen on
+        # the machine's outward address
+        raise RayUnavailable(f"ray was imported before --backend ray could keep its local Ray on 127.0.0.1; set "
+                             f"{LOOPBACK_SWITCH}=0 before importing ray, or join a cluster with --address")
     if address is not None:
         _probe(address)
     try:

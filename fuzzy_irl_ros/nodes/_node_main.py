@@ -28,8 +28,11 @@
 from __future__ import annotations
 
 import logging
+import os
+import re
 import signal
 import sys
+import tempfile
 
 from ..rosenv import network_summary, prepare_node_env
 
@@ -138,6 +141,30 @@ def params_file_problem(path: str) -> str | None:
     return None
 
 
+def rcl_error_text(exc) -> str:
+    """An RCLError's message without rcl's source locations (", at /path/file.c:123") and init prefix."""
+    text = re.sub(r",? at /\S+:\d+", "", _one_line(exc))
+    return text.removeprefix("failed to initialize rcl: ")
+
+
+def _init_holding_stderr(rclpy, argv) -> None:
+    """``rclpy.init(args=argv)`` with what rcl writes to stderr meanwhile held back: replayed if init succeeds,
+    dropped if it fails (rcl's "Failed to parse global arguments" says less than the RCLError, which is logged)."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as held:
+        os.dup2(held.fileno(), 2)
+        try:
+            rclpy.init(args=argv)
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+        held.seek(0)
+        text = held.read()
+    if text:
+        os.write(2, text)
+
+
 def run_node(node_factory, args=None) -> int:
     """Create the node with ``node_factory()`` after ``rclpy.init(args=args)``, spin it until
     shutdown or ``node.finish()``, and return the exit code (0 on SIGINT/SIGTERM)."""
@@ -171,10 +198,11 @@ def run_node(node_factory, args=None) -> int:
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _ignore_signal)
     try:
-        rclpy.init(args=argv)
+        _init_holding_stderr(rclpy, argv)
     except Exception as exc:  # RCLError: ROS arguments rcl refuses (a params file it cannot parse, a bad -p)
-        log.error(f"invalid ROS arguments: {_one_line(exc)}")
+        log.error(f"invalid ROS arguments: {rcl_error_text(exc)}")
         return 2
+    log.info(network_summary(rclpy.get_default_context().get_domain_id()))
     node = None
     pkg_log = logging.getLogger("fuzzy_irl_ros")
     code = 0
@@ -190,7 +218,10 @@ def run_node(node_factory, args=None) -> int:
         except (InvalidParameterValueException, ParameterException) as exc:
             log.error(f"invalid parameter: {_one_line(exc)}")
             return 2
-        node.get_logger().info(network_summary(node.context.get_domain_id()))
+        except Exception:
+            if not rclpy.ok():  # SIGINT/SIGTERM while the node was being built: a shutdown, not a failure
+                return 0
+            raise
         warn_undeclared(node)
         if node.exit_code is not None:  # finished during construction
             return node.exit_code

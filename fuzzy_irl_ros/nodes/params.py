@@ -211,6 +211,11 @@ def undeclared_overrides(node) -> list[tuple[str, str | None]]:
 def warn_undeclared(node) -> None:
     """One warning per parameter given at start-up that ``node`` does not declare (it is ignored)."""
     for name, closest in undeclared_overrides(node):
-        hint = f"; did you mean {closest!r}?" if closest else ""
+        if closest is None:
+            hint = ""
+        elif difflib.SequenceMatcher(None, name, closest).ratio() >= 0.6:
+            hint = f"; did you mean {closest!r}?"
+        else:
+            hint = f" (the closest declared name is {closest!r})"
         node.get_logger().warning(f"parameter {name!r} is not a parameter of node {node.get_fully_qualified_name()} "
                                   f"and is ignored{hint}")

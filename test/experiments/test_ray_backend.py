@@ -145,6 +145,38 @@ class _Result:
     pid: int
 
 
+# ------------------------------------------------------------------ Ray's public API only
+def test_the_backend_uses_only_rays_public_api():
+    import ast
+
+    tree = ast.parse(Path(ray_backend.__file__).read_text())
+    names = {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module}
+    names |= {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+    names |= {n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute)}
+    assert not {n for n in names if "_private" in n or n.startswith("ray._")}, names
+
+
+@pytest.mark.parametrize("address, target", [
+    ("127.0.0.1:6379", ("127.0.0.1", 6379)), ("ray://head.lan:10001", ("head.lan", 10001)),
+    ("[::1]:6379", ("::1", 6379)), ("auto", None),
+])
+def test_cluster_addresses_are_read_without_ray(address, target, monkeypatch):
+    monkeypatch.delenv("RAY_ADDRESS", raising=False)
+    assert ray_backend._host_port(address) == target
+
+
+def test_auto_takes_ray_address_from_the_environment(monkeypatch):
+    monkeypatch.setenv("RAY_ADDRESS", "10.1.2.3:6380")
+    assert ray_backend._host_port("auto") == ("10.1.2.3", 6380)
+
+
+@pytest.mark.parametrize("address", ["nohost", "host:", "host:port", ":6379"])
+def test_a_malformed_address_is_one_error_line(address):
+    with pytest.raises(ray_backend.RayUnavailable) as exc:
+        ray_backend._probe(address)
+    assert exc.value.code.startswith(f"error: cannot connect to the Ray cluster at {address}: expected HOST:PORT")
+
+
 # ------------------------------------------------------------------ errors without Ray / without a cluster
 def test_ray_missing_is_one_error_line(monkeypatch, small_map):
     monkeypatch.setitem(sys.modules, "ray", None)  # `import ray` now raises ImportError

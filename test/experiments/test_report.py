@@ -12,6 +12,8 @@ import csv
 import json
 import math
 from dataclasses import dataclass
+from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 from scipy import stats
@@ -262,3 +264,37 @@ def test_group_wins_counts_groups_by_mean_of_matched_runs_with_a_sign_test():
     assert (method, n, fewer, more) == ("fuzzy", 3, 2, 0)
     assert p == pytest.approx(stats.binomtest(2, 2).pvalue) == pytest.approx(0.5)
     assert group_wins_table([(method, n, fewer, more, p)]).splitlines()[2] == "| fuzzy | 3 | 2 | 0 | 0.5 |"
+
+
+# ------------------------------------------------------------------ the committed files, re-written
+ROOT = Path(__file__).resolve().parents[2]
+COMMITTED = sorted((ROOT / "runs").rglob("runs.json"))
+
+
+def _writer_of(env: str):
+    """The run layout the experiment of ``env`` writes: soccer its FIELDS, the maze and mountain car run_record."""
+    from fuzzy_irl_ros.experiments import report
+    from fuzzy_irl_ros.experiments.soccer_cli import FIELDS
+
+    return (FIELDS, report.fields_record(FIELDS)) if env == "soccer" else (CSV_FIELDS, report.run_record)
+
+
+@pytest.mark.parametrize("path", COMMITTED, ids=lambda p: str(p.relative_to(ROOT / "runs")))
+def test_the_writers_reproduce_every_committed_runs_json_and_csv_byte_for_byte(path, tmp_path):
+    """The maze's, the mountain car's and the soccer experiment's files come from the same two writers; fed the
+    runs of a committed file (and its settings), they write that file again, byte for byte."""
+    doc = json.loads(path.read_text())
+    fields, record = _writer_of(doc["env"])
+    extra = {k: v for k, v in doc.items() if k not in ("env", "runs")}
+    write_json([SimpleNamespace(**r) for r in doc["runs"]], tmp_path / "runs.json", doc["env"], extra, record)
+    assert (tmp_path / "runs.json").read_bytes() == path.read_bytes()
+    committed_csv = path.with_name("runs.csv")
+    if committed_csv.exists():  # its values as written (the JSON rounds floats): the layout is the writer's
+        with open(committed_csv, newline="") as fh:
+            rows = list(csv.DictReader(fh))
+        write_csv([SimpleNamespace(**r) for r in rows], tmp_path / "runs.csv", fields)
+        assert (tmp_path / "runs.csv").read_bytes() == committed_csv.read_bytes()
+
+
+def test_there_are_committed_files_of_every_experiment():
+    assert {json.loads(p.read_text())["env"] for p in COMMITTED} == {"maze", "mountain-car", "soccer"}

@@ -47,13 +47,16 @@ def test_rosenv_helpers_do_not_import_rclpy():
     code = textwrap.dedent(
         """
         import os, sys
-        os.environ.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)
-        from fuzzy_irl_ros import rosenv
-        rosenv.ensure_loopback()
-        assert os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
         os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"
-        rosenv.ensure_loopback()
-        assert os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+        os.environ["ROS_STATIC_PEERS"] = "127.0.0.1"
+        from fuzzy_irl_ros import rosenv
+        rosenv.prepare_node_env()  # a node keeps the user's network settings
+        assert os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SUBNET"
+        assert os.environ["ROS_STATIC_PEERS"] == "127.0.0.1"
+        assert os.environ["AMENT_PREFIX_PATH"].split(os.pathsep)[0] == sys.prefix
+        assert "SUBNET" in rosenv.network_summary()
+        env = rosenv.loopback_env(5)  # a private graph's child: loopback only, no static peers
+        assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST" and "ROS_STATIC_PEERS" not in env
         ids = [rosenv.unique_domain_id(salt=i) for i in range(5)]
         assert len(set(ids)) == 5 and all(1 <= i <= 101 for i in ids), ids
         env = rosenv.loopback_env(7, base={"ROS_LOCALHOST_ONLY": "1", "PATH": "/bin"})
