@@ -96,9 +96,9 @@ def connect(address: str | None):
     ray = _import_ray()
     if ray.is_initialized():
         return ray
-    if address is None and already_imported and switch_before not in ("0", "false"):
+    if address is None and already_imported and switch_before is None:
         # Ray read the switch when it was imported, before it was set here: a Ray started now would listen on
-        # the machine's outward address
+        # the machine's outward address (a switch the user set is theirs, as when ray is imported here)
         raise RayUnavailable(f"ray was imported before --backend ray could keep its local Ray on 127.0.0.1; set "
                              f"{LOOPBACK_SWITCH}=0 before importing ray, or join a cluster with --address")
     if address is not None:

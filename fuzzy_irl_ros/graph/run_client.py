@@ -4,9 +4,10 @@
                   [--max-iterations N] [--seed S] [--namespace /robot1] [--timeout 600]
 
 Options not given keep the coordinator's parameters. The client uses the ROS network settings of its
-environment (``ROS_DOMAIN_ID``, ``ROS_AUTOMATIC_DISCOVERY_RANGE``, ``ROS_STATIC_PEERS``), like the nodes. Prints one line per IRL iteration (the action's
-feedback) and the result; exit 0 if the run matched the expert, 1 if it failed, was canceled or
-preempted, 2 if no coordinator answered within ``--wait`` seconds. Ctrl-C cancels the run.
+environment (``ROS_DOMAIN_ID``, ``ROS_AUTOMATIC_DISCOVERY_RANGE``, ``ROS_STATIC_PEERS``), like the nodes.
+Prints one line per IRL iteration (the action's feedback) and the result; exit 0 if the run matched the
+expert, 1 if it failed, was canceled or preempted, 2 if no coordinator answered within ``--wait`` seconds.
+Ctrl-C cancels the run.
 """
 
 from __future__ import annotations

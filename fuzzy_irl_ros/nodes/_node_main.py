@@ -106,41 +106,6 @@ def _one_line(text) -> str:
     return " ".join(str(text).split())
 
 
-def params_files(argv) -> list[str]:
-    """The files given with ``--params-file`` in the ROS arguments of ``argv``."""
-    files, in_ros_args = [], False
-    for i, arg in enumerate(argv):
-        if arg == "--ros-args":
-            in_ros_args = True
-        elif arg == "--":
-            in_ros_args = False
-        elif in_ros_args and arg == "--params-file" and i + 1 < len(argv):
-            files.append(argv[i + 1])
-    return files
-
-
-def params_file_problem(path: str) -> str | None:
-    """Why rcl could not read the parameters file ``path`` (one line naming it), or None."""
-    import yaml
-
-    try:
-        with open(path, encoding="utf-8") as fh:
-            text = fh.read()
-    except OSError as exc:
-        return f"cannot read parameters file {path}: {exc.strerror or exc}"
-    except UnicodeDecodeError as exc:
-        return f"cannot read parameters file {path}: not UTF-8 text ({exc.reason})"
-    try:
-        doc = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" (line {mark.line + 1})" if mark is not None else ""
-        return f"parameters file {path} is not valid YAML{where}: {_one_line(getattr(exc, 'problem', exc))}"
-    if not isinstance(doc, dict):
-        return f"parameters file {path} must map node names to {{ros__parameters: ...}}"
-    return None
-
-
 def rcl_error_text(exc) -> str:
     """An RCLError's message without rcl's source locations (", at /path/file.c:123") and init prefix."""
     text = re.sub(r",? at /\S+:\d+", "", _one_line(exc))
@@ -183,7 +148,7 @@ def run_node(node_factory, args=None) -> int:
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.task import Future
 
-    from .params import warn_undeclared
+    from .params import params_file_problem, params_files, warn_undeclared
 
     log = rclpy.logging.get_logger(name)
     for path in params_files(argv):

@@ -15,7 +15,8 @@ read-only flag), and one ``add_on_set_parameters_callback`` validates every set,
 (``-p name:=value`` overrides) and at run time (``ros2 param set``), refusing bad values with a
 reason that names the parameter. An invalid override at start-up makes the node exit 2 with one
 line (``_node_main.run_node``); one the node does not declare is warned about, naming the closest
-declared name (:func:`warn_undeclared`), and ignored.
+declared name (:func:`warn_undeclared`), and ignored; a ``--params-file`` that cannot be read is
+named in one line before rcl sees it (:func:`params_file_problem`).
 """
 
 from __future__ import annotations
@@ -34,7 +35,8 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 
-__all__ = ["Param", "declare_params", "declared_specs", "check_value", "undeclared_overrides", "warn_undeclared"]
+__all__ = ["Param", "declare_params", "declared_specs", "check_value", "undeclared_overrides", "warn_undeclared",
+           "params_files", "params_file_problem"]
 
 _TYPES = {
     bool: ParameterType.PARAMETER_BOOL,
@@ -219,3 +221,40 @@ def warn_undeclared(node) -> None:
             hint = f" (the closest declared name is {closest!r})"
         node.get_logger().warning(f"parameter {name!r} is not a parameter of node {node.get_fully_qualified_name()} "
                                   f"and is ignored{hint}")
+
+
+def params_files(argv) -> list[str]:
+    """The files given with ``--params-file`` in the ROS arguments of ``argv``."""
+    files, in_ros_args = [], False
+    for i, arg in enumerate(argv):
+        if arg == "--ros-args":
+            in_ros_args = True
+        elif arg == "--":
+            in_ros_args = False
+        elif in_ros_args and arg == "--params-file" and i + 1 < len(argv):
+            files.append(argv[i + 1])
+    return files
+
+
+def params_file_problem(path: str) -> str | None:
+    """Why rcl could not read the parameters file ``path`` (one line naming it), or None. (rcl's own parser
+    has rules of its own beyond YAML; run_node reports what it refuses from its error.)"""
+    import yaml
+
+    try:
+        with open(path, encoding="utf-8") as fh:
+            text = fh.read()
+    except OSError as exc:
+        return f"cannot read parameters file {path}: {exc.strerror or exc}"
+    except UnicodeDecodeError as exc:
+        return f"cannot read parameters file {path}: not UTF-8 text ({exc.reason})"
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" (line {mark.line + 1})" if mark is not None else ""
+        problem = " ".join(str(getattr(exc, "problem", None) or exc).split())
+        return f"parameters file {path} is not valid YAML{where}: {problem}"
+    if not isinstance(doc, dict):
+        return f"parameters file {path} must map node names to {{ros__parameters: ...}}"
+    return None

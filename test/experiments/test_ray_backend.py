@@ -177,6 +177,23 @@ def test_a_malformed_address_is_one_error_line(address):
     assert exc.value.code.startswith(f"error: cannot connect to the Ray cluster at {address}: expected HOST:PORT")
 
 
+@needs_ray
+def test_ray_imported_before_the_backend_is_refused_rather_than_listening_outward():
+    """Ray reads its loopback switch at import: imported before the backend set it, a local Ray would bind the
+    machine's outward address, so the backend says so in one line instead of starting one."""
+    code = ("import os; os.environ.pop('RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER', None); import ray; "
+            "from fuzzy_irl_ros.experiments import ray_backend\n"
+            "try:\n    ray_backend.connect(None)\nexcept ray_backend.RayUnavailable as exc:\n    print(exc.code)\n"
+            "else:\n    raise SystemExit('connected')\n"
+            "assert not ray.is_initialized()")
+    env = {k: v for k, v in os.environ.items() if k != "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"}
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT, env=env)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == ("error: ray was imported before --backend ray could keep its local Ray on "
+                                   "127.0.0.1; set RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0 before importing ray, or join "
+                                   "a cluster with --address")
+
+
 # ------------------------------------------------------------------ errors without Ray / without a cluster
 def test_ray_missing_is_one_error_line(monkeypatch, small_map):
     monkeypatch.setitem(sys.modules, "ray", None)  # `import ray` now raises ImportError

@@ -208,3 +208,11 @@ def test_prepare_node_env_changes_only_the_ament_prefix(monkeypatch):
     assert changed == {"AMENT_PREFIX_PATH"}
     assert os.environ["AMENT_PREFIX_PATH"].split(os.pathsep) == [sys.prefix, "/opt/ros/jazzy"]
     assert not hasattr(rosenv, "ensure_loopback")
+
+
+def test_params_files_are_read_from_the_ros_arguments_only():
+    from fuzzy_irl_ros.nodes.params import params_files
+
+    argv = ["node", "--params-file", "user.yaml", "--ros-args", "--params-file", "a.yaml", "-p", "x:=1",
+            "--params-file", "b.yaml", "--", "--params-file", "c.yaml"]
+    assert params_files(argv) == ["a.yaml", "b.yaml"]
