@@ -7,7 +7,7 @@ import numpy as np
 
 from ..engine.features import FuzzyGrid, OneHotFeatures
 from ..engine.loop import IrlLoop, exact_path_match
-from ..engine.methods import uses_fuzzy_features
+from ..engine.methods import get_method, uses_fuzzy_features
 from ..engine.qlearning import QLearningConfig
 from ..engine.readings import Reading
 from ..engine.tabular import SoftValueIterationLearner, TabularQLearner, TabularTask
@@ -39,10 +39,10 @@ def maze_task(maze: Maze, features: np.ndarray, absorbing_goal: bool = False) ->
 
 
 def seed_free(method: str) -> bool:
-    """Whether a maze run of ``method`` uses no random numbers, so that one seed is every seed: MaxEnt (soft value
-    iteration on the known model, ω from zero, Adam) does not; the Q-learning methods draw their exploration and
-    ties (and some rules their initial ω) from the seed."""
-    return method == "maxent"
+    """Whether a maze run of ``method`` uses no random numbers, so that one seed is every seed: a model-based
+    method (MaxEnt: soft value iteration on the known model, ω from zero, Adam) does not; the Q-learning methods
+    draw their exploration and ties (and some rules their initial ω) from the seed."""
+    return get_method(method).needs_model
 
 
 def run_maze(
@@ -71,8 +71,8 @@ def run_maze(
     expert_path = shortest_path(maze)
     mu_expert = task.mu(expert_path, q_config.gamma)
     learner = (
-        SoftValueIterationLearner(task, q_config)
-        if method == "maxent"
+        SoftValueIterationLearner(task, q_config)  # the model-based methods' learner: the maze's model is known
+        if get_method(method).needs_model
         else TabularQLearner(task, q_config, seed=seed)
     )
     loop = IrlLoop(

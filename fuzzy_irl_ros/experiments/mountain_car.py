@@ -33,7 +33,7 @@ from numba import njit
 from ..engine.episodes import absorbing_target
 from ..engine.expectations import absorbing_tail
 from ..engine.loop import IrlLoop, PolicyEvaluation
-from ..engine.methods import uses_fuzzy_features, uses_fuzzy_q_learner
+from ..engine.methods import get_method, uses_fuzzy_features, uses_fuzzy_q_learner
 from ..engine.features import linear_reward_active
 from ..engine.qlearning import (
     QLearningConfig,
@@ -505,8 +505,8 @@ def run_mountain_car(
     iteration's ω is also learned by a learner from zero (experiments.fresh_probe); the result's ``probe``
     attribute summarises it, and the run itself is unchanged.
     """
-    if method == "maxent":
-        raise ValueError("maxent needs a known tabular model; not available for the mountain car")
+    if get_method(method).needs_model:
+        raise ValueError(f"{method} needs a known tabular model; not available for the mountain car")
     started = time.perf_counter()
     q_config = QLearningConfig(**{**q_config.to_dict(), "warm_start": reading.warm_start})
     fuzzy = uses_fuzzy_features(method, features)
