@@ -6,7 +6,8 @@ import time
 import numpy as np
 
 from ..engine.features import FuzzyGrid, OneHotFeatures
-from ..engine.loop import IrlLoop, exact_path_match, uses_fuzzy_features
+from ..engine.loop import IrlLoop, exact_path_match
+from ..engine.methods import get_method, uses_fuzzy_features
 from ..engine.qlearning import QLearningConfig
 from ..engine.readings import Reading
 from ..engine.tabular import SoftValueIterationLearner, TabularQLearner, TabularTask
@@ -22,7 +23,7 @@ STALL_PATIENCE = 50
 
 def maze_features(maze: Maze, method: str, reading: Reading, features: str = "auto") -> np.ndarray:
     """Φ for a method: one-hot cells, or triangular memberships of each cell centre when
-    :func:`~fuzzy_irl_ros.engine.loop.uses_fuzzy_features` says so (by default: for ``fuzzy`` only)."""
+    :func:`~fuzzy_irl_ros.engine.methods.uses_fuzzy_features` says so (by default: for ``fuzzy`` only)."""
     if not uses_fuzzy_features(method, features):
         return OneHotFeatures(maze.n_cells).matrix()
     h, w = maze.shape
@@ -38,10 +39,10 @@ def maze_task(maze: Maze, features: np.ndarray, absorbing_goal: bool = False) ->
 
 
 def seed_free(method: str) -> bool:
-    """Whether a maze run of ``method`` uses no random numbers, so that one seed is every seed: MaxEnt (soft value
-    iteration on the known model, ω from zero, Adam) does not; the Q-learning methods draw their exploration and
-    ties (and some rules their initial ω) from the seed."""
-    return method == "maxent"
+    """Whether a maze run of ``method`` uses no random numbers, so that one seed is every seed: a model-based
+    method (MaxEnt: soft value iteration on the known model, ω from zero, Adam) does not; the Q-learning methods
+    draw their exploration and ties (and some rules their initial ω) from the seed."""
+    return get_method(method).needs_model
 
 
 def run_maze(
@@ -58,7 +59,7 @@ def run_maze(
 ) -> RunResult:
     """One IRL run of ``method`` on ``maze``, deterministic for ``seed``.
 
-    ``features`` picks Φ (engine.loop.FEATURE_MAPS): ``auto`` pairs fuzzy features with the
+    ``features`` picks Φ (engine.methods.FEATURE_MAPS): ``auto`` pairs fuzzy features with the
     ``fuzzy`` method only; ``onehot`` / ``fuzzy`` force one map for any method. The tabular
     learners use Φ only through the reward ω·Φ, so every method works with either map.
     ``reading.absorbing_goal`` makes the goal absorbing for μ_E, μ_i and the learner alike. A run whose ω
@@ -70,8 +71,8 @@ def run_maze(
     expert_path = shortest_path(maze)
     mu_expert = task.mu(expert_path, q_config.gamma)
     learner = (
-        SoftValueIterationLearner(task, q_config)
-        if method == "maxent"
+        SoftValueIterationLearner(task, q_config)  # the model-based methods' learner: the maze's model is known
+        if get_method(method).needs_model
         else TabularQLearner(task, q_config, seed=seed)
     )
     loop = IrlLoop(

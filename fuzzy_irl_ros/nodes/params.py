@@ -14,12 +14,16 @@ Each spec becomes a ``ParameterDescriptor`` (description, type, integer/floating
 read-only flag), and one ``add_on_set_parameters_callback`` validates every set, at declaration
 (``-p name:=value`` overrides) and at run time (``ros2 param set``), refusing bad values with a
 reason that names the parameter. An invalid override at start-up makes the node exit 2 with one
-line (``_node_main.run_node``).
+line (``_node_main.run_node``); one the node does not declare is warned about, naming the closest
+declared name (:func:`warn_undeclared`), and ignored; a ``--params-file`` that cannot be read is
+named in one line before rcl sees it (:func:`params_file_problem`).
 """
 
 from __future__ import annotations
 
+import difflib
 import math
+import weakref
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -31,7 +35,8 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 
-__all__ = ["Param", "declare_params", "check_value"]
+__all__ = ["Param", "declare_params", "declared_specs", "check_value", "undeclared_overrides", "warn_undeclared",
+           "params_files", "params_file_problem"]
 
 _TYPES = {
     bool: ParameterType.PARAMETER_BOOL,
@@ -56,6 +61,7 @@ class Param:
     read_only: bool = False
     array_of: type | None = None  # element type of a list parameter (str, float, int)
     applies: str = ""  # when a run-time change takes effect (read-only parameters: never)
+    output: bool = False  # written by the node to show a result (e.g. ω), not a setting: no parameter file sets it
 
     @property
     def ptype(self) -> int:
@@ -75,8 +81,11 @@ class Param:
             extra.append("one of: " + ", ".join(str(c) for c in self.choices))
         if self.low is not None and (self.low_open or self.high_open):
             extra.append(f"in {self.interval()}")
-        extra.append("read-only (fixed at start-up)" if self.read_only else
-                     f"run-time changes take effect {self.applies or 'immediately'}")
+        if self.output:
+            extra.append("the node's output, not a setting")
+        else:
+            extra.append("read-only (fixed at start-up)" if self.read_only else
+                         f"run-time changes take effect {self.applies or 'immediately'}")
         d = ParameterDescriptor(name=self.name, description=self.description, type=self.ptype,
                                 read_only=self.read_only, additional_constraints="; ".join(extra))
         if self.low is not None and self.array_of is None:
@@ -118,13 +127,21 @@ def check_value(spec: Param, value) -> str | None:
     return None
 
 
+#: the specs declare_params declared on each live node
+_SPECS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def declared_specs(node) -> dict[str, Param]:
+    """The :class:`Param` specs :func:`declare_params` declared on ``node``, by name."""
+    return dict(_SPECS.get(node, {}))
+
+
 class ParamValues:
     """Current values of a node's declared parameters: ``values.rate_hz`` or ``values["rate_hz"]``."""
 
     def __init__(self, node, specs: Sequence[Param]):
         self._node = node
         self._specs = {s.name: s for s in specs}
-        self._names = tuple(self._specs)
 
     def __getitem__(self, name: str):
         from rclpy.exceptions import ParameterUninitializedException
@@ -144,9 +161,6 @@ class ParamValues:
             return self[name]
         except KeyError:
             raise AttributeError(name) from None
-
-    def as_dict(self) -> dict:
-        return {n: self[n] for n in self._names}
 
 
 def declare_params(node, specs: Sequence[Param],
@@ -171,6 +185,7 @@ def declare_params(node, specs: Sequence[Param],
         return SetParametersResult(successful=True)
 
     node.add_on_set_parameters_callback(on_set)
+    _SPECS.setdefault(node, {}).update(by_name)
     for spec in specs:
         default = list(spec.default) if spec.array_of is not None else spec.default
         if spec.array_of is not None and not default:
@@ -180,3 +195,66 @@ def declare_params(node, specs: Sequence[Param],
         else:
             node.declare_parameter(spec.name, default, spec.descriptor())
     return ParamValues(node, specs)
+
+
+def undeclared_overrides(node) -> list[tuple[str, str | None]]:
+    """The parameters given to ``node`` at start-up (``-p`` or a params file, as rcl resolved them for its name
+    and namespace) that it does not declare, each with the closest declared name (None if it declares none)."""
+    # rclpy keeps the start-up overrides only in this attribute; it has no public accessor for them
+    given = getattr(node, "_parameter_overrides", {}) or {}
+    declared = list(node.list_parameters([], 0).names)
+    out = []
+    for name in sorted(set(given) - set(declared)):
+        closest = difflib.get_close_matches(name, declared, n=1, cutoff=0.0)
+        out.append((name, closest[0] if closest else None))
+    return out
+
+
+def warn_undeclared(node) -> None:
+    """One warning per parameter given at start-up that ``node`` does not declare (it is ignored)."""
+    for name, closest in undeclared_overrides(node):
+        if closest is None:
+            hint = ""
+        elif difflib.SequenceMatcher(None, name, closest).ratio() >= 0.6:
+            hint = f"; did you mean {closest!r}?"
+        else:
+            hint = f" (the closest declared name is {closest!r})"
+        node.get_logger().warning(f"parameter {name!r} is not a parameter of node {node.get_fully_qualified_name()} "
+                                  f"and is ignored{hint}")
+
+
+def params_files(argv) -> list[str]:
+    """The files given with ``--params-file`` in the ROS arguments of ``argv``."""
+    files, in_ros_args = [], False
+    for i, arg in enumerate(argv):
+        if arg == "--ros-args":
+            in_ros_args = True
+        elif arg == "--":
+            in_ros_args = False
+        elif in_ros_args and arg == "--params-file" and i + 1 < len(argv):
+            files.append(argv[i + 1])
+    return files
+
+
+def params_file_problem(path: str) -> str | None:
+    """Why rcl could not read the parameters file ``path`` (one line naming it), or None. (rcl's own parser
+    has rules of its own beyond YAML; run_node reports what it refuses from its error.)"""
+    import yaml
+
+    try:
+        with open(path, encoding="utf-8") as fh:
+            text = fh.read()
+    except OSError as exc:
+        return f"cannot read parameters file {path}: {exc.strerror or exc}"
+    except UnicodeDecodeError as exc:
+        return f"cannot read parameters file {path}: not UTF-8 text ({exc.reason})"
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" (line {mark.line + 1})" if mark is not None else ""
+        problem = " ".join(str(getattr(exc, "problem", None) or exc).split())
+        return f"parameters file {path} is not valid YAML{where}: {problem}"
+    if not isinstance(doc, dict):
+        return f"parameters file {path} must map node names to {{ros__parameters: ...}}"
+    return None

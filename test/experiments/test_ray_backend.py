@@ -145,6 +145,55 @@ class _Result:
     pid: int
 
 
+# ------------------------------------------------------------------ Ray's public API only
+def test_the_backend_uses_only_rays_public_api():
+    import ast
+
+    tree = ast.parse(Path(ray_backend.__file__).read_text())
+    names = {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module}
+    names |= {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+    names |= {n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute)}
+    assert not {n for n in names if "_private" in n or n.startswith("ray._")}, names
+
+
+@pytest.mark.parametrize("address, target", [
+    ("127.0.0.1:6379", ("127.0.0.1", 6379)), ("ray://head.lan:10001", ("head.lan", 10001)),
+    ("[::1]:6379", ("::1", 6379)), ("auto", None),
+])
+def test_cluster_addresses_are_read_without_ray(address, target, monkeypatch):
+    monkeypatch.delenv("RAY_ADDRESS", raising=False)
+    assert ray_backend._host_port(address) == target
+
+
+def test_auto_takes_ray_address_from_the_environment(monkeypatch):
+    monkeypatch.setenv("RAY_ADDRESS", "10.1.2.3:6380")
+    assert ray_backend._host_port("auto") == ("10.1.2.3", 6380)
+
+
+@pytest.mark.parametrize("address", ["nohost", "host:", "host:port", ":6379"])
+def test_a_malformed_address_is_one_error_line(address):
+    with pytest.raises(ray_backend.RayUnavailable) as exc:
+        ray_backend._probe(address)
+    assert exc.value.code.startswith(f"error: cannot connect to the Ray cluster at {address}: expected HOST:PORT")
+
+
+@needs_ray
+def test_ray_imported_before_the_backend_is_refused_rather_than_listening_outward():
+    """Ray reads its loopback switch at import: imported before the backend set it, a local Ray would bind the
+    machine's outward address, so the backend says so in one line instead of starting one."""
+    code = ("import os; os.environ.pop('RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER', None); import ray; "
+            "from fuzzy_irl_ros.experiments import ray_backend\n"
+            "try:\n    ray_backend.connect(None)\nexcept ray_backend.RayUnavailable as exc:\n    print(exc.code)\n"
+            "else:\n    raise SystemExit('connected')\n"
+            "assert not ray.is_initialized()")
+    env = {k: v for k, v in os.environ.items() if k != "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"}
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT, env=env)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == ("error: ray was imported before --backend ray could keep its local Ray on "
+                                   "127.0.0.1; set RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0 before importing ray, or join "
+                                   "a cluster with --address")
+
+
 # ------------------------------------------------------------------ errors without Ray / without a cluster
 def test_ray_missing_is_one_error_line(monkeypatch, small_map):
     monkeypatch.setitem(sys.modules, "ray", None)  # `import ray` now raises ImportError
