@@ -1,17 +1,19 @@
 """Reader for rosbag2 MCAP bags (a bag directory or a bare .mcap file).
 
-Parsing is done by the ``mcap`` library. Complete files are read through
-their summary (``mcap.reader.make_reader``: header, summary, chunk indexes,
-statistics, metadata). A file without a valid footer/summary (writer killed)
-is scanned with ``mcap.stream_reader.StreamReader`` (``emit_chunks=True``);
-every complete, valid chunk is recovered and ``reader.recovered`` is set.
-Chunks are decoded with ``mcap.records.Chunk`` and ``breakup_chunk`` and
-yielded in log-time order.
-All failures raise :class:`~fuzzy_irl_ros.bagio.errors.BagError` subclasses.
+Messages are read by the ``mcap`` library's seeking reader (``iter_messages(log_time_order=True)``:
+chunk indexes, decompression, CRCs, the log-time merge of chunks). A complete file is read through
+its own summary. A file without a valid footer/summary (its writer was killed, or its disk filled
+up) is scanned once with ``mcap.stream_reader.StreamReader``: every complete chunk whose CRC holds
+is kept, a summary of them is rebuilt, and the same seeking reader reads through it
+(``reader.recovered`` is set). ``BagReader(path, scan=True)`` scans even a complete file, skipping
+corrupt chunks instead of failing on them (``fuzzy-irl bag recover``).
+
+All failures raise :class:`~fuzzy_irl_ros.bagio.errors.BagError` subclasses, one line each.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import heapq
 import logging
 import os
@@ -21,11 +23,11 @@ from pathlib import Path
 from typing import Any, Iterable, Iterator, NamedTuple
 
 import yaml
-from mcap.data_stream import ReadDataStream
 from mcap.opcode import Opcode
-from mcap.reader import make_reader
-from mcap.records import Channel, Chunk, DataEnd, Footer, Message, Metadata, Schema
+from mcap.reader import SeekingReader
+from mcap.records import Channel, Chunk, ChunkIndex, DataEnd, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
+from mcap.summary import Summary
 
 from .errors import (
     BagDeserializeError,
@@ -45,6 +47,9 @@ log = logging.getLogger(__name__)
 
 _MAGIC = b"\x89MCAP0\r\n"
 _REC_HDR = struct.Struct("<BQ")
+_FOOTER_RECORD = 9 + 20  # opcode, length, summary_start, summary_offset_start, summary_crc
+#: topic of a channel whose Channel record was lost with a corrupt chunk: its messages are never yielded
+_UNKNOWN_TOPIC = "\x00unknown"
 
 
 class BagMessage(NamedTuple):
@@ -64,15 +69,6 @@ class DecodedMessage(NamedTuple):
 
 
 @dataclass
-class _ChunkRef:
-    offset: int  # file offset of the record (opcode byte)
-    start: int
-    end: int
-    channels: "frozenset[int] | None" = None  # None: unknown
-    loose: "tuple | None" = None  # an un-chunked message: (channel_id, log, pub, data)
-
-
-@dataclass
 class _ChannelInfo:
     id: int
     topic: str
@@ -87,11 +83,24 @@ class _McapFile:
     size: int = 0
     profile: str = ""
     library: str = ""
+    summary: "Summary | None" = None  # the file's own, or rebuilt by the scan
     channels: dict = field(default_factory=dict)  # id -> _ChannelInfo
-    chunks: list = field(default_factory=list)  # _ChunkRef
+    loose: list = field(default_factory=list)  # un-chunked messages found by the scan: (log, pub, cid, data)
     recovered: bool = False
     corrupt_chunks: int = 0
     rosbag2_metadata: "dict | None" = None
+    schema_data: dict = field(default_factory=dict)  # schema name -> (encoding, data), for recovery
+
+
+class _IndexedReader(SeekingReader):
+    """The mcap library's seeking reader over a summary we already hold (read once, or rebuilt by the scan)."""
+
+    def __init__(self, stream, summary: Summary, validate_crcs: bool):
+        super().__init__(stream, validate_crcs=validate_crcs)
+        self._known = summary
+
+    def get_summary(self) -> Summary:
+        return self._known
 
 
 def _fmt(path, why: str) -> BagFormatError:
@@ -99,27 +108,10 @@ def _fmt(path, why: str) -> BagFormatError:
 
 
 def _exc_text(exc: BaseException) -> str:
-    text = str(exc).strip()
+    text = " ".join(str(exc).split())
+    if len(text) > 200:
+        text = text[:200] + "..."
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
-
-
-def _read_chunk(f, offset: int, size: int) -> Chunk:
-    """The Chunk record at file ``offset`` (parsed by the mcap library)."""
-    f.seek(offset)
-    hdr = f.read(9)
-    if len(hdr) < 9:
-        raise ValueError(f"chunk at offset {offset} cut off")
-    op, length = _REC_HDR.unpack(hdr)
-    if op != Opcode.CHUNK:
-        raise ValueError(f"no chunk record at offset {offset}")
-    if offset + 9 + length > size:
-        raise ValueError(f"chunk at offset {offset} cut off")
-    return Chunk.read(ReadDataStream(f))
-
-
-def _chunk_records(chunk: Chunk, validate: bool) -> list:
-    """The Schema/Channel/Message records of a chunk (mcap library); raises on a bad chunk."""
-    return breakup_chunk(chunk, validate_crc=validate)
 
 
 def _rosbag2_from(metadata: Metadata) -> "dict | None":
@@ -127,7 +119,8 @@ def _rosbag2_from(metadata: Metadata) -> "dict | None":
         if metadata.name == "rosbag2" and "serialized_metadata" in metadata.metadata:
             data = yaml.safe_load(metadata.metadata["serialized_metadata"])
             if isinstance(data, dict):
-                return data.get("rosbag2_bagfile_information", data)
+                info = data.get("rosbag2_bagfile_information", data)
+                return info if isinstance(info, dict) else None
     except Exception:  # metadata is informative only
         pass
     return None
@@ -138,6 +131,8 @@ def _load_yaml(path: Path) -> dict:
         data = yaml.safe_load(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
         raise _fmt(path, f"cannot parse metadata.yaml: {_exc_text(exc)}") from None
+    except RecursionError:
+        raise _fmt(path, "cannot parse metadata.yaml: nested too deeply") from None
     if not isinstance(data, dict) or not isinstance(data.get("rosbag2_bagfile_information"), dict):
         raise _fmt(path, "metadata.yaml has no rosbag2_bagfile_information mapping")
     return data["rosbag2_bagfile_information"]
@@ -148,24 +143,26 @@ class BagReader:
 
     Attributes: ``files`` (the .mcap paths), ``metadata`` (rosbag2_bagfile_information from
     metadata.yaml or the in-file ``rosbag2`` record, or None), ``recovered`` (True if any file
-    had no valid footer/summary and was recovered by scanning), ``corrupt_chunks``.
+    had no valid footer/summary and was recovered by scanning), ``corrupt_chunks`` (chunks a scan
+    skipped because they do not decode or fail their CRC).
     """
 
-    def __init__(self, path: "str | os.PathLike[str]", *, validate_crcs: bool = True):
+    def __init__(self, path: "str | os.PathLike[str]", *, validate_crcs: bool = True, scan: bool = False):
         self.path = Path(path)
         self.validate_crcs = validate_crcs
         self.metadata: "dict | None" = None
         self.metadata_path: "Path | None" = None
         self._files: list[_McapFile] = []
         self._class_cache: dict[str, Any] = {}
-        if not self.path.exists():
+        try:
+            exists, is_dir = self.path.exists(), self.path.is_dir()
+        except OSError as exc:
+            raise BagNotFoundError(self.path, f"cannot access: {exc.strerror or _exc_text(exc)}") from None
+        if not exists:
             raise BagNotFoundError(self.path, "no such bag directory or .mcap file")
-        if self.path.is_dir():
-            paths = self._files_of_dir(self.path)
-        else:
-            paths = [self.path]
+        paths = self._files_of_dir(self.path) if is_dir else [self.path]
         for p in paths:
-            self._files.append(self._open_file(p))
+            self._files.append(self._open_file(p, scan))
         if self.metadata is None:
             for f in self._files:
                 if f.rosbag2_metadata is not None:
@@ -184,13 +181,15 @@ class BagReader:
             self.metadata_path = meta
             storage = info.get("storage_identifier", "mcap")
             if storage != "mcap":
-                raise _fmt(meta, f"storage {storage!r} not supported (only mcap)")
-            rel = info.get("relative_file_paths") or []
+                raise _fmt(meta, f"storage {str(storage)[:80]!r} not supported (only mcap)")
+            rel = info.get("relative_file_paths")
             if not isinstance(rel, list) or not rel:
                 raise _fmt(meta, "metadata.yaml lists no relative_file_paths")
             out = []
             for r in rel:
-                p = d / str(r)
+                if not isinstance(r, str) or not r or "\x00" in r:
+                    raise _fmt(meta, f"relative_file_paths entry {str(r)[:80]!r} is not a file name")
+                p = d / r
                 if not p.is_file():
                     raise BagNotFoundError(p, "listed in metadata.yaml but missing")
                 out.append(p)
@@ -200,19 +199,18 @@ class BagReader:
             raise BagEmptyError(d, "bag directory has no metadata.yaml and no .mcap file")
         return found
 
-    def _open_file(self, path: Path) -> _McapFile:
+    def _open_file(self, path: Path, scan: bool) -> _McapFile:
         mf = _McapFile(path=path)
         try:
             mf.size = path.stat().st_size
             with open(path, "rb") as f:
-                reader = self._scan_header(mf, f)
-                state = self._read_summary(mf, f, reader)
+                self._check_header(mf, f)
+                state = False if scan else self._read_summary(mf, f)
                 if state is not True:
                     # None: no valid footer/summary (writer killed) -> recovery
-                    # False: valid footer but summary lacks statistics/chunk indexes
+                    # False: valid footer but the summary lacks statistics/chunk indexes, or a scan was asked for
                     mf.recovered = state is None
                     mf.channels.clear()
-                    mf.chunks.clear()
                     mf.rosbag2_metadata = None
                     self._scan(mf, f)
         except BagError:
@@ -223,33 +221,32 @@ class BagReader:
             raise _fmt(path, f"corrupt MCAP file ({_exc_text(exc)})") from None
         return mf
 
-    def _scan_header(self, mf: _McapFile, f):
+    def _check_header(self, mf: _McapFile, f) -> None:
         if mf.size == 0:
             raise BagEmptyError(mf.path, "empty file (0 bytes)")
-        try:
-            reader = make_reader(f, validate_crcs=self.validate_crcs)
-        except Exception:  # InvalidMagic, or fewer than 8 bytes
-            raise _fmt(mf.path, "not an MCAP file (bad magic)") from None
+        if f.read(8) != _MAGIC:
+            raise _fmt(mf.path, "not an MCAP file (bad magic)")
         if mf.size < 8 + 9:
             raise _fmt(mf.path, "truncated MCAP file: no header record")
-        f.seek(8)
         op, length = _REC_HDR.unpack(f.read(9))
         if op != Opcode.HEADER or 17 + length > mf.size:
             raise _fmt(mf.path, "corrupt MCAP file: first record is not a header")
-        header = reader.get_header()
+        f.seek(0)
+        header = SeekingReader(f).get_header()
         mf.profile, mf.library = header.profile, header.library
         if mf.profile != "ros2":
-            raise BagProfileError(mf.path, f"MCAP profile is {mf.profile!r}, not 'ros2'")
-        return reader
+            raise BagProfileError(mf.path, f"MCAP profile is {mf.profile[:80]!r}, not 'ros2'")
 
-    def _read_summary(self, mf: _McapFile, f, reader) -> "bool | None":
+    def _read_summary(self, mf: _McapFile, f) -> "bool | None":
         """Use the footer+summary of a complete file (mcap seeking reader). None: no valid
         footer/summary (truncated); False: usable footer but not enough summary; True: done."""
-        if mf.size < 8 + 17 + 9 + 20 + 8:
+        if mf.size < 8 + 17 + _FOOTER_RECORD + 8:
             return None
         f.seek(mf.size - 8)
         if f.read(8) != _MAGIC:
             return None  # no closing magic: cut short
+        f.seek(0)
+        reader = SeekingReader(f, validate_crcs=self.validate_crcs)
         try:
             summary = reader.get_summary()
         except Exception:
@@ -259,15 +256,18 @@ class BagReader:
         stats = summary.statistics
         if stats is None or not summary.chunk_indexes and stats.message_count > 0:
             return False
+        for ci in summary.chunk_indexes:
+            if ci.chunk_start_offset + ci.chunk_length > mf.size or any(
+                    cid not in summary.channels for cid in ci.message_index_offsets):
+                return None  # an index that points past the end or at no channel: rebuild it
         counts = stats.channel_message_counts
         for cid, ch in summary.channels.items():
             sch = summary.schemas.get(ch.schema_id)
-            tname = sch.name if sch is not None else ""
-            mf.channels[cid] = _ChannelInfo(cid, ch.topic, tname, dict(ch.metadata), counts.get(cid, 0))
-        for ci in summary.chunk_indexes:
-            ids = frozenset(ci.message_index_offsets)
-            mf.chunks.append(_ChunkRef(ci.chunk_start_offset, ci.message_start_time,
-                                       ci.message_end_time, ids if ids else None))
+            mf.channels[cid] = _ChannelInfo(cid, ch.topic, sch.name if sch is not None else "",
+                                            dict(ch.metadata), counts.get(cid, 0))
+        for sch in summary.schemas.values():
+            mf.schema_data.setdefault(sch.name, (sch.encoding, bytes(sch.data)))
+        mf.summary = summary
         if any(mi.name == "rosbag2" for mi in summary.metadata_indexes):
             try:
                 for md in reader.iter_metadata():
@@ -279,24 +279,29 @@ class BagReader:
         return True
 
     def _scan(self, mf: _McapFile, f) -> None:
-        """Walk the data section with the mcap StreamReader; keep every complete, valid chunk."""
-        schemas: dict[int, str] = {}
-        pending: dict[int, int] = {}  # channels whose schema comes later (unusual)
+        """Walk the data section once with the mcap StreamReader; keep every complete, valid chunk
+        (and un-chunked message) and rebuild a summary of them."""
+        schemas: dict[int, Schema] = {}
+        channels: dict[int, Channel] = {}
+        chunk_indexes: list[ChunkIndex] = []
         validate = self.validate_crcs
 
         def add_schema(rec: Schema) -> None:
-            schemas[rec.id] = rec.name
+            schemas.setdefault(rec.id, rec)
+            mf.schema_data.setdefault(rec.name, (rec.encoding, bytes(rec.data)))
 
         def add_channel(rec: Channel) -> None:
-            if rec.id not in mf.channels:
-                mf.channels[rec.id] = _ChannelInfo(rec.id, rec.topic, schemas.get(rec.schema_id, ""),
-                                                   dict(rec.metadata))
-                if rec.schema_id not in schemas:
-                    pending[rec.id] = rec.schema_id
+            channels.setdefault(rec.id, rec)
+
+        def count(cid: int, n: int = 1) -> None:
+            info = mf.channels.get(cid)
+            if info is None:
+                info = mf.channels[cid] = _ChannelInfo(cid, _UNKNOWN_TOPIC, "", {})
+            info.count += n
 
         f.seek(0)
         records = StreamReader(f, emit_chunks=True, validate_crcs=False).records
-        next(records)  # magic + header (checked by _scan_header)
+        next(records)  # magic + header (checked by _check_header)
         fd = f.fileno()
         while True:
             pos = f.tell()  # end of the last record read: start of the next one
@@ -321,42 +326,60 @@ class BagReader:
                 if got is not None:
                     mf.rosbag2_metadata = got
             elif isinstance(rec, Message):
-                cid, lt = rec.channel_id, rec.log_time
-                mf.chunks.append(_ChunkRef(pos, lt, lt, frozenset((cid,)),
-                                           (cid, lt, rec.publish_time, bytes(rec.data))))
-                if cid in mf.channels:
-                    mf.channels[cid].count += 1
+                mf.loose.append((rec.log_time, rec.publish_time, rec.channel_id, bytes(rec.data)))
+                count(rec.channel_id)
             elif isinstance(rec, Chunk):
                 try:
-                    recs = _chunk_records(rec, validate)
+                    recs = breakup_chunk(rec, validate_crc=validate)
                 except Exception as exc:
                     mf.corrupt_chunks += 1
                     log.warning("%s: skipping corrupt chunk at offset %d (%s)", mf.path, pos, _exc_text(exc))
                     continue
-                ids = set()
-                start = end = None
                 counts: dict[int, int] = {}
+                start = end = None
                 for r in recs:
                     if isinstance(r, Schema):
                         add_schema(r)
                     elif isinstance(r, Channel):
                         add_channel(r)
                     elif isinstance(r, Message):
-                        cid, lt = r.channel_id, r.log_time
-                        ids.add(cid)
-                        counts[cid] = counts.get(cid, 0) + 1
+                        lt = r.log_time
+                        counts[r.channel_id] = counts.get(r.channel_id, 0) + 1
                         start = lt if start is None or lt < start else start
                         end = lt if end is None or lt > end else end
-                if ids:
-                    mf.chunks.append(_ChunkRef(pos, start, end, frozenset(ids)))
-                    for cid, c in counts.items():
-                        if cid in mf.channels:
-                            mf.channels[cid].count += c
+                if counts:
+                    for cid, n in counts.items():
+                        count(cid, n)
+                    # message_index_offsets left empty: the reader then looks into the chunk for every topic
+                    chunk_indexes.append(ChunkIndex(
+                        message_start_time=start, message_end_time=end, chunk_start_offset=pos,
+                        chunk_length=9 + length, message_index_offsets={}, message_index_length=0,
+                        compression=rec.compression, compressed_size=len(rec.data),
+                        uncompressed_size=rec.uncompressed_size))
             elif isinstance(rec, (DataEnd, Footer)):
                 break
-        for cid, sid in pending.items():
-            if sid in schemas and not mf.channels[cid].type_name:
-                mf.channels[cid].type_name = schemas[sid]
+        mf.loose.sort(key=lambda m: m[0])
+        summary = Summary()
+        summary.schemas = dict(schemas)
+        for cid, info in mf.channels.items():
+            ch = channels.get(cid)
+            if ch is None:  # its Channel record was in a chunk that did not survive
+                ch = Channel(id=cid, topic=_UNKNOWN_TOPIC, message_encoding="", metadata={}, schema_id=0)
+            elif ch.schema_id not in schemas:
+                ch = dataclasses.replace(ch, schema_id=0)
+            summary.channels[cid] = ch
+            sch = schemas.get(ch.schema_id)
+            info.topic, info.type_name, info.metadata = ch.topic, sch.name if sch else "", dict(ch.metadata)
+        for cid, ch in channels.items():  # channels without surviving messages: still part of the bag
+            if cid not in mf.channels:
+                sch = schemas.get(ch.schema_id)
+                mf.channels[cid] = _ChannelInfo(cid, ch.topic, sch.name if sch else "", dict(ch.metadata))
+                summary.channels[cid] = ch if sch else dataclasses.replace(ch, schema_id=0)
+        summary.chunk_indexes = chunk_indexes
+        mf.summary = summary
+        for cid in [c for c, info in mf.channels.items() if info.topic == _UNKNOWN_TOPIC]:
+            lost = mf.channels.pop(cid)
+            log.warning("%s: %d messages on channel %d skipped: its definition was lost", mf.path, lost.count, cid)
 
     # ---------------------------------------------------------- properties
     @property
@@ -398,14 +421,31 @@ class BagReader:
                     return dict(ch.metadata)
         raise BagSchemaError(self._where(), f"topic {topic} not in bag", topic=topic)
 
+    def schema_data(self, type_name: str) -> "tuple[str, bytes] | None":
+        """``(encoding, data)`` of the schema the bag itself holds for ``type_name`` (None if it has none)."""
+        for f in self._files:
+            if type_name in f.schema_data:
+                return f.schema_data[type_name]
+        return None
+
+    def _times(self) -> list[int]:
+        out = []
+        for f in self._files:
+            if f.summary is not None:
+                for ci in f.summary.chunk_indexes:
+                    out += (ci.message_start_time, ci.message_end_time)
+            if f.loose:
+                out += (f.loose[0][0], f.loose[-1][0])
+        return out
+
     @property
     def start_time_ns(self) -> "int | None":
-        times = [c.start for f in self._files for c in f.chunks]
+        times = self._times()
         return min(times) if times else None
 
     @property
     def end_time_ns(self) -> "int | None":
-        times = [c.end for f in self._files for c in f.chunks]
+        times = self._times()
         return max(times) if times else None
 
     # ------------------------------------------------------------- checks
@@ -467,65 +507,24 @@ class BagReader:
                 if wanted is None or c.topic in wanted}
         if not chan:
             return
-        ids = frozenset(chan)
-        refs = [c for c in mf.chunks if c.channels is None or (c.channels & ids)]
-        refs.sort(key=lambda c: (c.start, c.offset))
-        recovered = mf.recovered
-        validate = self.validate_crcs
+        names = frozenset(t for t, _ in chan.values())
         path = mf.path
-        size = mf.size
         try:
             f = open(path, "rb")
         except OSError as exc:
             raise BagNotFoundError(path, f"cannot open: {exc.strerror or exc}") from None
-
-        def load(ref: _ChunkRef) -> list:
-            if ref.loose is not None:
-                cid, lt, pt, data = ref.loose
-                return [(lt, pt, cid, data)] if cid in chan else []
-            chunk = _read_chunk(f, ref.offset, size)
-            out = []
-            for rec in _chunk_records(chunk, validate):
-                if type(rec) is Message:
-                    cid = rec.channel_id
-                    if cid in chan:
-                        out.append((rec.log_time, rec.publish_time, cid, rec.data))
-                    elif cid not in mf.channels and not recovered:
-                        raise ValueError(f"message on unknown channel {cid}")
-            return out
-
-        def make(item) -> BagMessage:
-            lt, pt, cid, data = item
-            t, ty = chan[cid]
-            return BagMessage(t, ty, lt, pt, data)
-
         try:
             with f:
-                heap: list = []
-                seq = 0
-                i, n = 0, len(refs)
-                while i < n or heap:
-                    if not heap:
-                        items = load(refs[i])
-                        i += 1
-                        if not items:
-                            continue
-                        ordered = all(items[k][0] <= items[k + 1][0] for k in range(len(items) - 1))
-                        last = items[-1][0] if ordered else None
-                        if ordered and (i >= n or refs[i].start >= last):
-                            for it in items:
-                                yield make(it)
-                            continue
-                        for it in items:
-                            heapq.heappush(heap, (it[0], seq, it))
-                            seq += 1
-                        continue
-                    while i < n and refs[i].start <= heap[0][0]:
-                        for it in load(refs[i]):
-                            heapq.heappush(heap, (it[0], seq, it))
-                            seq += 1
-                        i += 1
-                    yield make(heapq.heappop(heap)[2])
+                chunked = iter(())
+                if mf.summary is not None and mf.summary.chunk_indexes:
+                    reader = _IndexedReader(f, mf.summary, self.validate_crcs)
+                    chunked = ((m.log_time, m.publish_time, m.channel_id, m.data)
+                               for _s, _c, m in reader.iter_messages(topics=names, log_time_order=True))
+                loose = (m for m in mf.loose if m[2] in chan)
+                items = heapq.merge(chunked, loose, key=lambda m: m[0]) if mf.loose else chunked
+                for lt, pt, cid, data in items:
+                    t, ty = chan[cid]
+                    yield BagMessage(t, ty, lt, pt, data)
         except BagError:
             raise
         except Exception as exc:

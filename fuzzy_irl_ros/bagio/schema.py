@@ -5,7 +5,8 @@ type's .msg text verbatim, then every dependency exactly once, depth-first,
 dependencies of each type visited in sorted order, each preceded by a newline,
 80 ``=`` characters, a newline and ``MSG: pkg/Type`` (no ``/msg/``) and a newline.
 
-No ROS import happens at module import time.
+Message definitions are parsed by ``rosbags.typesys.get_types_from_msg`` (imported on first use);
+no ROS import happens at module import time.
 """
 
 from __future__ import annotations
@@ -17,13 +18,11 @@ import os
 import re
 import sys
 from pathlib import Path
-from typing import Iterable
 
 from .errors import BagTypeNotFoundError
 
 __all__ = [
     "SEPARATOR",
-    "PRIMITIVE_TYPES",
     "normalize_type_name",
     "split_type_name",
     "type_name_of",
@@ -37,18 +36,6 @@ __all__ = [
 
 SEPARATOR = "=" * 80
 
-PRIMITIVE_TYPES = frozenset(
-    {
-        "bool", "byte", "char", "float32", "float64",
-        "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64", "uint64",
-        "string", "wstring",
-        # ROS 1 builtins, ignored the same way rosbag2 ignores them
-        "time", "duration",
-    }
-)
-
-# field type at the start of a line: a name, optional array suffix, whitespace
-_FIELD_TYPE_RE = re.compile(r"^\s*([A-Za-z0-9_/]+)(?:<=\d+)?(?:\[[^\]]*\])?\s+", re.MULTILINE)
 _NAME_RE = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 
 
@@ -127,41 +114,43 @@ def _read_msg(type_name: str) -> str:
     return _msg_text(normalize_type_name(type_name), tuple(prefixes()))
 
 
-def msg_dependencies(text: str, package: str) -> list[str]:
-    """Sorted ``pkg/Type`` names of the non-primitive field types in a .msg text."""
+def msg_dependencies(text: str, type_name: str) -> list[str]:
+    """Sorted ``pkg/Type`` names of the message types that the fields of ``type_name``'s .msg text use
+    (directly, arrays and sequences included), as parsed by ``rosbags.typesys``."""
+    from rosbags.interfaces import Nodetype
+    from rosbags.typesys import TypesysError, get_types_from_msg
+
+    canonical = normalize_type_name(type_name)
+    try:
+        types = get_types_from_msg(text, canonical)
+    except TypesysError as exc:
+        raise BagTypeNotFoundError(canonical, f"message type {canonical}: cannot parse its .msg text ({exc})") from None
     deps: set[str] = set()
-    for match in _FIELD_TYPE_RE.finditer(text):
-        typ = match.group(1)
-        if typ in PRIMITIVE_TYPES:
-            continue
-        if "/" in typ:
-            parts = typ.split("/")
-            if len(parts) == 3 and parts[1] == "msg":  # tolerate pkg/msg/Type
-                typ = f"{parts[0]}/{parts[2]}"
-            deps.add(typ)
-        else:
-            deps.add(f"{package}/{typ}")
+    for _name, (kind, desc) in types[canonical][1]:
+        if kind in (Nodetype.ARRAY, Nodetype.SEQUENCE):
+            kind, desc = desc[0]
+        if kind == Nodetype.NAME:
+            pkg, _sub, name = split_type_name(desc)
+            deps.add(f"{pkg}/{name}")
     return sorted(deps)
 
 
 def schema_text(type_name: str) -> str:
     """The full ``ros2msg`` schema text for ``type_name`` (with all dependencies)."""
     root = normalize_type_name(type_name)
-    pkg, _, _ = split_type_name(root)
     seen: set[str] = set()
     pieces: list[str] = []
 
-    def visit(dep_type: str, text: str, package: str) -> None:
+    def visit(type_name: str, text: str) -> None:
         pieces.append(text)
-        for dep in msg_dependencies(text, package):
+        for dep in msg_dependencies(text, type_name):
             if dep in seen:
                 continue
             seen.add(dep)
-            dep_pkg = dep.split("/")[0]
             pieces.append(f"\n{SEPARATOR}\nMSG: {dep}\n")
-            visit(dep, _read_msg(dep), dep_pkg)
+            visit(dep, _read_msg(dep))
 
-    visit(root, _read_msg(root), pkg)
+    visit(root, _read_msg(root))
     return "".join(pieces)
 
 
@@ -203,6 +192,3 @@ def message_class(type_name: str):
     """The Python message class of ``type_name`` (imports ``<pkg>.msg``)."""
     return _message_class(normalize_type_name(type_name))
 
-
-def iter_types(names: Iterable[str]) -> list[str]:
-    return [normalize_type_name(n) for n in names]
