@@ -28,6 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
             if err.name != f"{__package__}.experiments.{module}":
                 raise
     importlib.import_module(".experiments.render_cli", __package__).add_parser(sub)
+    importlib.import_module(".bagio.bag_cli", __package__).add_parser(sub)
     _add_demo_parser(sub)
     _add_run_parser(sub)
     return parser

@@ -90,6 +90,7 @@ class _McapFile:
     corrupt_chunks: int = 0
     rosbag2_metadata: "dict | None" = None
     schema_data: dict = field(default_factory=dict)  # schema name -> (encoding, data), for recovery
+    end: int = 0  # end of the last complete record read by a scan (the whole file otherwise)
 
 
 class _IndexedReader(SeekingReader):
@@ -202,16 +203,17 @@ class BagReader:
     def _open_file(self, path: Path, scan: bool) -> _McapFile:
         mf = _McapFile(path=path)
         try:
-            mf.size = path.stat().st_size
+            mf.size = mf.end = path.stat().st_size
             with open(path, "rb") as f:
                 self._check_header(mf, f)
-                state = False if scan else self._read_summary(mf, f)
-                if state is not True:
+                state = self._read_summary(mf, f)
+                if state is not True or scan:
                     # None: no valid footer/summary (writer killed) -> recovery
-                    # False: valid footer but the summary lacks statistics/chunk indexes, or a scan was asked for
+                    # False: valid footer but the summary lacks statistics/chunk indexes
                     mf.recovered = state is None
                     mf.channels.clear()
-                    mf.rosbag2_metadata = None
+                    mf.schema_data.clear()
+                    mf.summary = mf.rosbag2_metadata = None
                     self._scan(mf, f)
         except BagError:
             raise
@@ -304,7 +306,7 @@ class BagReader:
         next(records)  # magic + header (checked by _check_header)
         fd = f.fileno()
         while True:
-            pos = f.tell()  # end of the last record read: start of the next one
+            pos = mf.end = f.tell()  # end of the last record read: start of the next one
             hdr = os.pread(fd, 9, pos)
             if len(hdr) < 9:
                 break  # truncated (or exactly at EOF)
@@ -393,6 +395,11 @@ class BagReader:
     @property
     def corrupt_chunks(self) -> int:
         return sum(f.corrupt_chunks for f in self._files)
+
+    @property
+    def unread_bytes(self) -> int:
+        """Bytes after the last complete record of files that a scan read (a chunk cut off by a crash)."""
+        return sum(f.size - f.end for f in self._files if f.recovered)
 
     @property
     def message_count(self) -> int:

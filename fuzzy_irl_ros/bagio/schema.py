@@ -30,6 +30,7 @@ __all__ = [
     "find_interface_file",
     "msg_dependencies",
     "schema_text",
+    "definition_hash",
     "type_hash",
     "message_class",
 ]
@@ -152,6 +153,21 @@ def schema_text(type_name: str) -> str:
 
     visit(root, _read_msg(root))
     return "".join(pieces)
+
+
+def definition_hash(type_name: str, text: str) -> str:
+    """The RIHS01 hash of ``type_name`` as the ``ros2msg`` schema ``text`` (root and dependencies) defines it,
+    computed by a ``rosbags`` type store; BagTypeNotFoundError if the text does not parse or is incomplete."""
+    from rosbags.typesys import Stores, TypesysError, get_types_from_msg, get_typestore
+
+    canonical = normalize_type_name(type_name)
+    try:
+        store = get_typestore(Stores.EMPTY)
+        store.register(get_types_from_msg(text, canonical))
+        return store.hash_rihs01(canonical)
+    except (TypesysError, KeyError, ValueError, TypeError, IndexError, AttributeError, RecursionError) as exc:
+        raise BagTypeNotFoundError(
+            canonical, f"message type {canonical}: unusable definition ({type(exc).__name__}: {exc})") from None
 
 
 @functools.lru_cache(maxsize=None)

@@ -10,12 +10,21 @@ The MCAP encoding is done by the ``mcap`` library (``mcap.writer.Writer``:
 profile ``ros2``, chunked, zstd/lz4/none, message indexes, statistics, summary
 with repeated schemas/channels, summary offsets, CRCs). The library closes a
 chunk when its uncompressed size exceeds ``chunk_size``; this writer then
-flushes it to the OS at once. ``flush_interval_s`` closes the open chunk on
-the next write after that many seconds (the library's public ``flush()``).
-Crash-loss bound: a writer killed without ``close()`` loses the open chunk,
-i.e. at most ``chunk_size`` bytes of (uncompressed) messages, or the messages
-of the last ``flush_interval_s`` seconds, whichever is less.
+hands it to the OS at once, whole (the library writes into a buffer of ours, so
+the file only ever grows by complete records). ``flush_interval_s`` closes the
+open chunk on the next write after that many seconds (the library's public
+``flush()``). Crash-loss bound: a writer killed without ``close()`` loses the
+open chunk, i.e. at most ``chunk_size`` bytes of (uncompressed) messages, or the
+messages of the last ``flush_interval_s`` seconds, whichever is less.
 :class:`~fuzzy_irl_ros.bagio.reader.BagReader` recovers every complete chunk.
+
+When the OS refuses a write (disk full, file size limit, read-only file system,
+I/O error) the writer cuts the file back to its last complete record, stops
+(``failed`` is set; every later write raises) and raises :class:`BagWriteError`
+once, naming the file, the reason and what the file keeps. That file is a valid
+MCAP prefix without a summary, like the file of a killed writer: BagReader reads
+it, ``fuzzy-irl bag recover`` writes a closed copy. No metadata.yaml is written
+for it.
 
 The library writes Schema/Channel records inside the chunk that holds the
 channel's first messages (and again in the summary), so every complete chunk
@@ -141,39 +150,73 @@ def _make_atexit(ref):
     return _close_at_exit
 
 
-class _CountingFile:
-    """The .mcap file as the mcap Writer sees it: ``tell()`` is a byte counter
-    (``BufferedWriter.tell()`` costs an lseek per call), so the writer can see
-    cheaply after each message whether the library has just written a chunk."""
+class _ChunkFile:
+    """The .mcap file as the mcap Writer sees it: the library's records collect in
+    a buffer and reach the (unbuffered) file only on :meth:`flush`, which the
+    writer calls right after the library completed a chunk, so the file grows by
+    whole records. ``tell()`` is a byte counter, so the writer can see cheaply
+    after each message whether the library has just written a chunk; ``good``
+    is the file size after the last flush the OS accepted whole (a record boundary)."""
 
-    __slots__ = ("_f", "pos")
+    __slots__ = ("fd", "pos", "written", "good", "_buf")
 
-    def __init__(self, f):
-        self._f = f
-        self.pos = f.tell()
+    def __init__(self, fd: int):
+        self.fd = fd
+        self.pos = self.written = self.good = 0
+        self._buf = bytearray()
 
     def write(self, data) -> int:
-        n = self._f.write(data)
+        self._buf += data
         self.pos += len(data)
-        return n
+        return len(data)
 
     def tell(self) -> int:
         return self.pos
 
     def flush(self) -> None:
-        self._f.flush()
+        view = memoryview(self._buf)
+        done = 0
+        try:
+            while done < len(view):
+                done += os.write(self.fd, view[done:])
+        finally:
+            view.release()
+            del self._buf[:done]
+            self.written += done
+        self.good = self.written
+
+    def cut_back(self) -> None:
+        """Drop what the OS took after the last whole flush (a partly written record) and the buffer."""
+        self._buf.clear()
+        os.ftruncate(self.fd, self.good)
+        self.written = self.good
 
 
 class _Topic:
     __slots__ = ("name", "type_name", "channel_id", "qos", "type_hash", "count")
 
-    def __init__(self, name, type_name, channel_id, qos, thash):
+    def __init__(self, name, type_name, channel_id, qos: list, thash):
         self.name = name
         self.type_name = type_name
         self.channel_id = channel_id
-        self.qos = qos
+        self.qos = qos  # offered QoS profiles, one per publisher
         self.type_hash = thash
         self.count = 0
+
+
+def _profiles(qos) -> list[dict]:
+    """The offered QoS profiles: one profile (None = the default) or a list of them (one per publisher)."""
+    if isinstance(qos, (list, tuple)):
+        return [normalize_qos(q) for q in qos]
+    return [normalize_qos(qos)]
+
+
+def _os_reason(exc: OSError) -> str:
+    import errno
+
+    name = errno.errorcode.get(exc.errno or 0, "")
+    text = exc.strerror or str(exc)
+    return f"{text} ({name})" if name else text
 
 
 class BagWriter:
@@ -220,13 +263,14 @@ class BagWriter:
                         p.unlink()
         try:
             self.path.mkdir(parents=True, exist_ok=True)
-            self._file = open(self.mcap_path, "wb")
+            fd = os.open(self.mcap_path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | getattr(os, "O_CLOEXEC", 0), 0o644)
         except OSError as exc:
-            raise BagWriteError(self.path, f"cannot create bag: {exc.strerror or exc}") from None
+            raise BagWriteError(self.path, f"cannot create bag: {_os_reason(exc)}") from None
 
         self._lock = threading.Lock()
+        self._failed: "BagWriteError | None" = None
+        self._out = _ChunkFile(fd)
         try:
-            self._out = _CountingFile(self._file)
             self._writer = Writer(
                 self._out,
                 chunk_size=self.chunk_size,
@@ -240,10 +284,15 @@ class BagWriter:
                 enable_crcs=True,
             )
             self._writer.start(profile="ros2", library=LIBRARY)
+            self._out.flush()  # the header is on disk: a file cut back to a record boundary starts valid
         except (ImportError, UnsupportedCompressionError) as exc:
-            self._file.close()
+            os.close(fd)
             raise BagWriteError(self.path, f"compression {comp} unavailable: {exc}") from None
+        except OSError as exc:
+            os.close(fd)
+            raise BagWriteError(self.mcap_path, f"cannot write: {_os_reason(exc)}") from None
         self._pos = self._out.pos  # bytes handed to the file; grows when a chunk is written
+        self._kept = 0  # messages in the chunks the OS has taken
         self._start_time: "int | None" = None
         self._end_time: "int | None" = None
         self._schemas: dict[str, int] = {}
@@ -255,12 +304,17 @@ class BagWriter:
         atexit.register(self._atexit)
 
     # ------------------------------------------------------------------ topics
-    def add_topic(self, topic: str, type_name, qos: "dict | Any | None" = None) -> int:
+    def add_topic(self, topic: str, type_name, qos: "dict | Any | list | None" = None, *,
+                  definition: "str | None" = None, definition_hash: "str | None" = None) -> int:
         """Register ``topic`` with message type ``type_name`` (``pkg/msg/Type``,
-        ``pkg/Type`` or a message class). ``qos``: offered QoS as a (partial) dict
-        with string policies, or an rclpy QoSProfile; defaults to keep_last 10,
-        reliable, volatile. Re-adding a topic with the same type is a no-op;
-        with another type it raises BagWriteError. Returns the channel id."""
+        ``pkg/Type`` or a message class). ``qos``: the QoS its publishers offered, as a
+        (partial) dict with string policies or an rclpy QoSProfile, or a list of them
+        (one per publisher, as rosbag2 stores them; may be empty); defaults to one
+        profile keep_last 10, reliable, volatile. ``definition`` / ``definition_hash``:
+        the ``ros2msg`` schema text and its RIHS01 hash to store instead of the
+        installed ones (a bag copied from another bag). Re-adding a topic with the
+        same type is a no-op; with another type it raises BagWriteError. Returns the
+        channel id."""
         with self._lock:
             self._check_open()
             try:
@@ -280,13 +334,16 @@ class BagWriter:
             if not isinstance(topic, str) or not topic:
                 raise BagWriteError(self.mcap_path, f"invalid topic name {topic!r}")
             try:
-                qos_dict = normalize_qos(qos)
+                profiles = _profiles(qos)
             except (ValueError, TypeError, KeyError) as exc:
                 raise BagWriteError(self.mcap_path, f"topic {topic}: {exc}") from None
             try:
-                thash = type_hash(canonical)
                 schema_id = self._schemas.get(canonical)
-                text = schema_text(canonical) if schema_id is None else None
+                if definition is not None:
+                    thash, text = definition_hash, definition
+                else:
+                    thash = type_hash(canonical)
+                    text = schema_text(canonical) if schema_id is None else None
             except BagTypeNotFoundError as exc:
                 raise BagTypeNotFoundError(
                     canonical, f"topic {topic}: {exc.reason}", path=self.mcap_path
@@ -294,16 +351,11 @@ class BagWriter:
             if schema_id is None:
                 schema_id = self._writer.register_schema(canonical, "ros2msg", text.encode("utf-8"))
                 self._schemas[canonical] = schema_id
-            channel_id = self._writer.register_channel(
-                topic,
-                "cdr",
-                schema_id,
-                {
-                    "offered_qos_profiles": _dump_yaml([qos_dict]).rstrip("\n"),
-                    "topic_type_hash": thash,
-                },
-            )
-            self._topics[topic] = _Topic(topic, canonical, channel_id, qos_dict, thash)
+            metadata = {"offered_qos_profiles": _dump_yaml(profiles).rstrip("\n")}
+            if thash:
+                metadata["topic_type_hash"] = thash
+            channel_id = self._writer.register_channel(topic, "cdr", schema_id, metadata)
+            self._topics[topic] = _Topic(topic, canonical, channel_id, profiles, thash)
             return channel_id
 
     def topics(self) -> dict[str, tuple[str, int]]:
@@ -317,6 +369,8 @@ class BagWriter:
         with self._lock:
             t = self._topics.get(topic)
             if t is None or self._closed:
+                if self._failed is not None:
+                    raise self._failed
                 if self._closed:
                     raise BagWriteError(self.mcap_path, "write to a closed bag")
                 raise BagWriteError(self.mcap_path, f"topic {topic} was not added (call add_topic first)")
@@ -337,9 +391,7 @@ class BagWriter:
                 self._end_time = lt
             if self._out.pos != self._pos:
                 # the library closed a full chunk: hand it to the OS now
-                self._file.flush()
-                self._pos = self._out.pos
-                self._last_flush = time.monotonic()
+                self._flush_locked(chunk_done=True)
             elif self._flush_interval is not None and time.monotonic() - self._last_flush >= self._flush_interval:
                 self._flush_locked()
 
@@ -373,15 +425,46 @@ class BagWriter:
         self.write(topic, data, log_time_ns, publish_time_ns)
 
     def flush(self) -> None:
-        """Close the open chunk and flush it to the OS (not fsync)."""
+        """Close the open chunk and hand it to the OS (not fsync)."""
         with self._lock:
             if not self._closed:
                 self._flush_locked()
 
-    def _flush_locked(self) -> None:
-        self._writer.flush()  # closes the open chunk (if any) and flushes the file
+    def _flush_locked(self, chunk_done: bool = False) -> None:
+        try:
+            if chunk_done:
+                self._out.flush()
+            else:
+                self._writer.flush()  # closes the open chunk (if any) and flushes the file
+        except OSError as exc:
+            self._fail(exc)
         self._pos = self._out.pos
+        self._kept = self.message_count
         self._last_flush = time.monotonic()
+
+    def _fail(self, exc: OSError) -> None:
+        """The OS refused a write: cut the file back to its last complete record, stop, raise once."""
+        try:
+            self._out.cut_back()
+        except OSError:
+            pass
+        self._closed = True
+        atexit.unregister(self._atexit)
+        try:
+            os.close(self._out.fd)
+        except OSError:
+            pass
+        self._failed = BagWriteError(
+            self.mcap_path,
+            f"cannot write: {_os_reason(exc)}; stopped: the file keeps the {self._kept} messages of its "
+            f"complete chunks ({self._out.good} bytes; {self.message_count - self._kept} later messages lost), "
+            f"without a summary: BagReader reads it, 'fuzzy-irl bag recover' writes a closed copy")
+        raise self._failed
+
+    @property
+    def failed(self) -> "BagWriteError | None":
+        """The error that stopped the writer (disk full, ...), or None."""
+        return self._failed
 
     # ---------------------------------------------------------------- closing
     def _check_open(self) -> None:
@@ -415,9 +498,9 @@ class BagWriter:
                         "type": t.type_name,
                         "serialization_format": "cdr",
                         "offered_qos_profiles": [
-                            {k: (dict(v) if isinstance(v, dict) else v) for k, v in t.qos.items()}
+                            {k: (dict(v) if isinstance(v, dict) else v) for k, v in q.items()} for q in t.qos
                         ],
-                        "type_description_hash": t.type_hash,
+                        "type_description_hash": t.type_hash or "",
                     },
                     "message_count": t.count,
                 }
@@ -444,21 +527,30 @@ class BagWriter:
         with self._lock:
             if self._closed:
                 return
-            self._closed = True
-            atexit.unregister(self._atexit)
+            self._flush_locked()  # close the open chunk: the metadata record follows all chunks
             try:
-                self._writer.flush()  # close the open chunk: the metadata record follows all chunks
                 info = self.bag_metadata()
                 self._writer.add_metadata("rosbag2", {"serialized_metadata": _dump_yaml(info)})
-                self._writer.finish()
-                self._file.flush()
-                os.fsync(self._file.fileno())
-            finally:
-                self._file.close()
+                self._writer.finish()  # summary and footer, into our buffer
+                self._out.flush()
+                os.fsync(self._out.fd)
+            except OSError as exc:
+                self._fail(exc)
+            self._closed = True
+            atexit.unregister(self._atexit)
+            os.close(self._out.fd)
             text = _dump_yaml({"rosbag2_bagfile_information": self.bag_metadata()})
             tmp = self.metadata_path.with_name("metadata.yaml.tmp")
-            tmp.write_text(text, encoding="utf-8")
-            os.replace(tmp, self.metadata_path)
+            try:
+                tmp.write_text(text, encoding="utf-8")
+                os.replace(tmp, self.metadata_path)
+            except OSError as exc:
+                try:
+                    tmp.unlink()
+                except OSError:
+                    pass
+                raise BagWriteError(self.metadata_path, f"cannot write: {_os_reason(exc)} (the closed "
+                                    f"{self.mcap_path.name} reads on its own)") from None
 
     def __enter__(self) -> "BagWriter":
         return self
