@@ -12,6 +12,8 @@ Importing this package does not import rclpy; ``write_message`` and
     reader = BagReader("runs/demo").require({"/robot_pose": "geometry_msgs/msg/PoseStamped"})
     for m in reader.read_messages(["/robot_pose"]):
         m.topic, m.log_time_ns, m.msg
+
+    recover("runs/killed", "runs/killed_recovered")  # a closed copy of what survives in a damaged bag
 """
 
 from .errors import (
@@ -25,15 +27,19 @@ from .errors import (
     BagTypeNotFoundError,
     BagWriteError,
 )
+from .qos import default_qos, normalize_qos
 from .reader import BagMessage, BagReader, DecodedMessage
+from .recover import RecoverReport, recover
 from .schema import message_class, normalize_type_name, schema_text, type_hash, type_name_of
-from .writer import BagWriter, default_qos, normalize_qos
+from .writer import BagWriter
 
 __all__ = [
     "BagWriter",
     "BagReader",
     "BagMessage",
     "DecodedMessage",
+    "recover",
+    "RecoverReport",
     "BagError",
     "BagNotFoundError",
     "BagEmptyError",

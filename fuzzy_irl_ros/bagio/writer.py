@@ -42,7 +42,7 @@ import threading
 import time
 import weakref
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import yaml
 
@@ -50,93 +50,16 @@ from mcap.exceptions import UnsupportedCompressionError
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, IndexType, Writer
 
 from .errors import BagError, BagTypeNotFoundError, BagWriteError
+from .qos import default_qos, normalize_qos
 from .schema import normalize_type_name, schema_text, type_hash
 
 __all__ = ["BagWriter", "default_qos", "normalize_qos", "ROS_DISTRO"]
 
 ROS_DISTRO = "jazzy"
 METADATA_VERSION = 9
-_INFINITE = {"sec": 9223372036, "nsec": 854775807}
-_POLICIES = {
-    "history": ("system_default", "keep_last", "keep_all", "unknown"),
-    "reliability": ("system_default", "reliable", "best_effort", "unknown", "best_available"),
-    "durability": ("system_default", "transient_local", "volatile", "unknown", "best_available"),
-    "liveliness": ("system_default", "automatic", "manual_by_topic", "unknown", "best_available"),
-}
-_DURATIONS = ("deadline", "lifespan", "liveliness_lease_duration")
 _U64_MAX = (1 << 64) - 1
 _COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "": CompressionType.NONE}
 LIBRARY = f"fuzzy_irl_ros.bagio; {LIBRARY_IDENTIFIER}"
-_QOS_KEYS = (
-    "history", "depth", "reliability", "durability", "deadline", "lifespan",
-    "liveliness", "liveliness_lease_duration", "avoid_ros_namespace_conventions",
-)
-
-
-def default_qos() -> dict:
-    """A fresh QoS dict (every field, string policies): keep_last 10, reliable, volatile."""
-    return {
-        "history": "keep_last",
-        "depth": 10,
-        "reliability": "reliable",
-        "durability": "volatile",
-        "deadline": dict(_INFINITE),
-        "lifespan": dict(_INFINITE),
-        "liveliness": "automatic",
-        "liveliness_lease_duration": dict(_INFINITE),
-        "avoid_ros_namespace_conventions": False,
-    }
-
-
-def _duration(value, key: str) -> dict:
-    if isinstance(value, Mapping):
-        return {"sec": int(value["sec"]), "nsec": int(value["nsec"])}
-    ns = getattr(value, "nanoseconds", value)  # rclpy Duration or int ns
-    if ns is None:
-        return dict(_INFINITE)
-    ns = int(ns)
-    if ns == 0:
-        # rclpy uses 0 for "default"/infinite in QoSProfile durations
-        return dict(_INFINITE)
-    return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
-
-
-def _policy(value, key: str) -> str:
-    name = getattr(value, "name", value)  # rclpy enum -> its name
-    if isinstance(name, str):
-        name = name.lower()
-        if name in _POLICIES[key]:
-            return name
-    raise ValueError(f"invalid QoS {key} {value!r} (one of {', '.join(_POLICIES[key])})")
-
-
-def normalize_qos(qos: Any = None) -> dict:
-    """A complete rosbag2 QoS dict from None, a partial dict, or an rclpy QoSProfile."""
-    out = default_qos()
-    if qos is None:
-        return out
-    if isinstance(qos, Mapping):
-        items = dict(qos)
-        unknown = set(items) - set(_QOS_KEYS)
-        if unknown:
-            raise ValueError(f"unknown QoS field(s) {sorted(unknown)}")
-    else:  # QoSProfile-like object
-        items = {k: getattr(qos, k) for k in _QOS_KEYS if hasattr(qos, k)}
-        # rclpy names the lease duration this way
-        if hasattr(qos, "liveliness_lease_duration"):
-            items["liveliness_lease_duration"] = qos.liveliness_lease_duration
-    for key, value in items.items():
-        if key in _POLICIES:
-            out[key] = _policy(value, key)
-        elif key in _DURATIONS:
-            out[key] = _duration(value, key)
-        elif key == "depth":
-            out[key] = int(value)
-        elif key == "avoid_ros_namespace_conventions":
-            out[key] = bool(value)
-    return out
-
-
 def _dump_yaml(data) -> str:
     return yaml.safe_dump(data, default_flow_style=False, sort_keys=False)
 
