@@ -1,4 +1,4 @@
-"""expert_player: replay a bag (fuzzy_irl_ros.bagio.BagReader) onto ``topic_prefix`` + its topics.
+"""expert_player: replay a bag (fuzzy_irl_ros.bagio) onto ``topic_prefix`` + its topics.
 
 Publishes the recorded CDR bytes as they are (``publisher.publish(bytes)``), in log-time
 order. ``/soccer/robot_pose`` in the bag is published on ``demo/soccer/robot_pose`` (relative: under
@@ -14,18 +14,22 @@ would be the exact back-pressure, but Fast DDS acknowledges only on its heartbea
 end of the bag.
 ``wait_for_subscribers: N`` (> 0) first waits until every publisher has N matched subscribers
 (up to ``wait_timeout_s``, else exit 1). QoS per topic: reliable, the recorded durability
-(a latched topic stays transient_local), keep_last ``queue_depth`` — for a volatile topic at least the topic's
-message count in the bag, so any message a subscriber missed can still be re-sent.
+(transient_local if every recorded publisher offered it, so a latched topic stays latched), keep_last
+``queue_depth`` — for a volatile topic at least the topic's message count in the bag, so any message a
+subscriber missed can still be re-sent.
 
 ``loop: true`` replays forever; otherwise the node exits 0 when the bag is played and every matched
 subscriber acknowledged every message, or exits 1 naming the topics if that took longer than
 ``ack_timeout_s`` (those messages may be lost).
 
-Bad bags -- missing path, empty or truncated beyond recovery (no complete chunk), corrupt
-(not MCAP, bad CRC), a topic of ``expect_types`` (entries ``topic=pkg/msg/Type``; bag topic
-names, without the prefix) missing or of another type -- end the node with exit code 1 and
-ONE error line naming the file. A bag whose writer was killed plays what was recovered
-(warning).
+Checks before anything is published (``bagio.playback.open_playback``), each failure ONE error line naming
+the bag and exit code 2: the bag opens (missing path, empty, truncated beyond recovery, not MCAP, bad
+CRC); the topics of ``expect_types`` are in it with those types (default: the demonstration topics a
+coordinator needs, :data:`REQUIRED_TYPES`; entries ``topic=pkg/msg/Type``, bag names without the prefix;
+``-p "expect_types:=['']"`` requires none, to replay any bag); every played topic that the soccer
+interface defines has its type (:data:`SOCCER_TYPES`: a ``/soccer/robot_pose`` of another type is refused,
+naming topic, expected and found type); every played type has an installed message class. A bag whose
+writer was killed plays what was recovered (warning).
 
 Parameters: see ``config/expert_player.yaml``.
 """
@@ -34,12 +38,12 @@ from __future__ import annotations
 
 import time
 
-import yaml
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from ..bagio import BagError, BagReader, message_class
+from ..bagio import BagError, message_class, normalize_type_name
+from ..bagio.playback import open_playback
 from . import interfaces as ifc
 from ._node_main import FinishMixin, NodeStartupError, run_node, wall_timer
 from .params import Param, declare_params
@@ -51,6 +55,21 @@ def _bare(topic: str) -> str:
 
 #: what a coordinator subscribes to: by default the player waits for it, so it may be started before it
 DEMONSTRATION_TOPICS = (ifc.ROBOT_POSE, ifc.BALL_POSE, ifc.EPISODE, ifc.EPISODE_START)
+#: the demonstration topics a coordinator cannot do without, and their types (default ``expect_types``)
+REQUIRED_TYPES = {
+    "/" + ifc.ROBOT_POSE: "geometry_msgs/msg/PoseStamped",
+    "/" + ifc.BALL_POSE: "geometry_msgs/msg/PoseStamped",
+    "/" + ifc.EPISODE: "std_msgs/msg/UInt32",
+}
+#: the type of every soccer topic a recording holds: a played topic of that name must have it
+SOCCER_TYPES = {
+    **REQUIRED_TYPES,
+    "/" + ifc.EPISODE_START: "std_msgs/msg/Header",
+    "/" + ifc.TERMINAL: "std_msgs/msg/Bool",
+    "/" + ifc.EVENT: "std_msgs/msg/String",
+    "/" + ifc.ACTION: "std_msgs/msg/UInt8",
+    "/" + ifc.CMD_VEL: "geometry_msgs/msg/Twist",
+}
 PARAMS = (
     Param("bag", "", "bag directory or .mcap file", read_only=True),
     Param("topic_prefix", ifc.DEMO_PREFIX, "prepended to every bag topic: relative (default: under the node's "
@@ -59,7 +78,9 @@ PARAMS = (
           read_only=True),
     Param("loop", False, "replay forever", read_only=True),
     Param("topics", [], "bag topics to play (empty = all)", array_of=str, read_only=True),
-    Param("expect_types", [], "required bag topics and types: topic=pkg/msg/Type", array_of=str, read_only=True),
+    Param("expect_types", [f"{t}={ty}" for t, ty in REQUIRED_TYPES.items()],
+          "bag topics that must be there, with their types: topic=pkg/msg/Type ([''] = none)", array_of=str,
+          read_only=True),
     Param("wait_for_subscribers", 1, "before playing, wait until each publisher of wait_topics has this many matched "
           "subscribers (0 = play at once)", low=0, high=1000, read_only=True),
     Param("wait_topics", list(DEMONSTRATION_TOPICS), "bag topics whose subscribers to wait for, among those played "
@@ -71,9 +92,25 @@ PARAMS = (
     Param("burst", 20, "rate 0: messages published back to back", low=1, high=100000, read_only=True),
     Param("queue_depth", 1000, "publisher keep_last depth", low=1, high=100000, read_only=True),
     Param("ack_timeout_s", 60.0, "at the end, wait this long for every subscriber to acknowledge every message "
-          "(a loaded subscriber can be many seconds behind; unacknowledged messages are lost when the player exits)", low=0.0, high=3600.0,
-          read_only=True),
+          "(a loaded subscriber can be many seconds behind; unacknowledged messages are lost when the player "
+          "exits)", low=0.0, high=3600.0, read_only=True),
 )
+
+
+def parse_expect_types(entries) -> dict[str, str]:
+    """``["topic=pkg/msg/Type", ...]`` (empty entries ignored) -> ``{topic: pkg/msg/Type}``; ValueError naming a
+    bad entry."""
+    expect = {}
+    for entry in (e for e in entries if e):
+        topic, sep, tname = entry.partition("=")
+        topic, tname = topic.strip(), tname.strip()
+        if not sep or not topic or not tname:
+            raise ValueError(f"expect_types entry {entry!r} is not topic=pkg/msg/Type")
+        try:
+            expect[topic] = normalize_type_name(tname)
+        except BagError as exc:
+            raise ValueError(f"expect_types entry {entry!r}: {exc.reason}") from None
+    return expect
 
 
 class ExpertPlayerNode(FinishMixin, Node):
@@ -82,57 +119,33 @@ class ExpertPlayerNode(FinishMixin, Node):
     def __init__(self):
         super().__init__(self.NODE_NAME)
         params = declare_params(self, PARAMS, self._check_prefix)
-        g = params.__getitem__
-        path = g("bag")
+        path = params.bag
         if not path:
-            raise NodeStartupError("expert_player: parameter 'bag' is empty", code=1)
-        self.prefix = g("topic_prefix").rstrip("/")
-        self.rate, self.loop, self.burst = g("rate"), g("loop"), g("burst")
-        self.burst_pause = g("burst_pause_s")
-        self.wait_subs, self.wait_timeout = g("wait_for_subscribers"), g("wait_timeout_s")
-        self.wait_topics = {_bare(t) for t in g("wait_topics") if t}
-        self.start_delay, self.ack_timeout = g("start_delay_s"), g("ack_timeout_s")
-        wanted = [t for t in g("topics") if t]
-        expect = {}
-        for entry in (e for e in g("expect_types") if e):
-            topic, sep, tname = entry.partition("=")
-            if not sep or not topic or not tname:
-                raise NodeStartupError(f"expert_player: expect_types entry {entry!r} is not topic=pkg/msg/Type")
-            expect[topic.strip()] = tname.strip()
+            raise NodeStartupError("expert_player: parameter 'bag' is empty")
+        self.prefix = params.topic_prefix.rstrip("/")
+        self.rate, self.loop, self.burst = params.rate, params.loop, params.burst
+        self.burst_pause = params.burst_pause_s
+        self.wait_subs, self.wait_timeout = params.wait_for_subscribers, params.wait_timeout_s
+        self.wait_topics = {_bare(t) for t in params.wait_topics if t}
+        self.start_delay, self.ack_timeout = params.start_delay_s, params.ack_timeout_s
+        self.queue_depth = params.queue_depth
         try:
-            self.reader = BagReader(path)
-            if expect:
-                self.reader.require(expect)
-            topics = self.reader.topics()
-            if self.reader.corrupt_chunks:
-                raise NodeStartupError(f"{self.reader.files[0]}: corrupt bag ({self.reader.corrupt_chunks} corrupt chunks)", 1)
-            by_bare = {_bare(t): t for t in topics}
-            wanted = [by_bare.get(_bare(t), t) for t in wanted]  # '/soccer/x' or 'soccer/x' name the same topic
-            missing = [t for t in wanted if t not in topics]
-            if missing:
-                raise NodeStartupError(f"{path}: topics not in bag: {', '.join(missing)}", 1)
-            self.topics = wanted or sorted(topics)
-            if sum(topics[t][1] for t in self.topics) == 0:
-                raise NodeStartupError(f"{path}: no messages (empty or truncated beyond recovery)", 1)
-            empty = [t for t in expect if topics[t][1] == 0]
-            if empty:
-                raise NodeStartupError(
-                    f"{self.reader.files[0]}: no messages on {', '.join(empty)} (truncated beyond recovery?)", 1)
-            # read every chunk once before publishing anything: a corrupt bag fails here
-            for _ in self.reader.messages(self.topics):
-                pass
-            self.pubs = {}
-            for t in self.topics:
-                cls = message_class(topics[t][0])
-                self.pubs[t] = self.create_publisher(cls, self._out(t), self._qos(t))
+            expect = parse_expect_types(params.expect_types)
+        except ValueError as exc:
+            raise NodeStartupError(f"expert_player: {exc}") from None
+        try:
+            self.plan = open_playback(path, topics=params.topics, required=expect, known=SOCCER_TYPES)
         except BagError as exc:
-            raise NodeStartupError(str(exc), code=1) from None
+            raise NodeStartupError(str(exc)) from None
+        self.reader, self.topics = self.plan.reader, self.plan.topics
+        self.pubs = {t: self.create_publisher(message_class(self.plan.types[t]), self._out(t), self._qos(t))
+                     for t in self.topics}
         if self.reader.recovered:
             self.get_logger().warning(f"{path}: bag was not closed; playing the {self.reader.message_count} recovered messages")
         self.path = path
         self.played = 0
         self.get_logger().info(
-            f"playing {path} ({', '.join(f'{t} {topics[t][1]}' for t in self.topics)}) "
+            f"playing {path} ({', '.join(f'{t} {self.plan.counts[t]}' for t in self.topics)}) "
             f"onto {self.resolve_topic_name(self._out('x'))[:-2] or '(no prefix)'} at rate {self.rate}{' (loop)' if self.loop else ''}")
         self._timer = wall_timer(self, 0.01, self._play_once_timer)
 
@@ -147,18 +160,14 @@ class ExpertPlayerNode(FinishMixin, Node):
         return f"{self.prefix}/{_bare(bag_topic)}" if self.prefix else _bare(bag_topic)
 
     def _qos(self, topic: str) -> QoSProfile:
-        durability = DurabilityPolicy.VOLATILE
-        try:
-            profiles = yaml.safe_load(self.reader.topic_metadata(topic).get("offered_qos_profiles", "") or "[]")
-            if profiles and str(profiles[0].get("durability", "")).lower() == "transient_local":
-                durability = DurabilityPolicy.TRANSIENT_LOCAL
-        except (yaml.YAMLError, AttributeError, BagError, IndexError, TypeError):
-            pass
-        depth = int(self.get_parameter("queue_depth").value)
-        if durability == DurabilityPolicy.VOLATILE:
+        depth = self.queue_depth
+        if self.plan.durability[topic] == "transient_local":
+            durability = DurabilityPolicy.TRANSIENT_LOCAL
+        else:
+            durability = DurabilityPolicy.VOLATILE
             # the writer keeps every message of the topic, so it can still re-send one a subscriber missed
             # (a dropped packet on a loaded machine) however far the playback has gone on
-            depth = max(depth, min(self.reader.topics().get(topic, ("", 0))[1], ifc.DEMONSTRATION_DEPTH))
+            depth = max(depth, min(self.plan.counts[topic], ifc.DEMONSTRATION_DEPTH))
         return QoSProfile(depth=depth, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
                           durability=durability)
 
@@ -216,9 +225,9 @@ class ExpertPlayerNode(FinishMixin, Node):
                 self._play_pass()
                 if not self.loop:
                     break
-        except BagError as exc:
+        except BagError as exc:  # the bag changed under the player (every chunk decoded at start-up)
             self.get_logger().error(str(exc))
-            self.finish(1)
+            self.finish(2)
             return
         if self._ok():
             late = self._unacknowledged(self.ack_timeout)

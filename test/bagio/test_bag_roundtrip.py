@@ -240,7 +240,7 @@ def test_sigkill_loses_at_most_the_open_chunk(tmp_path, rclpy_context):
     assert decoded(POSE_T, [m.data for m in r.messages([POSE_T])]) == expected()[POSE_T]
     # and the player accepts the recovered bag
     out = finish(start("expert_player", "-p", f"bag:={bag}", "-p", "rate:=0.0", "-p", "start_delay_s:=0.0",
-                       "-p", "ack_timeout_s:=0.1"), timeout=30)
+                       "-p", "ack_timeout_s:=0.1", "-p", "expect_types:=['']"), timeout=30)
     assert "recovered" in out and "played" in out, out
 
 
@@ -251,7 +251,7 @@ def _player_error(bag_arg, *extra):
 
 
 def _assert_one_error_line(rc, out, name):
-    assert rc not in (0, None), out
+    assert rc == 2, out  # a bad bag is bad input
     assert "Traceback" not in out, out
     errors = [ln for ln in out.splitlines() if "[ERROR]" in ln]
     assert len(errors) == 1, out

@@ -204,3 +204,14 @@ def test_recorder_follows_a_best_effort_publisher_that_appears_later(tmp_path, f
     # best effort may drop a sample on a loaded machine; a reliable-only subscription gets none at all
     assert len(got) >= 40 and got == sorted(set(got), key=lambda s: int(s[1:])), got
     assert [p["reliability"] for p in offered(bag, "/late/be")] == ["best_effort"]
+
+
+def test_recorder_yaml_lists_every_parameter():
+    from fuzzy_irl_ros.nodes.params import check_value
+    from fuzzy_irl_ros.nodes.recorder import PARAMS
+
+    repo = Path(__file__).resolve().parents[2]
+    values = yaml.safe_load((repo / "config" / "recorder.yaml").read_text())["recorder"]["ros__parameters"]
+    assert set(values) == {p.name for p in PARAMS}, "config/recorder.yaml: missing or unknown parameters"
+    for p in PARAMS:
+        assert check_value(p, values[p.name]) is None, p.name
