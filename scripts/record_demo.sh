@@ -8,14 +8,15 @@
 #           and the continuous SoccerVelocityExpert drives it through /cmd_vel.
 # EPISODES (default 10): episode i starts from reset seed i (expert seed 0). Default physics.
 #
-# Starts simulator, recorder and expert on a fresh loopback domain (ROS_DOMAIN_ID reserved for the
-# script's lifetime with the same lock files as fuzzy_irl_ros.rosenv.unique_domain_id, and skipped
-# if any UDP port of that domain is bound), waits for the expert to exit, SIGINTs the recorder (the
-# bag is closed: metadata.yaml) and the simulator, then opens the bag with
+# Starts simulator, recorder and expert in the ROS domain ROS_DOMAIN_ID if it is set; if not, on a
+# fresh domain it draws (reserved for the script's lifetime with the same lock files as
+# fuzzy_irl_ros.rosenv.unique_domain_id, and skipped if any UDP port of that domain is bound).
+# Discovery: ROS_AUTOMATIC_DISCOVERY_RANGE as set, LOCALHOST if unset. Waits for the expert to exit,
+# SIGINTs the recorder (the bag is closed: metadata.yaml) and the simulator, then opens the bag with
 # fuzzy_irl_ros.bagio.BagReader and prints its topics and counts. Any failure: exit 1 with one
 # "record_demo.sh: error: ..." line; the node logs are kept and named in it.
-# Environment: START_DELAY_S (expert's start delay, default 2.0), RECORD_TIMEOUT_S (expert wall
-# time limit, default 60 + 60 per episode).
+# Environment: ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE, START_DELAY_S (expert's start delay,
+# default 2.0), RECORD_TIMEOUT_S (expert wall time limit, default 60 + 60 per episode).
 set -uo pipefail
 
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -45,7 +46,6 @@ EPISODES=${2:-10}
 [[ "$EPISODES" =~ ^[1-9][0-9]*$ ]] || die "EPISODES must be a positive integer, got '$EPISODES'"
 [ -e "$OUT" ] && die "$OUT already exists (remove it or choose another OUTPUT_DIR)"
 [ -x "$FI" ] && [ -x "$PY" ] || die "$FI not found (run 'make venv' first)"
-command -v flock >/dev/null || die "flock (util-linux) is needed to reserve a ROS domain id"
 START_DELAY_S=${START_DELAY_S:-2.0}
 RECORD_TIMEOUT_S=${RECORD_TIMEOUT_S:-$((60 + 60 * EPISODES))}
 if [ "$MODE" = lockstep ]; then CMD_TOPIC=/soccer/action; else CMD_TOPIC=/cmd_vel; fi
@@ -73,13 +73,32 @@ cleanup() {
 trap cleanup EXIT
 trap 'die "interrupted"' INT TERM
 
-# ------------------------------------------------------------------ a domain of our own
-read -r LOCKDIR DMIN DMAX < <("$PY" -c '
+# ------------------------------------------------------------------ the ROS domain: the user's, else one of our own
+draw_domain() {  # sets DOMAIN to a free id, locked for the script's lifetime
+    local lockdir dmin dmax span start k id
+    read -r lockdir dmin dmax < <("$PY" -c '
 import os, tempfile
 from fuzzy_irl_ros.rosenv import DOMAIN_ID_MAX, DOMAIN_ID_MIN
 print(os.path.join(tempfile.gettempdir(), "fuzzy_irl_ros_domain_locks"), DOMAIN_ID_MIN, DOMAIN_ID_MAX)') \
-    || die "cannot import fuzzy_irl_ros.rosenv with $PY"
-mkdir -p "$LOCKDIR" || die "cannot create $LOCKDIR"
+        || die "cannot import fuzzy_irl_ros.rosenv with $PY"
+    mkdir -p "$lockdir" || die "cannot create $lockdir"
+    span=$((dmax - dmin + 1))
+    start=$(( (RANDOM * 32768 + RANDOM + $$) % span ))
+    for ((k = 0; k < span; k++)); do
+        id=$((dmin + (start + k) % span))
+        exec {LOCKFD}>>"$lockdir/$id.lock" || continue
+        if flock -n "$LOCKFD"; then
+            if domain_ports_busy "$id"; then  # used by a process that took no lock
+                flock -u "$LOCKFD"; exec {LOCKFD}>&-; continue
+            fi
+            echo $$ >"$lockdir/$id.lock"
+            DOMAIN=$id
+            return 0
+        fi
+        exec {LOCKFD}>&-
+    done
+    die "no free ROS domain id in $dmin..$dmax"
+}
 domain_ports_busy() {  # any UDP port of the domain's RTPS range (7400 + 250 * id .. +249) bound?
     local lo=$((7400 + 250 * $1)) hi=$((7400 + 250 * $1 + 249))
     command -v ss >/dev/null || return 1
@@ -87,26 +106,18 @@ domain_ports_busy() {  # any UDP port of the domain's RTPS range (7400 + 250 * i
         if (p >= lo && p <= hi) found = 1} END {exit !found}'
 }
 DOMAIN=""
-SPAN=$((DMAX - DMIN + 1))
-START=$(( (RANDOM * 32768 + RANDOM + $$) % SPAN ))
-for ((k = 0; k < SPAN; k++)); do
-    id=$((DMIN + (START + k) % SPAN))
-    exec {LOCKFD}>>"$LOCKDIR/$id.lock" || continue
-    if flock -n "$LOCKFD"; then
-        if domain_ports_busy "$id"; then  # used by a process that took no lock
-            flock -u "$LOCKFD"; exec {LOCKFD}>&-; continue
-        fi
-        echo $$ >"$LOCKDIR/$id.lock"
-        DOMAIN=$id
-        break
-    fi
-    exec {LOCKFD}>&-
-done
-[ -n "$DOMAIN" ] || die "no free ROS domain id in $DMIN..$DMAX"
-export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=$DOMAIN
-unset ROS_STATIC_PEERS ROS_LOCALHOST_ONLY
+if [ -n "${ROS_DOMAIN_ID:-}" ]; then
+    [[ "$ROS_DOMAIN_ID" =~ ^[0-9]+$ ]] && [ "$ROS_DOMAIN_ID" -le 232 ] \
+        || die "ROS_DOMAIN_ID must be an integer in 0..232, got '$ROS_DOMAIN_ID'"
+    DOMAIN=$((10#$ROS_DOMAIN_ID)); HOW="from the environment"
+else
+    command -v flock >/dev/null || die "flock (util-linux) is needed to reserve a ROS domain id"
+    draw_domain; HOW="drawn, reserved"
+fi
+export ROS_DOMAIN_ID=$DOMAIN ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
 LOGDIR=$(mktemp -d "${TMPDIR:-/tmp}/record_demo.XXXXXX") || die "mktemp failed"
-echo "$ME: $MODE, $EPISODES episodes -> $OUT (ROS_DOMAIN_ID=$DOMAIN, loopback)"
+for log in simulator recorder expert; do : >"$LOGDIR/$log.log"; done  # polled before the nodes write to them
+echo "$ME: $MODE, $EPISODES episodes -> $OUT (ROS_DOMAIN_ID=$DOMAIN $HOW, discovery $ROS_AUTOMATIC_DISCOVERY_RANGE)"
 
 # ------------------------------------------------------------------ helpers
 last_error() {  # last_error LOG: the node's last error line (message only), or its last line
