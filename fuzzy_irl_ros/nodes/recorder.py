@@ -57,7 +57,7 @@ PARAMS = (
           read_only=True),
     Param("chunk_size", 65536, "MCAP chunk size in bytes (uncompressed): a SIGKILL loses at most the open chunk",
           low=512, high=64 << 20, read_only=True),
-    Param("flush_interval_s", 0.5, "close and write the open chunk at least this often (bounds SIGKILL loss)",
+    Param("flush_interval_s", 0.25, "close and write the open chunk at least this often (bounds SIGKILL loss)",
           low=0.01, high=3600.0, read_only=True),
     Param("compression", "zstd", "chunk compression", choices=("zstd", "lz4", "none", ""), read_only=True),
     Param("queue_depth", 1000, "subscription keep_last depth", low=1, high=100000, read_only=True),

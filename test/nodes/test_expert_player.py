@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from fuzzy_irl_ros.bagio import BagError, BagSchemaError, BagWriter
+from fuzzy_irl_ros.bagio import BagSchemaError, BagWriter
 from fuzzy_irl_ros.bagio.playback import open_playback
 
 REPO = Path(__file__).resolve().parents[2]

@@ -3,7 +3,6 @@ when it is not), and prints nothing but its own lines."""
 
 from __future__ import annotations
 
-import os
 import re
 import subprocess
 import threading
