@@ -57,6 +57,8 @@ def main(argv: list[str] | None = None) -> int:
     if argv and argv[0] in NODES:
         node = importlib.import_module(f".nodes.{argv[0]}", __package__)
         return node.main([f"fuzzy-irl {argv[0]}", *argv[1:]]) or 0
+    if argv and argv[0] == "bag":
+        return importlib.import_module(".bagio.bag_cli", __package__).main(argv[1:])
     args = build_parser().parse_args(argv)
     from .envs.maze import MazeMapError
 

@@ -1,7 +1,8 @@
 """``fuzzy-irl bag recover IN OUT``: the command-line face of :mod:`fuzzy_irl_ros.bagio.recover`.
 
 Prints one line on success (exit 0) and one ``error: ...`` line on failure (exit 2); the reader's per-chunk
-warnings are summed up in that line instead of printed one by one.
+warnings are summed up in that line instead of printed one by one. ``fuzzy-irl bag ...`` is dispatched to
+:func:`main` before the experiments' parsers are built (they import numba: seconds of start-up).
 """
 
 from __future__ import annotations
@@ -10,11 +11,22 @@ import argparse
 import logging
 import sys
 
-__all__ = ["add_parser"]
+__all__ = ["add_parser", "main"]
 
 
 def add_parser(sub) -> None:
-    bag = sub.add_parser("bag", help="bag tools (rosbag2 MCAP)")
+    _add_tools(sub.add_parser("bag", help="bag tools (rosbag2 MCAP)"))
+
+
+def main(argv: list[str]) -> int:
+    """``fuzzy-irl bag ARGS``."""
+    parser = argparse.ArgumentParser(prog="fuzzy-irl bag", description="bag tools (rosbag2 MCAP)")
+    _add_tools(parser)
+    args = parser.parse_args(argv)
+    return args.run(args)
+
+
+def _add_tools(bag: argparse.ArgumentParser) -> None:
     tools = bag.add_subparsers(dest="bag_command", required=True)
     p = tools.add_parser(
         "recover", help="copy what survives in a bag (recorder killed, disk full, damaged file) into a new, "

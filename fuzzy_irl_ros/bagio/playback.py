@@ -18,7 +18,7 @@ from typing import Iterable, Mapping
 import yaml
 
 from .errors import BagEmptyError, BagError, BagFormatError, BagSchemaError, BagTypeNotFoundError
-from .qos import replay_durability
+from .qos import load_yaml, replay_durability
 from .reader import BagReader
 from .schema import message_class, normalize_type_name, type_hash
 
@@ -109,7 +109,7 @@ def open_playback(path: "str | os.PathLike[str]", *, topics: Iterable[str] = (),
             raise BagTypeNotFoundError(exc.type_name, f"topic {t}: {exc.reason}", path=where) from None
         plan.types[t], plan.counts[t] = type_name, in_bag[t][1]
         try:
-            profiles = yaml.safe_load(reader.topic_metadata(t).get("offered_qos_profiles") or "[]")
+            profiles = load_yaml(reader.topic_metadata(t).get("offered_qos_profiles") or "[]")
         except yaml.YAMLError:
             profiles = []
         plan.durability[t] = replay_durability(profiles if isinstance(profiles, list) else [])

@@ -14,7 +14,14 @@ from __future__ import annotations
 
 from typing import Any, Iterable, Mapping
 
-__all__ = ["default_qos", "normalize_qos", "subscription_policies", "replay_durability"]
+__all__ = ["default_qos", "normalize_qos", "subscription_policies", "replay_durability", "load_yaml"]
+
+
+def load_yaml(text: str):
+    """``yaml.safe_load`` with libyaml's parser when PyYAML has it (bag metadata is read often: ~10x faster)."""
+    import yaml
+
+    return yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
 
 _INFINITE = {"sec": 9223372036, "nsec": 854775807}
 _POLICIES = {

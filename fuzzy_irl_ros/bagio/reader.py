@@ -39,6 +39,7 @@ from .errors import (
     BagSchemaError,
     BagTypeNotFoundError,
 )
+from .qos import load_yaml
 from .schema import message_class, normalize_type_name, type_hash
 
 __all__ = ["BagReader", "BagMessage", "DecodedMessage"]
@@ -48,6 +49,10 @@ log = logging.getLogger(__name__)
 _MAGIC = b"\x89MCAP0\r\n"
 _REC_HDR = struct.Struct("<BQ")
 _FOOTER_RECORD = 9 + 20  # opcode, length, summary_start, summary_offset_start, summary_crc
+# a Chunk record after its opcode: length, start, end, uncompressed size, uncompressed crc, compression length;
+# then the compression name, the records' length and the records (its length field = 40 + name + records)
+_CHUNK_HEAD = struct.Struct("<QQQQII")
+_CHUNK_MIN = 1 + _CHUNK_HEAD.size + 8
 #: topic of a channel whose Channel record was lost with a corrupt chunk: its messages are never yielded
 _UNKNOWN_TOPIC = "\x00unknown"
 
@@ -91,6 +96,28 @@ class _McapFile:
     rosbag2_metadata: "dict | None" = None
     schema_data: dict = field(default_factory=dict)  # schema name -> (encoding, data), for recovery
     end: int = 0  # end of the last complete record read by a scan (the whole file otherwise)
+    magic_ok: bool = True  # False: a recovery scan read on past a damaged magic
+
+
+class _MagicRestored:
+    """A file seen with the MCAP magic in its first 8 bytes (a recovery scan read on past a damaged one)."""
+
+    def __init__(self, f):
+        self._f = f
+
+    def read(self, n: int = -1) -> bytes:
+        pos = self._f.tell()
+        data = self._f.read(n)
+        if pos < len(_MAGIC) and data:
+            k = min(len(_MAGIC) - pos, len(data))
+            data = _MAGIC[pos:pos + k] + data[k:]
+        return data
+
+    def seek(self, offset: int, whence: int = 0) -> int:
+        return self._f.seek(offset, whence)
+
+    def tell(self) -> int:
+        return self._f.tell()
 
 
 class _IndexedReader(SeekingReader):
@@ -115,10 +142,30 @@ def _exc_text(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
 
+def _next_chunk(fd: int, start: int, size: int) -> "int | None":
+    """Offset of the first record at or after ``start`` whose header is a self-consistent Chunk record (its
+    fields add up to its length and it ends within the file), or None. Used to go on after a damaged record."""
+    import mmap
+
+    with mmap.mmap(fd, size, access=mmap.ACCESS_READ) as data:
+        i = start
+        while True:
+            i = data.find(b"\x06", i, size - _CHUNK_MIN)
+            if i < 0:
+                return None
+            length, _start, _end, _size, _crc, comp_len = _CHUNK_HEAD.unpack_from(data, i + 1)
+            if comp_len in (0, 3, 4) and i + 9 + length <= size and i + _CHUNK_MIN + comp_len <= size:
+                comp = bytes(data[i + 41:i + 41 + comp_len])
+                (records_len,) = struct.unpack_from("<Q", data, i + 41 + comp_len)
+                if comp in (b"", b"lz4", b"zstd") and length == 40 + comp_len + records_len:
+                    return i
+            i += 1
+
+
 def _rosbag2_from(metadata: Metadata) -> "dict | None":
     try:
         if metadata.name == "rosbag2" and "serialized_metadata" in metadata.metadata:
-            data = yaml.safe_load(metadata.metadata["serialized_metadata"])
+            data = load_yaml(metadata.metadata["serialized_metadata"])
             if isinstance(data, dict):
                 info = data.get("rosbag2_bagfile_information", data)
                 return info if isinstance(info, dict) else None
@@ -129,7 +176,7 @@ def _rosbag2_from(metadata: Metadata) -> "dict | None":
 
 def _load_yaml(path: Path) -> dict:
     try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+        data = load_yaml(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
         raise _fmt(path, f"cannot parse metadata.yaml: {_exc_text(exc)}") from None
     except RecursionError:
@@ -203,9 +250,9 @@ class BagReader:
     def _open_file(self, path: Path, scan: bool) -> _McapFile:
         mf = _McapFile(path=path)
         try:
-            mf.size = mf.end = path.stat().st_size
+            mf.size = path.stat().st_size
             with open(path, "rb") as f:
-                self._check_header(mf, f)
+                self._check_header(mf, f, lenient=scan)
                 state = self._read_summary(mf, f)
                 if state is not True or scan:
                     # None: no valid footer/summary (writer killed) -> recovery
@@ -223,21 +270,36 @@ class BagReader:
             raise _fmt(path, f"corrupt MCAP file ({_exc_text(exc)})") from None
         return mf
 
-    def _check_header(self, mf: _McapFile, f) -> None:
+    def _check_header(self, mf: _McapFile, f, lenient: bool) -> None:
+        """Magic, header record, profile ``ros2``. ``lenient`` (a scan for recovery): a damaged magic or header
+        record is only a warning as long as a header record is where it belongs; a wrong profile never is."""
         if mf.size == 0:
             raise BagEmptyError(mf.path, "empty file (0 bytes)")
-        if f.read(8) != _MAGIC:
-            raise _fmt(mf.path, "not an MCAP file (bad magic)")
+        magic = f.read(8)
         if mf.size < 8 + 9:
-            raise _fmt(mf.path, "truncated MCAP file: no header record")
+            raise _fmt(mf.path, "not an MCAP file (bad magic)" if magic != _MAGIC[:len(magic)]
+                       else "truncated MCAP file: no header record")
         op, length = _REC_HDR.unpack(f.read(9))
-        if op != Opcode.HEADER or 17 + length > mf.size:
+        header_ok = op == Opcode.HEADER and 17 + length <= mf.size
+        if magic != _MAGIC:
+            if not (lenient and header_ok):
+                raise _fmt(mf.path, "not an MCAP file (bad magic)")
+            log.warning("%s: damaged magic, reading on from the header record", mf.path)
+            mf.magic_ok = False
+        if not header_ok:
             raise _fmt(mf.path, "corrupt MCAP file: first record is not a header")
-        f.seek(0)
-        header = SeekingReader(f).get_header()
-        mf.profile, mf.library = header.profile, header.library
+        f.seek(8)
+        try:
+            header = next(StreamReader(f, skip_magic=True).records)
+            mf.profile, mf.library = header.profile, header.library
+        except Exception as exc:
+            if not lenient:
+                raise _fmt(mf.path, f"corrupt MCAP file: the header record does not parse ({_exc_text(exc)})") from None
+            log.warning("%s: damaged header record (%s), reading on", mf.path, _exc_text(exc))
+            mf.profile = "ros2"
         if mf.profile != "ros2":
             raise BagProfileError(mf.path, f"MCAP profile is {mf.profile[:80]!r}, not 'ros2'")
+        mf.end = 17 + length  # the first record after the header
 
     def _read_summary(self, mf: _McapFile, f) -> "bool | None":
         """Use the footer+summary of a complete file (mcap seeking reader). None: no valid
@@ -248,8 +310,8 @@ class BagReader:
         if f.read(8) != _MAGIC:
             return None  # no closing magic: cut short
         f.seek(0)
-        reader = SeekingReader(f, validate_crcs=self.validate_crcs)
         try:
+            reader = SeekingReader(f, validate_crcs=self.validate_crcs)
             summary = reader.get_summary()
         except Exception:
             return None  # no footer, or a summary that does not parse
@@ -301,24 +363,40 @@ class BagReader:
                 info = mf.channels[cid] = _ChannelInfo(cid, _UNKNOWN_TOPIC, "", {})
             info.count += n
 
-        f.seek(0)
-        records = StreamReader(f, emit_chunks=True, validate_crcs=False).records
-        next(records)  # magic + header (checked by _check_header)
         fd = f.fileno()
+        pos = mf.end  # after the header (checked by _check_header)
+        in_summary = False
         while True:
-            pos = mf.end = f.tell()  # end of the last record read: start of the next one
+            mf.end = pos  # end of the last complete record read: start of the next one
             hdr = os.pread(fd, 9, pos)
             if len(hdr) < 9:
-                break  # truncated (or exactly at EOF)
+                break  # cut short (or exactly at the end)
             op, length = _REC_HDR.unpack(hdr)
             if pos + 9 + length > mf.size:
-                break  # record cut off by the crash
-            if op in (Opcode.DATA_END, Opcode.FOOTER):
+                # a record cut off by a crash, or a damaged record header: go on at the next intact chunk
+                nxt = None if in_summary else _next_chunk(fd, pos + 1, mf.size)
+                if nxt is None:
+                    break
+                self._skip(mf, pos, nxt, "damaged record header")
+                pos = nxt
+                continue
+            if (op, length) == (Opcode.FOOTER, 20):
                 break
+            if (op, length) == (Opcode.DATA_END, 4):
+                in_summary = True  # what follows repeats the schemas and channels: definitions a bad chunk lost
+            f.seek(pos)
             try:
-                rec = next(records)
+                rec = next(StreamReader(f, skip_magic=True, emit_chunks=True, validate_crcs=False).records)
             except StopIteration:
                 break
+            except Exception as exc:  # a record that does not parse: skip it, its length field told where it ends
+                if not in_summary:  # (a damaged index in the summary loses no message)
+                    self._skip(mf, pos, pos + 9 + length, _exc_text(exc))
+                pos += 9 + length
+                continue
+            pos += 9 + length
+            if in_summary and not isinstance(rec, (Schema, Channel)):
+                continue
             if isinstance(rec, Schema):
                 add_schema(rec)
             elif isinstance(rec, Channel):
@@ -334,8 +412,7 @@ class BagReader:
                 try:
                     recs = breakup_chunk(rec, validate_crc=validate)
                 except Exception as exc:
-                    mf.corrupt_chunks += 1
-                    log.warning("%s: skipping corrupt chunk at offset %d (%s)", mf.path, pos, _exc_text(exc))
+                    self._skip(mf, pos - 9 - length, pos, f"corrupt chunk: {_exc_text(exc)}")
                     continue
                 counts: dict[int, int] = {}
                 start = end = None
@@ -354,7 +431,7 @@ class BagReader:
                         count(cid, n)
                     # message_index_offsets left empty: the reader then looks into the chunk for every topic
                     chunk_indexes.append(ChunkIndex(
-                        message_start_time=start, message_end_time=end, chunk_start_offset=pos,
+                        message_start_time=start, message_end_time=end, chunk_start_offset=pos - 9 - length,
                         chunk_length=9 + length, message_index_offsets={}, message_index_length=0,
                         compression=rec.compression, compressed_size=len(rec.data),
                         uncompressed_size=rec.uncompressed_size))
@@ -382,6 +459,11 @@ class BagReader:
         for cid in [c for c, info in mf.channels.items() if info.topic == _UNKNOWN_TOPIC]:
             lost = mf.channels.pop(cid)
             log.warning("%s: %d messages on channel %d skipped: its definition was lost", mf.path, lost.count, cid)
+
+    @staticmethod
+    def _skip(mf: _McapFile, start: int, end: int, why: str) -> None:
+        mf.corrupt_chunks += 1
+        log.warning("%s: skipping bytes %d..%d (%s)", mf.path, start, end, why)
 
     # ---------------------------------------------------------- properties
     @property
@@ -524,7 +606,7 @@ class BagReader:
             with f:
                 chunked = iter(())
                 if mf.summary is not None and mf.summary.chunk_indexes:
-                    reader = _IndexedReader(f, mf.summary, self.validate_crcs)
+                    reader = _IndexedReader(f if mf.magic_ok else _MagicRestored(f), mf.summary, self.validate_crcs)
                     chunked = ((m.log_time, m.publish_time, m.channel_id, m.data)
                                for _s, _c, m in reader.iter_messages(topics=names, log_time_order=True))
                 loose = (m for m in mf.loose if m[2] in chan)

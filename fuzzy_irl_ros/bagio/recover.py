@@ -17,9 +17,9 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import yaml
 
 from .errors import BagEmptyError, BagError, BagTypeNotFoundError
+from .qos import load_yaml
 from .reader import BagReader
 from .schema import definition_hash, normalize_type_name, schema_text, type_hash
 from .writer import BagWriter, normalize_qos
@@ -69,7 +69,7 @@ def _definition(reader: BagReader, type_name: str) -> tuple[str, str]:
 def _offered(metadata: dict) -> list:
     """The channel's offered QoS profiles if they are a valid list, else none."""
     try:
-        profiles = yaml.safe_load(metadata.get("offered_qos_profiles") or "[]")
+        profiles = load_yaml(metadata.get("offered_qos_profiles") or "[]")
         if isinstance(profiles, list) and all(isinstance(p, dict) for p in profiles):
             return [normalize_qos(p) for p in profiles]
     except Exception:  # any malformed profile: the copy has none rather than a wrong one

@@ -97,14 +97,12 @@ class _ChunkFile:
         return self.pos
 
     def flush(self) -> None:
-        view = memoryview(self._buf)
-        done = 0
+        data, done = bytes(self._buf), 0
+        self._buf.clear()
         try:
-            while done < len(view):
-                done += os.write(self.fd, view[done:])
+            while done < len(data):
+                done += os.write(self.fd, data[done:] if done else data)
         finally:
-            view.release()
-            del self._buf[:done]
             self.written += done
         self.good = self.written
 
