@@ -17,12 +17,11 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-
 from .errors import BagEmptyError, BagError, BagTypeNotFoundError
-from .qos import load_yaml
+from .qos import load_yaml, normalize_qos
 from .reader import BagReader
 from .schema import definition_hash, normalize_type_name, schema_text, type_hash
-from .writer import BagWriter, normalize_qos
+from .writer import BagWriter
 
 __all__ = ["RecoverReport", "recover"]
 
