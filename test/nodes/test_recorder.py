@@ -381,7 +381,7 @@ def test_recorder_killed_at_random_moments_leaves_bags_that_read_to_their_last_c
     finally:
         talker.close()
     for chunk, flush, lost_s, lost_n in losses:
-        print(f"chunk_size {chunk:6d} flush_interval_s {flush:4.1f}: lost the last {lost_s * 1e3:6.0f} ms "
+        print(f"chunk_size {chunk:6d} flush_interval_s {flush:<4g}: lost the last {lost_s * 1e3:6.0f} ms "
               f"({lost_n} messages)")
         # the open chunk: at most flush_interval_s (plus the recorder's reception lag on a loaded machine)
         assert lost_s <= flush + 2.0
