@@ -28,6 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
             if err.name != f"{__package__}.experiments.{module}":
                 raise
     importlib.import_module(".experiments.render_cli", __package__).add_parser(sub)
+    importlib.import_module(".bagio.bag_cli", __package__).add_parser(sub)
     _add_demo_parser(sub)
     _add_run_parser(sub)
     return parser
@@ -56,6 +57,8 @@ def main(argv: list[str] | None = None) -> int:
     if argv and argv[0] in NODES:
         node = importlib.import_module(f".nodes.{argv[0]}", __package__)
         return node.main([f"fuzzy-irl {argv[0]}", *argv[1:]]) or 0
+    if argv and argv[0] == "bag":
+        return importlib.import_module(".bagio.bag_cli", __package__).main(argv[1:])
     args = build_parser().parse_args(argv)
     from .envs.maze import MazeMapError
 
