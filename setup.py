@@ -24,6 +24,8 @@ NODE_EXECUTABLES = {
     "expert_player": "fuzzy_irl_ros.nodes.expert_player:main",
     "learner": "fuzzy_irl_ros.nodes.learner:main",
     "coordinator": "fuzzy_irl_ros.nodes.coordinator:main",
+    "live_view": "fuzzy_irl_ros.nodes.live_view:main",
+    "teleop": "fuzzy_irl_ros.nodes.teleop:main",
 }
 
 

@@ -6,7 +6,7 @@ import argparse
 import importlib
 import sys
 
-NODES = ("simulator", "expert", "recorder", "expert_player", "learner", "coordinator")
+NODES = ("simulator", "expert", "recorder", "expert_player", "learner", "coordinator", "live_view", "teleop")
 
 
 def build_parser() -> argparse.ArgumentParser:

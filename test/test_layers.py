@@ -1,5 +1,5 @@
-"""The package's layers: imports only go down the stack (DEVELOPERS: engine ← envs ← tasks ← experiments,
-nodes ← graph, cli). Read from the source with ``ast``, so an import inside a function counts too."""
+"""The package's layers: imports only go down the stack (DEVELOPERS: engine ← envs ← tasks ← teleop, liveview ←
+experiments, nodes ← graph, cli). Read from the source with ``ast``, so an import inside a function counts too."""
 
 from __future__ import annotations
 
@@ -17,6 +17,7 @@ LAYERS = {
     "engine": 1,
     "envs": 2, "bagio": 2,
     "tasks": 3,
+    "teleop": 3.5, "liveview": 3.5,  # drivers and the live view: ROS-free logic the nodes adapt
     "experiments": 4, "nodes": 4,
     "graph": 5,
     "cli": 6, "__init__": 6, "__main__": 6,

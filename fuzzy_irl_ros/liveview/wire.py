@@ -1,0 +1,178 @@
+"""What a Foxglove client sees: decoding the live view's messages, and a small WebSocket client.
+
+:class:`SchemaDecoder` decodes message payloads with the schemas a server advertises: protobuf (a
+FileDescriptorSet, as the SDK's typed channels send, decoded with ``google.protobuf`` into a dict the way
+the Foxglove app reads it) and JSON. :func:`decode` does the same for a message object the builders made,
+through the SDK's own ``encode()`` and ``get_schema()``: the bytes a client receives.
+
+:class:`FoxgloveClient` speaks the Foxglove WebSocket protocol (subprotocol ``foxglove.sdk.v1``; ``serverInfo``,
+``advertise``, ``subscribe``, binary message data with opcode 1; client ``advertise``/``unadvertise`` and
+binary client messages) with the ``websockets`` library, on a thread of its own: the tests, the benchmark
+and anyone checking a live view from a script use it. It is no viewer: open the Foxglove app for that.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import struct
+import threading
+import time
+from collections import defaultdict
+
+__all__ = ["SchemaDecoder", "decode", "FoxgloveClient", "SUBPROTOCOL"]
+
+SUBPROTOCOL = "foxglove.sdk.v1"
+
+
+class SchemaDecoder:
+    """Payload → dict, per schema (name, encoding, data)."""
+
+    def __init__(self):
+        self._classes: dict[str, object] = {}
+
+    def _protobuf_class(self, name: str, fds: bytes):
+        cls = self._classes.get(name)
+        if cls is None:
+            from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+
+            pool = descriptor_pool.DescriptorPool()
+            for f in descriptor_pb2.FileDescriptorSet.FromString(fds).file:
+                pool.Add(f)
+            cls = self._classes[name] = message_factory.GetMessageClass(pool.FindMessageTypeByName(name))
+        return cls
+
+    def decode(self, schema_name: str, schema_encoding: str, schema: bytes, payload: bytes) -> dict:
+        if schema_encoding == "protobuf":
+            from google.protobuf.json_format import MessageToDict
+
+            msg = self._protobuf_class(schema_name, schema).FromString(bytes(payload))
+            return MessageToDict(msg, preserving_proto_field_name=True)
+        return json.loads(bytes(payload).decode("utf-8"))
+
+
+_DEFAULT = SchemaDecoder()
+
+
+def decode(message) -> dict:
+    """A foxglove.messages object as a client decodes it (through its wire bytes)."""
+    schema = type(message).get_schema()
+    return _DEFAULT.decode(schema.name, schema.encoding, bytes(schema.data), message.encode())
+
+
+class FoxgloveClient:
+    """A Foxglove WebSocket client on a background thread (see the module docstring).
+
+    ``messages[topic]`` collects (receive time monotonic s, log time ns, decoded dict) for every subscribed
+    topic; ``server_info`` and ``channels`` (topic → advertised channel) fill in as the server sends them.
+    """
+
+    def __init__(self, url: str, timeout: float = 10.0):
+        from websockets.sync.client import connect
+
+        self.url = url
+        self._conn = connect(url, subprotocols=[SUBPROTOCOL], open_timeout=timeout, max_size=None)
+        self.ws = self._conn.__enter__()  # the connection's own context, left in close()
+        self.server_info: dict | None = None
+        self.channels: dict[str, dict] = {}
+        self.messages: dict[str, list] = defaultdict(list)
+        self.decoder = SchemaDecoder()
+        self._subs: dict[int, str] = {}
+        self._next_sub = 1
+        self._next_client_channel = 1
+        self._lock = threading.Lock()
+        self._closed = threading.Event()
+        self.error: Exception | None = None
+        self._thread = threading.Thread(target=self._recv_loop, name="foxglove_client", daemon=True)
+        self._thread.start()
+
+    # ------------------------------------------------------------------ receiving
+    def _recv_loop(self) -> None:
+        try:
+            for frame in self.ws:
+                if isinstance(frame, str):
+                    self._on_text(json.loads(frame))
+                elif frame and frame[0] == 0x01:
+                    sub_id, log_time = struct.unpack_from("<IQ", frame, 1)
+                    self._on_data(sub_id, log_time, frame[13:])
+        except Exception as exc:  # closed or broken
+            if not self._closed.is_set():
+                self.error = exc
+        finally:
+            self._closed.set()
+
+    def _on_text(self, msg: dict) -> None:
+        op = msg.get("op")
+        with self._lock:
+            if op == "serverInfo":
+                self.server_info = msg
+            elif op == "advertise":
+                for c in msg.get("channels", []):
+                    self.channels[c["topic"]] = c
+            elif op == "unadvertise":
+                gone = set(msg.get("channelIds", []))
+                self.channels = {t: c for t, c in self.channels.items() if c["id"] not in gone}
+
+    def _on_data(self, sub_id: int, log_time: int, payload: bytes) -> None:
+        with self._lock:
+            topic = self._subs.get(sub_id)
+            channel = self.channels.get(topic) if topic else None
+        if channel is None:
+            return
+        enc = channel.get("schemaEncoding") or ""
+        schema = channel.get("schema") or ""
+        schema_bytes = base64.b64decode(schema) if enc == "protobuf" else schema.encode()
+        decoded = self.decoder.decode(channel.get("schemaName", ""), enc, schema_bytes, payload)
+        self.messages[topic].append((time.monotonic(), log_time, decoded))
+
+    # ------------------------------------------------------------------ requests
+    def wait_for(self, cond, timeout: float = 10.0, poll: float = 0.02) -> bool:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if cond():
+                return True
+            if self._closed.is_set():
+                return bool(cond())
+            time.sleep(poll)
+        return bool(cond())
+
+    def subscribe(self, topics, timeout: float = 10.0) -> None:
+        """Subscribe to ``topics`` once the server has advertised them (AssertionError naming any it did not)."""
+        topics = list(topics)
+        if not self.wait_for(lambda: all(t in self.channels for t in topics), timeout):
+            missing = [t for t in topics if t not in self.channels]
+            raise AssertionError(f"the server did not advertise {missing} (has {sorted(self.channels)})")
+        subs = []
+        with self._lock:
+            for t in topics:
+                sid = self._next_sub
+                self._next_sub += 1
+                self._subs[sid] = t
+                subs.append({"id": sid, "channelId": self.channels[t]["id"]})
+        self.ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+
+    def advertise(self, topic: str, schema_name: str = "geometry_msgs/msg/Twist", encoding: str = "json") -> int:
+        cid = self._next_client_channel
+        self._next_client_channel += 1
+        self.ws.send(json.dumps({"op": "advertise", "channels": [
+            {"id": cid, "topic": topic, "encoding": encoding, "schemaName": schema_name}]}))
+        return cid
+
+    def unadvertise(self, channel_id: int) -> None:
+        self.ws.send(json.dumps({"op": "unadvertise", "channelIds": [channel_id]}))
+
+    def publish(self, channel_id: int, payload) -> None:
+        """Send one client message: ``payload`` as bytes, or any JSON-able value (NaN written as ``NaN``)."""
+        data = payload if isinstance(payload, (bytes, bytearray)) else json.dumps(payload).encode()
+        self.ws.send(struct.pack("<BI", 0x01, channel_id) + bytes(data))
+
+    def publish_twist(self, channel_id: int, linear: float, angular: float) -> None:
+        self.publish(channel_id, {"linear": {"x": linear, "y": 0.0, "z": 0.0},
+                                  "angular": {"x": 0.0, "y": 0.0, "z": angular}})
+
+    def close(self) -> None:
+        self._closed.set()
+        try:
+            self._conn.__exit__(None, None, None)
+        finally:
+            self._thread.join(timeout=5.0)
