@@ -143,7 +143,13 @@ class LiveViewNode(FinishMixin, Node):
         self.pub_cmd.publish(msg)
 
     def _log(self, level: str, text: str) -> None:
-        getattr(self.get_logger(), level)(text)
+        logger = self.get_logger()  # (rclpy ties a severity to each call site: one call per level)
+        if level == "warning":
+            logger.warning(text)
+        elif level == "error":
+            logger.error(text)
+        else:
+            logger.info(text)
 
     def close(self) -> None:
         self.view.stop()
