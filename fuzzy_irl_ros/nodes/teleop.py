@@ -15,8 +15,9 @@ Topics and services (relative names)
 ------------------------------------
 published   ``cmd_vel``         geometry_msgs/Twist at ``publish_rate_hz`` while driving; one stop when not
 client      ``soccer/reset``    fuzzy_irl_ros_msgs/srv/ResetWorld: each new episode (the simulator publishes
-                                the episode markers the coordinator splits recordings by)
-subscribed  ``soccer/episode``  std_msgs/UInt32 (latched): the episode shown in the status line
+                                the episode markers the coordinator splits recordings by; its answer names the
+                                episode). Nothing is subscribed: a subscriber of the episode markers started
+                                before the recorder can make it record them without their transient-local QoS.
 
 Record the episodes with the recorder (``soccer/robot_pose``, ``soccer/ball_pose``, ``soccer/episode``,
 ``soccer/episode_start``, ...), replay the bag with ``expert_player`` and the coordinator learns from it.
@@ -35,7 +36,6 @@ import time
 from fuzzy_irl_ros_msgs.srv import ResetWorld
 from geometry_msgs.msg import Twist
 from rclpy.node import Node
-from std_msgs.msg import UInt32
 
 from ..envs.soccer import SoccerConfig
 from ..teleop.guard import CommandGuard, CommandLimits, WarningGate
@@ -96,13 +96,14 @@ class TeleopNode(FinishMixin, Node):
             key_rate=p.key_rate_hz, key_burst=p.key_burst, gate=WarningGate(p.warn_period_s))
         self.pub_cmd = self.create_publisher(Twist, ifc.CMD_VEL, 10)
         self.reset_cli = self.create_client(ResetWorld, ifc.RESET_SERVICE)
-        self.create_subscription(UInt32, ifc.EPISODE, self._on_episode, ifc.LATCHED)
         self._keys: queue.SimpleQueue = queue.SimpleQueue()
         self._key_gc = self.create_guard_condition(self._on_key_event)
-        self._reset_sent_at = None
+        self._pending_reset = None  # a ResetWorld request waiting for the service
+        self._reset_future = None  # the request in flight
+        self._reset_asked_at = None
         self._was_driving = False
         wall_timer(self, 1.0 / p.publish_rate_hz, self._on_publish)
-        wall_timer(self, 0.1, self._check_reset_timeout)
+        wall_timer(self, 0.1, self._check_reset)
         self.terminal = RawTerminal(fd)
         self.terminal.enter()
         self.reader = KeyReader(fd, self._from_reader, on_eof=self._from_reader_eof)
@@ -150,25 +151,30 @@ class TeleopNode(FinishMixin, Node):
 
     # ------------------------------------------------------------------ episodes
     def _reset(self, e: Reset) -> None:
-        if not self.reset_cli.service_is_ready():
-            self._carry_out(self.session.reset_done(
-                False, f"service {self.resolve_service_name(ifc.RESET_SERVICE)} not found (is the simulator running?)"))
-            return
-        if self.pub_cmd.get_subscription_count() == 0:
-            self.get_logger().warning(f"nobody subscribes to {self.resolve_topic_name(ifc.CMD_VEL)}: start the "
-                                      "simulator with -p mode:=realtime to drive it")
+        """Ask for the reset once the service is there (a reset sent before it is discovered would be lost)."""
         req = ResetWorld.Request()
         if e.start is None:
             req.randomize, req.seed = True, int(e.seed)
         else:
             (req.robot.x, req.robot.y, req.robot.theta), (req.ball.x, req.ball.y) = e.start
-        self._reset_sent_at = time.monotonic()
-        self.reset_cli.call_async(req).add_done_callback(self._on_reset_done)
+        self._reset_asked_at = time.monotonic()
+        self._pending_reset = req
+        self._send_pending_reset()
+
+    def _send_pending_reset(self) -> None:
+        if self._pending_reset is None or not self.reset_cli.service_is_ready():
+            return
+        if self.pub_cmd.get_subscription_count() == 0:
+            self.get_logger().warning(f"nobody subscribes to {self.resolve_topic_name(ifc.CMD_VEL)}: start the "
+                                      "simulator with -p mode:=realtime to drive it")
+        req, self._pending_reset = self._pending_reset, None
+        self._reset_future = self.reset_cli.call_async(req)
+        self._reset_future.add_done_callback(self._on_reset_done)
 
     def _on_reset_done(self, future) -> None:
-        if self._reset_sent_at is None:
+        if future is not self._reset_future:
             return  # timed out already
-        self._reset_sent_at = None
+        self._reset_future = self._reset_asked_at = None
         try:
             res = future.result()
             ok, message = bool(res.success), res.message
@@ -176,16 +182,17 @@ class TeleopNode(FinishMixin, Node):
             ok, message = False, f"reset failed: {exc}"
         self._carry_out(self.session.reset_done(ok, message))
 
-    def _check_reset_timeout(self) -> None:
-        t = self._reset_sent_at
-        if t is not None and time.monotonic() - t > self.params.reset_timeout_s:
-            self._reset_sent_at = None
-            self._carry_out(self.session.reset_done(
-                False, f"no answer from {self.resolve_service_name(ifc.RESET_SERVICE)} within "
-                       f"{self.params.reset_timeout_s:g} s"))
-
-    def _on_episode(self, msg) -> None:
-        self.session.episode_seen(msg.data)
+    def _check_reset(self) -> None:
+        """Send a reset waiting for the service; give up on one without an answer after ``reset_timeout_s``."""
+        self._send_pending_reset()
+        t = self._reset_asked_at
+        if t is None or time.monotonic() - t <= self.params.reset_timeout_s:
+            return
+        service = self.resolve_service_name(ifc.RESET_SERVICE)
+        why = (f"service {service} not found (is the simulator running?)" if self._pending_reset is not None
+               else f"no answer from {service}")
+        self._pending_reset = self._reset_future = self._reset_asked_at = None
+        self._carry_out(self.session.reset_done(False, f"{why} within {self.params.reset_timeout_s:g} s"))
 
     # ------------------------------------------------------------------ commands
     def _publish(self, linear: float, angular: float) -> None:

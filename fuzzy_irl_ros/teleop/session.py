@@ -21,6 +21,7 @@ warning per period saying how many; stop, end and quit are never dropped.
 from __future__ import annotations
 
 import enum
+import re
 import time
 from collections.abc import Callable, Iterable, Sequence
 from typing import NamedTuple
@@ -31,7 +32,13 @@ from .guard import CLAMPED, CommandGuard, WarningGate
 from .keys import Action, action_of
 from .starts import Start
 
-__all__ = ["Phase", "Reset", "Say", "Warn", "Quit", "KeyRateLimiter", "TeleopSession"]
+__all__ = ["Phase", "Reset", "Say", "Warn", "Quit", "KeyRateLimiter", "TeleopSession", "episode_of_reset"]
+
+
+def episode_of_reset(message: str) -> int | None:
+    """The episode id in the simulator's answer to a reset ("episode 3: robot (...) ball (...)"), if there."""
+    m = re.match(r"episode (\d+):", message)
+    return int(m.group(1)) if m else None
 
 
 class Phase(enum.Enum):
@@ -102,7 +109,7 @@ class TeleopSession:
         self.gate = gate if gate is not None else WarningGate(clock=clock)
         self.phase = Phase.IDLE
         self.linear = self.angular = 0.0
-        self.episode: int | None = None  # the simulator's episode id (soccer/episode)
+        self.episode: int | None = None  # the simulator's episode id (from its answer to the reset)
         self.episodes_started = 0  # by this driver
         self.dropped_keys = 0
 
@@ -202,7 +209,7 @@ class TeleopSession:
             reset = Reset(seed, None, f"random start, seed {seed}")
         self.phase = Phase.RESETTING
         self.linear = self.angular = 0.0
-        return [reset, Say(f"starting an episode ({reset.label})")]
+        return [Say(f"starting an episode ({reset.label})"), reset]
 
     # ------------------------------------------------------------------ the simulator's answers
     def reset_done(self, ok: bool, message: str) -> list:
@@ -213,8 +220,6 @@ class TeleopSession:
             return [Warn(f"the simulator refused the reset: {message}")]
         self.phase = Phase.DRIVING
         self.episodes_started += 1
+        self.episode = episode_of_reset(message)
         self.linear = self.angular = 0.0
         return [Say(f"{message}; drive (h: help)")]
-
-    def episode_seen(self, episode: int) -> None:
-        self.episode = int(episode)

@@ -6,7 +6,8 @@ import pytest
 
 from fuzzy_irl_ros.envs.soccer import SoccerConfig
 from fuzzy_irl_ros.teleop.guard import CommandGuard, CommandLimits, WarningGate
-from fuzzy_irl_ros.teleop.session import KeyRateLimiter, Phase, Quit, Reset, Say, TeleopSession, Warn
+from fuzzy_irl_ros.teleop.session import (
+    KeyRateLimiter, Phase, Quit, Reset, Say, TeleopSession, Warn, episode_of_reset)
 from fuzzy_irl_ros.teleop.starts import Start, parse_starts
 
 
@@ -42,8 +43,8 @@ def test_an_episode_from_a_chosen_start_then_driving():
     assert reset.start == Start((-0.5, 0.0, 0.0), (0.0, 0.0)) and reset.seed is None
     assert s.phase is Phase.RESETTING
     assert kinds(s.keys(["c"]), Warn)  # one reset at a time
-    s.reset_done(True, "episode 1: ...")
-    s.episode_seen(1)
+    s.reset_done(True, "episode 1: robot (-0.500, 0.000, 0.000) ball (0.000, 0.000)")
+    assert s.episode == 1
     assert s.phase is Phase.DRIVING and s.command() == (0.0, 0.0)
     out = s.keys(["w", "w", "up", "a", "d", "left"])
     assert s.command() == pytest.approx((0.3, 0.5))
@@ -81,8 +82,7 @@ def test_speed_is_clamped_at_the_limit_with_one_warning():
 def test_end_stops_and_keeps_the_episode_until_the_next_start():
     s = make()
     s.keys(["c"])
-    s.reset_done(True, "ok")
-    s.episode_seen(4)
+    s.reset_done(True, "episode 4: robot (...)")
     s.keys(["w", "w"])
     out = s.keys(["e"])
     assert s.phase is Phase.ENDED and s.command() == (0.0, 0.0)
@@ -129,6 +129,11 @@ def test_unknown_keys_warn_once():
     s = make()
     out = s.keys(["z", "z", "unknown"])
     assert len(kinds(out, Warn)) == 1
+
+
+def test_episode_of_the_reset_answer():
+    assert episode_of_reset("episode 12: robot (0.1, 0.2, 0.3) ball (0.0, 0.0)") == 12
+    assert episode_of_reset("reset rejected: non-finite pose") is None
 
 
 def test_key_rate_limiter_refills():
