@@ -64,13 +64,15 @@ class FoxgloveClient:
     """A Foxglove WebSocket client on a background thread (see the module docstring).
 
     ``messages[topic]`` collects (receive time monotonic s, log time ns, decoded dict) for every subscribed
-    topic; ``server_info`` and ``channels`` (topic → advertised channel) fill in as the server sends them.
+    topic (with ``decode=False``: the payload's size instead of the dict, for a client that must cost little);
+    ``server_info`` and ``channels`` (topic → advertised channel) fill in as the server sends them.
     """
 
-    def __init__(self, url: str, timeout: float = 10.0):
+    def __init__(self, url: str, timeout: float = 10.0, decode: bool = True):
         from websockets.sync.client import connect
 
         self.url = url
+        self.decode = decode
         self._conn = connect(url, subprotocols=[SUBPROTOCOL], open_timeout=timeout, max_size=None)
         self.ws = self._conn.__enter__()  # the connection's own context, left in close()
         self.server_info: dict | None = None
@@ -118,6 +120,9 @@ class FoxgloveClient:
             topic = self._subs.get(sub_id)
             channel = self.channels.get(topic) if topic else None
         if channel is None:
+            return
+        if not self.decode:
+            self.messages[topic].append((time.monotonic(), log_time, len(payload)))
             return
         enc = channel.get("schemaEncoding") or ""
         schema = channel.get("schema") or ""

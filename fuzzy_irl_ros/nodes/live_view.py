@@ -27,6 +27,8 @@ Parameters: ``PARAMS`` below; ``config/live_view.yaml`` lists the defaults.
 
 from __future__ import annotations
 
+import time
+
 from fuzzy_irl_ros_msgs.msg import FeatureExpectation, IrlStatus, IrlTask
 from geometry_msgs.msg import PoseStamped, Twist
 from rclpy.node import Node
@@ -75,6 +77,7 @@ class LiveViewNode(FinishMixin, Node):
     def __init__(self):
         # no /rosout: the closing summary is logged after a signal has shut the context down
         super().__init__(self.NODE_NAME, enable_rosout=False)
+        self._t0, self._cpu0 = time.monotonic(), time.process_time()
         p = self.params = declare_params(self, PARAMS)
         try:
             config = SoccerConfig.from_yaml(p.config or None)
@@ -154,9 +157,12 @@ class LiveViewNode(FinishMixin, Node):
     def close(self) -> None:
         self.view.stop()
         s = self.view.stats()
+        wall = time.monotonic() - self._t0
+        cpu = time.process_time() - self._cpu0
         self.get_logger().info(
             f"stopped: {s['frames_sent']} scene frames sent, {s['poses_dropped']} pose updates dropped between "
-            f"frames, {s['commands_forwarded']} commands forwarded")
+            f"frames, {s['commands_forwarded']} commands forwarded; {cpu:.2f} s CPU in {wall:.1f} s "
+            f"({100.0 * cpu / max(wall, 1e-9):.1f} % of a core)")
 
 
 def main(args=None):
