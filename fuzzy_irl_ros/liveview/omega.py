@@ -7,8 +7,9 @@ size and stride (``angle`` 18 × ``distance`` 10, or × ``bearing`` 12 for the g
 * the first dimension runs left to right (angle bin 0 at the left), the second bottom to top (distance
   bin 0 at the bottom), each cell ``cell_px`` pixels square;
 * further dimensions become tiles, in row-major order of their indices, ``columns`` tiles per row (default:
-  the smallest that makes the mosaic at least as wide as tall), separated by 1-pixel grey lines: the
-  goal-aware ω is 12 tiles, one per bearing bin, bearing bin 0 (robot, ball and goal lined up) first;
+  the smallest that makes the mosaic at least as wide as tall), separated by grey lines: the
+  goal-aware ω is 12 tiles, one per bearing bin, bearing bin 0 (robot, ball and goal lined up) first
+  (``gap`` = ``cell_px // 4`` pixels wide, at least 1);
 * colours: matplotlib's diverging ``RdBu_r`` centred on 0 and scaled to max |ω| (red positive, blue negative,
   white 0); a non-finite weight is grey.
 
@@ -100,16 +101,17 @@ def omega_image(grid: Grid, cell_px: int = 8, columns: int | None = None) -> Ome
     rgb = lut()[idx]  # (nx, ny, tiles, 3)
     rgb[~finite] = NAN_RGB
     tw, th = nx * cell_px, ny * cell_px
+    gap = max(1, cell_px // 4)
     cols = columns or _default_columns(n_tiles, tw, th)
     rows = -(-n_tiles // cols)
-    width, height = cols * tw + (cols - 1), rows * th + (rows - 1)
+    width, height = cols * tw + (cols - 1) * gap, rows * th + (rows - 1) * gap
     img = np.empty((height, width, 3), dtype=np.uint8)
     img[:] = SEPARATOR_RGB
     for t in range(n_tiles):
         r, c = divmod(t, cols)
         tile = rgb[:, :, t, :].transpose(1, 0, 2)[::-1]  # rows = second dimension, bin 0 at the bottom
         tile = np.repeat(np.repeat(tile, cell_px, axis=0), cell_px, axis=1)
-        y0, x0 = r * (th + 1), c * (tw + 1)
+        y0, x0 = r * (th + gap), c * (tw + gap)
         img[y0:y0 + th, x0:x0 + tw] = tile
     return OmegaImage(width, height, img.tobytes(), vmax, cols, n_tiles)
 

@@ -53,7 +53,7 @@ from foxglove.messages import (
 from ..envs.soccer import SoccerConfig
 from .channels import FIELD_FRAME, ROBOT_FRAME
 
-__all__ = ["Rollout", "SceneBuilder", "COLORS", "timestamp", "quaternion_z"]
+__all__ = ["Rollout", "SceneBuilder", "COLORS", "timestamp", "quaternion_z", "caption_text"]
 
 #: (r, g, b, a) of every entity, shared with the picture (:mod:`.render` reads them from the messages)
 COLORS = {
@@ -86,6 +86,20 @@ class Rollout(NamedTuple):
     iteration: int
     robot_xy: np.ndarray
     ball_xy: np.ndarray
+
+
+def caption_text(status: dict | None, episode: int | None = None, event: str = "") -> str:
+    """The caption's line: phase, run id (8 digits), iteration, the last ‖Δμ‖; the episode and its last event."""
+    parts = []
+    if status is not None:
+        run = status.get("run_id") or "-"
+        parts.append(f"{status.get('phase', '?')} · run {run[:8]} · iteration {status.get('iteration', 0)}")
+        d = status.get("delta_mu_norm")
+        if isinstance(d, float) and math.isfinite(d):
+            parts.append(f"‖Δμ‖ {d:.4f}")
+    if episode is not None:
+        parts.append(f"episode {episode}" + (f" ({event})" if event else ""))
+    return " · ".join(parts)
 
 
 def timestamp(ns: int) -> Timestamp:

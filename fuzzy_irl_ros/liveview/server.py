@@ -43,7 +43,7 @@ from .client_publish import channel_problem, parse_twist
 from .frames import BoundedQueue, Latest, Pacer
 from .omega import grid_of_layout, image_key, omega_image
 from .omega import lut as omega_lut
-from .scene import Rollout, SceneBuilder, timestamp
+from .scene import Rollout, SceneBuilder, caption_text, timestamp
 
 __all__ = ["LiveView", "LiveViewError", "ITERATION_SCHEMA", "RUN_SCHEMA"]
 
@@ -412,17 +412,7 @@ class LiveView:
             self.ch_omega.log(_finite(image_key(grid, img, self.cell_px)), log_time=ns)
 
     def caption(self) -> str:
-        s = self.status.peek()
-        parts = []
-        if s is not None:
-            run = s.get("run_id") or "-"
-            parts.append(f"{s.get('phase', '?')} · run {run[:8]} · iteration {s.get('iteration', 0)}")
-            d = s.get("delta_mu_norm")
-            if isinstance(d, float) and math.isfinite(d):
-                parts.append(f"‖Δμ‖ {d:.4f}")
-        if self._episode is not None:
-            parts.append(f"episode {self._episode}" + (f" ({self._event})" if self._event else ""))
-        return " · ".join(parts)
+        return caption_text(self.status.peek(), self._episode, self._event)
 
     def _send_frame(self) -> None:
         scene, tf = self.ch_scene.has_sinks(), self.ch_tf.has_sinks()

@@ -58,16 +58,16 @@ def test_image_orientation_and_colours():
 def test_goal_grid_is_a_mosaic_of_bearing_tiles():
     w = np.zeros((18, 10, 12))
     w[:, :, 11] = 2.0  # the last bearing tile is all positive
-    img = omega_image(grid_of_layout(GOAL, w.reshape(-1)), cell_px=2)
-    assert img.tiles == 12 and img.columns * 36 >= -(-12 // img.columns) * 20
+    img = omega_image(grid_of_layout(GOAL, w.reshape(-1)), cell_px=8)  # tiles 144 x 80, gaps of 2
+    assert img.tiles == 12 and img.columns * 144 >= -(-12 // img.columns) * 80
     rows = -(-12 // img.columns)
-    assert (img.width, img.height) == (img.columns * 37 - 1, rows * 21 - 1)
+    assert (img.width, img.height) == (img.columns * 146 - 2, rows * 82 - 2)
     px = _rgb(img)
-    assert tuple(px[0, 36]) == SEPARATOR_RGB  # between tile 0 and tile 1
+    assert tuple(px[0, 144]) == tuple(px[0, 145]) == SEPARATOR_RGB  # between tile 0 and tile 1
     r, c = divmod(11, img.columns)
-    tile = px[r * 21:r * 21 + 20, c * 37:c * 37 + 36]
+    tile = px[r * 82:r * 82 + 80, c * 146:c * 146 + 144]
     assert (tile[..., 0] > 90).all() and (tile[..., 2] < 60).all()
-    key = image_key(grid_of_layout(GOAL, w.reshape(-1)), img, 2)
+    key = image_key(grid_of_layout(GOAL, w.reshape(-1)), img, 8)
     assert key["shape"] == [18, 10, 12] and key["max"] == 2.0 and "bearing" in key["tiles"]
 
 
