@@ -72,6 +72,12 @@ def _finite(v):
     return v
 
 
+def _json_channel(topic: str, name: str, schema: dict, ctx) -> foxglove.Channel:
+    """A JSON channel with a named JSON schema (the name shows in the app's topic list)."""
+    return foxglove.Channel(topic, message_encoding="json", context=ctx,
+                            schema=foxglove.Schema(name=name, encoding="jsonschema", data=json.dumps(schema).encode()))
+
+
 class _Listener:
     """The SDK's ServerListener: subscriptions and client publish, forwarded to the LiveView."""
 
@@ -183,11 +189,11 @@ class LiveView:
         self.ch_scene = SceneUpdateChannel(ch.SCENE, context=ctx)
         self.ch_tf = FrameTransformsChannel(ch.TF, context=ctx)
         self.ch_image = RawImageChannel(ch.OMEGA_IMAGE, context=ctx)
-        self.ch_omega = foxglove.Channel(ch.OMEGA, schema={"type": "object"}, context=ctx)
-        self.ch_iterations = foxglove.Channel(ch.ITERATIONS, schema=ITERATION_SCHEMA, context=ctx)
-        self.ch_run = foxglove.Channel(ch.RUN, schema=RUN_SCHEMA, context=ctx)
-        self.ch_rollouts = foxglove.Channel(ch.ROLLOUTS, schema={"type": "object"}, context=ctx)
-        self.ch_sim = foxglove.Channel(ch.SIMULATOR, schema={"type": "object"}, context=ctx)
+        self.ch_omega = _json_channel(ch.OMEGA, "fuzzy_irl_ros.OmegaImageKey", {"type": "object"}, ctx)
+        self.ch_iterations = _json_channel(ch.ITERATIONS, "fuzzy_irl_ros.Iteration", ITERATION_SCHEMA, ctx)
+        self.ch_run = _json_channel(ch.RUN, "fuzzy_irl_ros.RunStatus", RUN_SCHEMA, ctx)
+        self.ch_rollouts = _json_channel(ch.ROLLOUTS, "fuzzy_irl_ros.Rollout", {"type": "object"}, ctx)
+        self.ch_sim = _json_channel(ch.SIMULATOR, "fuzzy_irl_ros.SimulatorState", {"type": "object"}, ctx)
         caps = [foxglove.Capability.ClientPublish] if self.client_publish else []
         try:
             self.server = foxglove.start_server(name=self.name, host=self.host, port=self.port, capabilities=caps,

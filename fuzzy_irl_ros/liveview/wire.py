@@ -1,4 +1,4 @@
-"""What a Foxglove client sees: decoding the live view's messages, and a small WebSocket client.
+"""What a Foxglove client sees: decoding the live view's messages, a small WebSocket client, and a probe.
 
 :class:`SchemaDecoder` decodes message payloads with the schemas a server advertises: protobuf (a
 FileDescriptorSet, as the SDK's typed channels send, decoded with ``google.protobuf`` into a dict the way
@@ -9,12 +9,19 @@ through the SDK's own ``encode()`` and ``get_schema()``: the bytes a client rece
 ``advertise``, ``subscribe``, binary message data with opcode 1; client ``advertise``/``unadvertise`` and
 binary client messages) with the ``websockets`` library, on a thread of its own: the tests, the benchmark
 and anyone checking a live view from a script use it. It is no viewer: open the Foxglove app for that.
+
+The probe: ``python -m fuzzy_irl_ros.liveview.wire ws://127.0.0.1:8765 [--seconds 3] [--drive V,W]`` waits for
+the server (``--wait``), subscribes to every channel, prints per topic the messages and their rate, and with
+``--drive`` publishes that command (m/s, rad/s) on the Teleop topic at 10 Hz meanwhile, then a stop, and
+prints how far the robot went. Exit 0 if scene messages came, 1 otherwise (one ``error:`` line).
 """
 
 from __future__ import annotations
 
+import argparse
 import base64
 import json
+import sys
 import struct
 import threading
 import time
@@ -181,3 +188,78 @@ class FoxgloveClient:
             self._conn.__exit__(None, None, None)
         finally:
             self._thread.join(timeout=5.0)
+
+
+def _connect(url: str, wait_s: float) -> FoxgloveClient:
+    end = time.monotonic() + wait_s
+    while True:
+        try:
+            return FoxgloveClient(url, timeout=min(5.0, max(0.5, end - time.monotonic())))
+        except Exception as exc:
+            if time.monotonic() >= end:
+                raise ConnectionError(f"no Foxglove WebSocket server at {url} within {wait_s:g} s "
+                                      f"({type(exc).__name__}: {' '.join(str(exc).split())})") from None
+            time.sleep(0.3)
+
+
+def probe(url: str, seconds: float, wait_s: float, drive=None, teleop_topic: str = "/cmd_vel") -> int:
+    from . import channels as ch
+
+    client = _connect(url, wait_s)
+    try:
+        if not client.wait_for(lambda: client.server_info is not None and ch.SCENE in client.channels, wait_s):
+            raise ConnectionError(f"{url} did not advertise {ch.SCENE}")
+        info = client.server_info
+        print(f"server {info.get('name')!r}: capabilities {info.get('capabilities')}, encodings "
+              f"{info.get('supportedEncodings')}, {len(client.channels)} channels")
+        topics = sorted(client.channels)
+        client.subscribe(topics)
+        cid = client.advertise(teleop_topic) if drive is not None else None
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < seconds:
+            if cid is not None:
+                client.publish_twist(cid, *drive)
+            time.sleep(0.1)
+        if cid is not None:
+            client.publish_twist(cid, 0.0, 0.0)
+            time.sleep(0.3)
+        span = time.monotonic() - t0
+        for t in topics:
+            c, n = client.channels[t], len(client.messages[t])
+            print(f"  {t:20s} {c.get('schemaName', ''):24s} {n:5d} messages, {n / span:5.1f}/s")
+        if drive is not None:
+            poses = [m["robot"] for _, _, m in client.messages[ch.SIMULATOR] if m.get("robot")]
+            if len(poses) >= 2:
+                a, b = poses[0], poses[-1]
+                print(f"drove {drive[0]:g} m/s, {drive[1]:g} rad/s for {seconds:g} s on {teleop_topic}: robot "
+                      f"({a['x']:.2f}, {a['y']:.2f}) -> ({b['x']:.2f}, {b['y']:.2f}), "
+                      f"{((b['x'] - a['x']) ** 2 + (b['y'] - a['y']) ** 2) ** 0.5:.2f} m")
+            else:
+                print("drove, but no robot poses came (is a simulator running, in realtime mode?)")
+        if not client.messages[ch.SCENE]:
+            raise ConnectionError(f"no {ch.SCENE} messages within {seconds:g} s")
+        return 0
+    finally:
+        client.close()
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m fuzzy_irl_ros.liveview.wire",
+                                description="probe a live view: what it serves, at what rate; optionally drive")
+    p.add_argument("url", nargs="?", default="ws://127.0.0.1:8765")
+    p.add_argument("--seconds", type=float, default=3.0, help="how long to listen (default 3)")
+    p.add_argument("--wait", type=float, default=30.0, help="how long to wait for the server (default 30 s)")
+    p.add_argument("--drive", default=None, metavar="V,W", help="publish this command (m/s, rad/s) meanwhile")
+    args = p.parse_args(argv)
+    try:
+        drive = None if args.drive is None else tuple(float(v) for v in args.drive.split(","))
+        if drive is not None and len(drive) != 2:
+            raise ValueError(f"--drive takes two numbers V,W, got {args.drive!r}")
+        return probe(args.url, args.seconds, args.wait, drive)
+    except (ValueError, ConnectionError, OSError) as exc:
+        print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -3,6 +3,7 @@ publish, bad input and disconnects. Each test binds 127.0.0.1 on a free port of 
 
 from __future__ import annotations
 
+import re
 import socket
 import threading
 import time
@@ -53,6 +54,13 @@ def view():
         for c in clients:
             c.close()
         v.stop()
+
+
+def poll(cond, timeout: float) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end and not cond():
+        time.sleep(0.02)
+    return bool(cond())
 
 
 def feed_poses(view, seconds, hz=50.0) -> float:
@@ -223,7 +231,7 @@ def test_the_robot_stops_when_its_driver_goes_away(view, how):
     drive(c, cid, 0.4, 0.0, 0.5)
     assert view.rec.commands and view.rec.commands[-1] == (0.4, 0.0)
     c.unadvertise(cid) if how == "unadvertise" else c.ws.close()
-    assert c.wait_for(lambda: view.rec.commands[-1] == (0.0, 0.0), 5.0)
+    assert poll(lambda: view.rec.commands[-1] == (0.0, 0.0), 5.0)
     assert any("robot stopped, the episode goes on" in t for _, t in view.rec.logs)
 
 
@@ -259,3 +267,37 @@ def test_a_taken_port_is_one_clear_error():
             v.start()
     finally:
         s.close()
+
+
+def test_the_probe_reports_what_is_served_and_drives(view, capsys):
+    from fuzzy_irl_ros.liveview.wire import main
+
+    stop = threading.Event()
+    def feed():
+        while not stop.is_set():
+            feed_poses(view, 0.2)
+
+    feeder = threading.Thread(target=feed, daemon=True)
+    feeder.start()
+    try:
+        assert main([f"ws://127.0.0.1:{view.port}", "--seconds", "1.5", "--drive", "0.2,0.5"]) == 0
+    finally:
+        stop.set()
+        feeder.join(2.0)
+    out = capsys.readouterr().out
+    assert "capabilities ['clientPublish']" in out and "foxglove.SceneUpdate" in out
+    assert "fuzzy_irl_ros.Iteration" in out  # the JSON channels' schema names
+    assert re.search(r"/scene\s+foxglove.SceneUpdate\s+\d+ messages", out)
+    assert "drove 0.2 m/s, 0.5 rad/s" in out
+    assert (0.2, 0.5) in view.rec.commands and view.rec.commands[-1] == (0.0, 0.0)
+
+
+def test_the_probe_without_a_server_is_one_error_line(capsys):
+    from fuzzy_irl_ros.liveview.wire import main
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    assert main([f"ws://127.0.0.1:{port}", "--wait", "0.5"]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("error: no Foxglove WebSocket server") and len(err.splitlines()) == 1
