@@ -85,10 +85,10 @@ class _Listener:
         self.view = view
 
     def on_subscribe(self, client, channel) -> None:
-        self.view._client_joined()
+        self.view._client_joined(+1)
 
     def on_unsubscribe(self, client, channel) -> None:
-        pass
+        self.view._client_joined(-1)
 
     def on_client_advertise(self, client, channel) -> None:
         self.view._client_advertise(client.id, channel)
@@ -168,6 +168,7 @@ class LiveView:
         self._rollouts_t0 = time.monotonic()
         self._last_status_key = None
         self._shown_rollouts = 0  # rollout entities in the scene
+        self._subscriptions = 0  # (client, channel) subscriptions: none, and the sender sleeps until one comes
         self._static_due = threading.Event()  # field, starts and paths to send again
         self._joined = threading.Event()  # a client subscribed: send it the latest of everything
         self._wake = threading.Event()
@@ -278,9 +279,12 @@ class LiveView:
             self._rollouts_changed.put(True)
         self._wake.set()
 
-    def _client_joined(self) -> None:
-        self._joined.set()
-        self._static_due.set()
+    def _client_joined(self, change: int) -> None:
+        with self._gate_lock:
+            self._subscriptions = max(0, self._subscriptions + change)
+        if change > 0:
+            self._joined.set()
+            self._static_due.set()
         self._wake.set()
 
     # ------------------------------------------------------------------ client publish (SDK threads)
@@ -339,7 +343,7 @@ class LiveView:
         pacer = Pacer(self.scene_rate_hz)
         static_at = 0.0
         while not self._stopping.is_set():
-            self._wake.wait(pacer.wait_s())
+            self._wake.wait(pacer.wait_s() if self._subscriptions else None)  # nobody watching: no pacing at all
             self._wake.clear()
             if self._stopping.is_set():
                 break

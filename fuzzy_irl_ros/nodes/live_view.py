@@ -77,7 +77,6 @@ class LiveViewNode(FinishMixin, Node):
     def __init__(self):
         # no /rosout: the closing summary is logged after a signal has shut the context down
         super().__init__(self.NODE_NAME, enable_rosout=False)
-        self._t0, self._cpu0 = time.monotonic(), time.process_time()
         p = self.params = declare_params(self, PARAMS)
         try:
             config = SoccerConfig.from_yaml(p.config or None)
@@ -105,6 +104,7 @@ class LiveViewNode(FinishMixin, Node):
         self.create_subscription(IrlTask, ifc.IRL_TASK, self._on_task, ifc.LATCHED)
         self.create_subscription(FeatureExpectation, ifc.LEARNER_MU, self._on_learner, ifc.LATCHED_STREAM)
         self.create_subscription(FeatureExpectation, ifc.EXPERT_MU, self._on_expert, ifc.LATCHED)
+        self._t0, self._cpu0 = time.monotonic(), time.process_time()  # (the running cost, start-up excluded)
         self.get_logger().info(
             f"serving ws://{p.host}:{port} (Foxglove WebSocket; open it in the Foxglove app with "
             f"config/foxglove_layout.json); following the graph in namespace {ns}; client publish "
@@ -161,7 +161,7 @@ class LiveViewNode(FinishMixin, Node):
         cpu = time.process_time() - self._cpu0
         self.get_logger().info(
             f"stopped: {s['frames_sent']} scene frames sent, {s['poses_dropped']} pose updates dropped between "
-            f"frames, {s['commands_forwarded']} commands forwarded; {cpu:.2f} s CPU in {wall:.1f} s "
+            f"frames, {s['commands_forwarded']} commands forwarded; {cpu:.2f} s CPU in {wall:.1f} s since start-up "
             f"({100.0 * cpu / max(wall, 1e-9):.1f} % of a core)")
 
 
