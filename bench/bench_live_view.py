@@ -1,6 +1,6 @@
 """Does watching a run slow it? The demo graph's time to match without and with ``live_view``.
 
-    .venv/bin/python bench/bench_live_view.py [--rounds 3] [--task paper] [--seed 0] [--out runs/bench/bench_live_view.txt]
+    .venv/bin/python bench/bench_live_view.py [--rounds 3] [--task paper] [--seed 0] [--out FILE]
 
 Three conditions, each run of the same deterministic demo (``fuzzy_irl_ros.graph.demo``, same seed: the
 same iterations, the same work):
@@ -12,16 +12,19 @@ same iterations, the same work):
   receives without decoding it (a viewer's own work is not the live view's cost).
 
 The conditions run interleaved, round by round, in a rotating order, so a drift in the machine's load
-affects them alike. Per run: matched, iterations, wall time (the demo's own measure, start to match),
-the live view's own CPU time (it logs it when it stops) and, with a client, the scene frames per second
-it received (SceneUpdates: the frames, the rollouts' replay, the field now and then). Then per condition the median wall time and its
-ratio to ``without``. Lines go to stdout and to ``--out``.
+affects them alike. Per run: matched, iterations, wall time (the demo's own measure, start to match), the
+CPU time of all the run's processes (the nodes are this process's children: ``RUSAGE_CHILDREN`` before and
+after; CPU time per unit of work hardly depends on what else runs, wall time does), the live view's own CPU
+time since its start-up (it logs it when it stops) and, with a client, the scene messages per second it
+received (SceneUpdates: the frames, the rollouts' replay, the field now and then). Then per condition the median wall time and its
+ratio to ``without``. Lines go to stdout and to ``--out`` (default ``runs/bench/bench_live_view_<task>.txt``).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import resource
 import socket
 import statistics
 import sys
@@ -93,15 +96,18 @@ def one_run(condition: str, task: str, seed: int, folder: Path) -> dict:
     p = argparse.ArgumentParser()
     demo.add_arguments(p)
     args = p.parse_args(["--out", str(out), "--task", task, "--seed", str(seed), "--quiet", "--no-plots"])
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     try:
         code = demo.run(args)
     finally:
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
         demo.NODES_ORDER, demo.node_commands = order, commands
         if watcher is not None:
             watcher.close()
     s = json.loads((out / "summary.json").read_text())
     row = {"condition": condition, "exit": code, "matched": s["matched"], "iterations": s["iterations"],
-           "wall_s": s["wall_s"], "scene_hz": watcher.scene_hz() if watcher else None}
+           "wall_s": s["wall_s"], "scene_hz": watcher.scene_hz() if watcher else None,
+           "cpu_s": (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)}
     if condition != "without":
         log = (out / "logs" / "live_view.log").read_text()
         row["live_view_summary"] = log.strip().splitlines()[-1].split("]: ", 1)[-1] if log.strip() else ""
@@ -113,8 +119,9 @@ def main() -> int:
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--task", default="paper", choices=tuple(demo.TASKS))
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--out", default="runs/bench/bench_live_view.txt")
+    ap.add_argument("--out", default=None, help="default runs/bench/bench_live_view_<task>.txt")
     a = ap.parse_args()
+    a.out = a.out or f"runs/bench/bench_live_view_{a.task}.txt"
     lines = []
 
     def say(text: str) -> None:
@@ -137,13 +144,16 @@ def main() -> int:
                 hz = f", client got {row['scene_hz']:.1f} scene messages/s" if row["scene_hz"] else ""
                 view = f"; live_view: {row['live_view_summary']}" if row.get("live_view_summary") else ""
                 say(f"round {r + 1} {condition:12s} matched={row['matched']} iterations={row['iterations']} "
-                    f"wall={row['wall_s']:.1f} s{hz}{view}")
+                    f"wall={row['wall_s']:.1f} s, processes' CPU {row['cpu_s']:.1f} s{hz}{view}")
     base = statistics.median(x["wall_s"] for x in rows if x["condition"] == "without")
+    base_cpu = statistics.median(x["cpu_s"] for x in rows if x["condition"] == "without")
     for condition in CONDITIONS:
         walls = sorted(x["wall_s"] for x in rows if x["condition"] == condition)
-        med = statistics.median(walls)
-        say(f"{condition:12s} median {med:.1f} s (runs {', '.join(f'{w:.1f}' for w in walls)}); "
-            f"{100.0 * (med / base - 1.0):+.1f} % against without")
+        cpus = sorted(x["cpu_s"] for x in rows if x["condition"] == condition)
+        med, cpu = statistics.median(walls), statistics.median(cpus)
+        say(f"{condition:12s} wall median {med:.1f} s (runs {', '.join(f'{w:.1f}' for w in walls)}), "
+            f"{100.0 * (med / base - 1.0):+.1f} % against without; processes' CPU median {cpu:.1f} s "
+            f"(runs {', '.join(f'{c:.1f}' for c in cpus)}), {100.0 * (cpu / base_cpu - 1.0):+.1f} %")
     load = os.getloadavg()
     say(f"load average at the end {load[0]:.1f} {load[1]:.1f} {load[2]:.1f}")
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)

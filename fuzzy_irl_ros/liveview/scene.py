@@ -258,8 +258,3 @@ class SceneBuilder:
                                         cylinders=[cyl], spheres=spheres))
         return SceneUpdate(entities=entities)
 
-    @staticmethod
-    def delete(stamp_ns: int, ids: Sequence[str]) -> SceneUpdate:
-        ts = timestamp(stamp_ns)
-        return SceneUpdate(deletions=[SceneEntityDeletion(timestamp=ts, type=SceneEntityDeletionType.MatchingId, id=i)
-                                      for i in ids])

@@ -32,7 +32,6 @@ import time
 from collections.abc import Callable, Sequence
 
 import foxglove
-import numpy as np
 from foxglove.channels import FrameTransformsChannel, RawImageChannel, SceneUpdateChannel
 from foxglove.messages import RawImage
 
@@ -180,7 +179,6 @@ class LiveView:
         self.server = None
         self._sender = None
         self.frames_sent = 0
-        self.started_at = None
 
     # ------------------------------------------------------------------ life cycle
     def start(self) -> int:
@@ -203,7 +201,6 @@ class LiveView:
         except Exception as exc:
             raise LiveViewError(f"cannot serve on {self.host}:{self.port}: {' '.join(str(exc).split())}") from None
         self.port = self.server.port
-        self.started_at = time.monotonic()
         omega_lut()  # matplotlib's colour map, loaded now rather than in the middle of the first frames
         if self.forwarder is not None:
             self.forwarder.start()
@@ -466,6 +463,3 @@ class LiveView:
                 "commands_forwarded": self.forwarder.sent if self.forwarder is not None else 0,
                 "warnings": dict(self.gate.counts)}
 
-
-def rollout_of(name: str, iteration: int, robot_xy, ball_xy) -> Rollout:
-    return Rollout(name, int(iteration), np.asarray(robot_xy, dtype=np.float64), np.asarray(ball_xy, dtype=np.float64))

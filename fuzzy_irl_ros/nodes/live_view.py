@@ -162,7 +162,7 @@ class LiveViewNode(FinishMixin, Node):
         self.get_logger().info(
             f"stopped: {s['frames_sent']} scene frames sent, {s['poses_dropped']} pose updates dropped between "
             f"frames, {s['commands_forwarded']} commands forwarded; {cpu:.2f} s CPU in {wall:.1f} s since start-up "
-            f"({100.0 * cpu / max(wall, 1e-9):.1f} % of a core)")
+            f"({100.0 * cpu / max(wall, 1e-9):.1f} % of a core), {self._cpu0:.2f} s CPU for the start-up")
 
 
 def main(args=None):
