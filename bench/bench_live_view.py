@@ -151,9 +151,13 @@ def main() -> int:
         walls = sorted(x["wall_s"] for x in rows if x["condition"] == condition)
         cpus = sorted(x["cpu_s"] for x in rows if x["condition"] == condition)
         med, cpu = statistics.median(walls), statistics.median(cpus)
+        paired = [100.0 * (x["wall_s"] / w["wall_s"] - 1.0) for x, w in zip(
+            [x for x in rows if x["condition"] == condition], [x for x in rows if x["condition"] == "without"])]
         say(f"{condition:12s} wall median {med:.1f} s (runs {', '.join(f'{w:.1f}' for w in walls)}), "
-            f"{100.0 * (med / base - 1.0):+.1f} % against without; processes' CPU median {cpu:.1f} s "
-            f"(runs {', '.join(f'{c:.1f}' for c in cpus)}), {100.0 * (cpu / base_cpu - 1.0):+.1f} %")
+            f"{100.0 * (med / base - 1.0):+.1f} % against without; per round against that round's without: "
+            f"{', '.join(f'{d:+.0f}' for d in paired)} %, median {statistics.median(paired):+.1f} %; "
+            f"processes' CPU median {cpu:.1f} s (runs {', '.join(f'{c:.1f}' for c in cpus)}), "
+            f"{100.0 * (cpu / base_cpu - 1.0):+.1f} %")
     load = os.getloadavg()
     say(f"load average at the end {load[0]:.1f} {load[1]:.1f} {load[2]:.1f}")
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
