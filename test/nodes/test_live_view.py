@@ -162,6 +162,7 @@ def scene_rate(client: FoxgloveClient, seconds: float, spin) -> float:
     return (bodies() - k) / (time.monotonic() - t0)
 
 
+@pytest.mark.slow
 def test_scene_and_omega_live_and_the_teleop_channel_drives_the_robot(small_graph):
     procs, obs, client, port = small_graph
     client.subscribe([ch.SCENE, ch.TF, ch.OMEGA_IMAGE, ch.ITERATIONS, ch.RUN, ch.SIMULATOR])
@@ -200,6 +201,7 @@ def _stopped_within(obs: Observer, since: float, seconds: float) -> bool:
     return obs.spin(seconds, still)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("bad, warning", [
     ({"linear": {"x": math.nan}, "angular": {"z": 0.0}}, "rejected, robot stopped"),
     ({"linear": {"x": 0.3}, "angular": {"z": math.inf}}, "rejected, robot stopped"),
@@ -229,6 +231,7 @@ def test_bad_velocities_one_warning_and_the_episode_is_kept(small_graph, bad, wa
     assert procs.procs["simulator"].poll() is None and procs.procs["live_view"].poll() is None
 
 
+@pytest.mark.slow
 def test_a_client_disconnecting_mid_episode_stops_the_robot_and_keeps_the_episode(small_graph):
     procs, obs, client, port = small_graph
     cid = client.advertise(ch.TELEOP)
@@ -259,6 +262,7 @@ def test_a_client_disconnecting_mid_episode_stops_the_robot_and_keeps_the_episod
         c2.close()
 
 
+@pytest.mark.slow
 def test_follows_a_namespaced_graph(fresh_ros_env, tmp_path):
     procs = Procs(fresh_ros_env, tmp_path)
     obs = client = None

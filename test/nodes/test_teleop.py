@@ -215,6 +215,7 @@ def record_demonstrations(env: dict, folder: Path, bag: Path) -> str:
         procs.close()
 
 
+@pytest.mark.slow
 def test_driven_episodes_recorded_and_the_coordinator_computes_mu_e(fresh_ros_env, tmp_path):
     bag = tmp_path / "teleop_demo"
     out = record_demonstrations(fresh_ros_env, tmp_path, bag)
@@ -274,6 +275,7 @@ def test_a_run_learns_from_the_hand_driven_demonstrations(fresh_ros_env, tmp_pat
         procs.close()
 
 
+@pytest.mark.slow
 def test_a_key_flood_is_cut_with_one_warning_and_the_episode_goes_on(fresh_ros_env, tmp_path):
     procs = Procs(fresh_ros_env, tmp_path)
     lis = Listener(fresh_ros_env)
