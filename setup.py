@@ -9,6 +9,7 @@ in a ROS workspace they come from apt via package.xml.  install_requires is
 empty on purpose so pip never tries to pull ROS wheels into an apt install.
 """
 import os
+import runpy
 from glob import glob
 
 from setuptools import find_packages, setup
@@ -16,17 +17,9 @@ from setuptools import find_packages, setup
 package_name = "fuzzy_irl_ros"
 HERE = os.path.dirname(os.path.abspath(__file__))
 
-# ROS executables (installed as console scripts; lib/<pkg>/ for ros2 run).
-NODE_EXECUTABLES = {
-    "simulator": "fuzzy_irl_ros.nodes.simulator:main",
-    "expert": "fuzzy_irl_ros.nodes.expert:main",
-    "recorder": "fuzzy_irl_ros.nodes.recorder:main",
-    "expert_player": "fuzzy_irl_ros.nodes.expert_player:main",
-    "learner": "fuzzy_irl_ros.nodes.learner:main",
-    "coordinator": "fuzzy_irl_ros.nodes.coordinator:main",
-    "live_view": "fuzzy_irl_ros.nodes.live_view:main",
-    "teleop": "fuzzy_irl_ros.nodes.teleop:main",
-}
+# ROS executables (installed as console scripts; lib/<pkg>/ for ros2 run): fuzzy_irl_ros/executables.py, read
+# from its path (it imports nothing) so that setup.py needs no installed package.
+NODE_EXECUTABLES = runpy.run_path(os.path.join(HERE, "fuzzy_irl_ros", "executables.py"))["NODE_EXECUTABLES"]
 
 
 def tree_data_files(top, share_prefix):

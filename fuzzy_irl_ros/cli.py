@@ -6,7 +6,9 @@ import argparse
 import importlib
 import sys
 
-NODES = ("simulator", "expert", "recorder", "expert_player", "learner", "coordinator", "live_view", "teleop")
+from .executables import NODE_EXECUTABLES
+
+NODES = tuple(NODE_EXECUTABLES)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -39,12 +39,14 @@ from pathlib import Path
 
 import pytest
 
+from fuzzy_irl_ros.executables import NODE_EXECUTABLES
+
 ROOT = Path(__file__).resolve().parents[1]
 VENV = Path(sys.prefix)
 PY_DIR = f"python{sys.version_info.major}.{sys.version_info.minor}"
 COLCON = VENV / "bin" / "colcon"
 PKG, MSGS = "fuzzy_irl_ros", "fuzzy_irl_ros_msgs"
-EXECUTABLES = ("simulator", "expert", "recorder", "expert_player", "learner", "coordinator")
+EXECUTABLES = tuple(NODE_EXECUTABLES)
 BUILD_TIMEOUT_S = 240.0
 READY_TIMEOUT_S = 30.0
 READY = re.compile(r"\[simulator\]: mode=\w+ control period")  # the simulator's startup line

@@ -16,14 +16,9 @@ pytestmark = pytest.mark.ros  # starts ROS 2 nodes or processes (DDS on loopback
 PREFIX = sys.prefix
 PKG = "fuzzy_irl_ros"
 MSGS = "fuzzy_irl_ros_msgs"
-NODE_EXECUTABLES = {
-    "simulator": "fuzzy_irl_ros.nodes.simulator",
-    "expert": "fuzzy_irl_ros.nodes.expert",
-    "recorder": "fuzzy_irl_ros.nodes.recorder",
-    "expert_player": "fuzzy_irl_ros.nodes.expert_player",
-    "learner": "fuzzy_irl_ros.nodes.learner",
-    "coordinator": "fuzzy_irl_ros.nodes.coordinator",
-}
+from fuzzy_irl_ros.executables import NODE_EXECUTABLES as _ENTRY_POINTS  # noqa: E402
+
+NODE_EXECUTABLES = {name: target.split(":")[0] for name, target in _ENTRY_POINTS.items()}
 ALL_EXECUTABLES = {**NODE_EXECUTABLES, "fuzzy-irl": "fuzzy_irl_ros.cli"}
 HINT = "run `bash scripts/setup_env.sh` (or `make venv`)"
 

@@ -9,6 +9,7 @@ the parameter and the file. New node executables are covered as soon as setup.py
 from __future__ import annotations
 
 import ast
+import pty
 import json
 import os
 import subprocess
@@ -25,12 +26,10 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def node_executables() -> dict[str, str]:
-    """setup.py's NODE_EXECUTABLES (executable → "module:main"), read from its source without running it."""
-    tree = ast.parse((ROOT / "setup.py").read_text())
-    for stmt in tree.body:
-        if isinstance(stmt, ast.Assign) and any(getattr(t, "id", None) == "NODE_EXECUTABLES" for t in stmt.targets):
-            return ast.literal_eval(stmt.value)
-    raise AssertionError("setup.py has no NODE_EXECUTABLES")
+    """Every node executable (executable → "module:main"): the registry setup.py installs them from."""
+    from fuzzy_irl_ros.executables import NODE_EXECUTABLES
+
+    return dict(NODE_EXECUTABLES)
 
 
 # Runs in a subprocess: every node of argv[1] (executable, "module:main", YAML path) built after one rclpy.init
@@ -77,8 +76,14 @@ def declared(tmp_path_factory) -> dict:
     work = tmp_path_factory.mktemp("config_check")
     (work / "bags").symlink_to(ROOT / "bags")  # relative bag paths in the YAMLs; anything a node writes lands here
     env = {**os.environ, "ROS_HOME": str(work / "ros_home")}  # conftest: loopback, the session's domain
-    proc = subprocess.run([sys.executable, "-c", SCRIPT, json.dumps(entries)], cwd=work, env=env,
-                          capture_output=True, text=True, timeout=180)
+    # stdin a pseudo-terminal: teleop reads keys and refuses to start without one
+    leader, follower = pty.openpty()
+    try:
+        proc = subprocess.run([sys.executable, "-c", SCRIPT, json.dumps(entries)], cwd=work, env=env,
+                              stdin=follower, capture_output=True, text=True, timeout=180)
+    finally:
+        os.close(follower)
+        os.close(leader)
     lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT ")]
     assert proc.returncode == 0 and lines, proc.stdout[-3000:] + proc.stderr[-3000:]
     return json.loads(lines[-1][len("RESULT "):])
@@ -88,7 +93,7 @@ def declared(tmp_path_factory) -> dict:
 def test_config_yaml_matches_the_declared_parameters(exe, declared):
     path = ROOT / "config" / f"{exe}.yaml"
     rel = path.relative_to(ROOT)
-    assert path.is_file(), f"node executable {exe} (setup.py NODE_EXECUTABLES) has no parameter file {rel}"
+    assert path.is_file(), f"node executable {exe} (fuzzy_irl_ros/executables.py) has no parameter file {rel}"
     doc = yaml.safe_load(path.read_text())
     got = declared[exe]
     assert "error" not in got, f"{exe} could not be constructed with {rel}: {got.get('error')}"
