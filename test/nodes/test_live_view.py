@@ -302,7 +302,8 @@ def test_start_up_errors_are_one_line_and_exit_2(fresh_ros_env):
                              (["-p", "scene_rate_hz:=0.0"], "scene_rate_hz out of range")):
             out = subprocess.run([FUZZY_IRL, "live_view", "--ros-args", *args], env=fresh_ros_env,
                                  capture_output=True, text=True, timeout=60)
-            lines = [ln for ln in (out.stdout + out.stderr).splitlines() if ln.strip()]
+            # one error line; the start-up line naming the ROS network settings is INFO, not part of the error
+            lines = [ln for ln in (out.stdout + out.stderr).splitlines() if ln.strip() and "ROS network:" not in ln]
             assert out.returncode == 2 and len(lines) == 1 and needle in lines[0], (args, out)
 
 

@@ -194,7 +194,7 @@ def record_demonstrations(env: dict, folder: Path, bag: Path) -> str:
         # the recorder before the drivers (README): it takes a topic's QoS from the publishers it sees
         procs.start("recorder", "-p", f"output:={bag}", "-p", "topics:=[" + ",".join(RECORDED) + "]")
         procs.wait_log("recorder", "subscribed /", count=len(RECORDED))  # (cmd_vel: the simulator subscribes)
-        assert "subscribed /soccer/episode [std_msgs/msg/UInt32] transient_local" in procs.text("recorder")
+        assert "subscribed /soccer/episode [std_msgs/msg/UInt32] reliable transient_local" in procs.text("recorder")
         t = Teleop(env, "-p", "starts:=[" + ",".join(map(str, STARTS)) + "]", "-p", "seed:=5")
         t.wait_for("keys:")
         assert t.raw_mode_now()
@@ -331,5 +331,6 @@ def test_the_terminal_is_restored_on_signals_and_stdin_must_be_a_terminal(fresh_
         t.release()
     out = subprocess.run([FUZZY_IRL, "teleop"], env=fresh_ros_env, stdin=subprocess.DEVNULL, capture_output=True,
                          text=True, timeout=60)
-    lines = [ln for ln in (out.stdout + out.stderr).splitlines() if ln.strip()]
+    # one error line; the start-up line naming the ROS network settings is INFO, not part of the error
+    lines = [ln for ln in (out.stdout + out.stderr).splitlines() if ln.strip() and "ROS network:" not in ln]
     assert out.returncode == 2 and len(lines) == 1 and "standard input is not a terminal" in lines[0], out
