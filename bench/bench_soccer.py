@@ -15,9 +15,9 @@ Prints:
   control steps/s;
 * the projected cost of the target IRL workload
   (10k Q-learning steps × 80 IRL iterations × 200 runs);
-* greedy rollouts of the soccer task in the real world (``tasks.soccer.play_out``, what the held-out
+* greedy rollouts of the soccer task in the real world (``tasks.soccer.policy.play_out``, what the held-out
   evaluation and every IRL iteration's μ_i run: the Q-learner's greedy action, the world's step, the state,
-  touch and terminal tests, the recording; compiled in ``tasks.soccer_rollouts`` in a ``RawSpace``) in control
+  touch and terminal tests, the recording; compiled in ``tasks.soccer.rollouts`` in a ``RawSpace``) in control
   steps/s beside their ceiling measured in the same run: the physics alone, i.e. the same actions from the same
   starts replayed by a compiled loop of the traction step in a ``RawSpace`` (no policy, no observation, no
   recording), as a ratio; and, for scale, the same replay through ``SoccerWorld.reset`` + ``step_discrete`` from
@@ -40,25 +40,17 @@ from numba import njit
 from pymunk._chipmunk_cffi import ffi as pymunk_ffi
 
 from fuzzy_irl_ros.engine.qlearning import QLearningConfig
-from fuzzy_irl_ros.envs.soccer import (
-    FORWARD,
-    ROTATE_CCW,
-    RawSpace,
-    SoccerConfig,
-    SoccerEnv,
-    SoccerWorld,
-    _cp_space_step,
-    _traction_control_step,
-)
-from fuzzy_irl_ros.envs.soccer_expert import generate_demonstrations
-from fuzzy_irl_ros.tasks.soccer import (
-    PymunkWorlds,
-    SoccerSettings,
-    demonstrations_task,
-    heldout_starts,
-    play_out,
-    soccer_agent,
-)
+from fuzzy_irl_ros.envs.soccer.actions import FORWARD, ROTATE_CCW
+from fuzzy_irl_ros.envs.soccer.chipmunk import RawSpace, cp_space_step, traction_control_step
+from fuzzy_irl_ros.envs.soccer.config import SoccerConfig
+from fuzzy_irl_ros.envs.soccer.env import SoccerEnv
+from fuzzy_irl_ros.envs.soccer.expert import generate_demonstrations
+from fuzzy_irl_ros.envs.soccer.world import SoccerWorld
+from fuzzy_irl_ros.tasks.soccer.policy import play_out, soccer_agent
+from fuzzy_irl_ros.tasks.soccer.settings import SoccerSettings
+from fuzzy_irl_ros.tasks.soccer.starts import heldout_starts
+from fuzzy_irl_ros.tasks.soccer.task import demonstrations_task
+from fuzzy_irl_ros.tasks.soccer.worlds import PymunkWorlds
 
 WORKLOAD = 10_000 * 80 * 200  # control steps of the later experiment
 
@@ -72,7 +64,7 @@ def timeit(fn, n):
 @njit(cache=True)
 def _chipmunk_steps(space, dt, k):
     for _ in range(k):
-        _cp_space_step(space, dt)
+        cp_space_step(space, dt)
 
 
 EPISODE = 200  # control steps between resets in the rate loops (resets are not timed there)
@@ -254,8 +246,8 @@ def chase_q(task, seed: int = 3) -> np.ndarray:
 def _replay(space, robot, ball, substeps, dt, twists, limits, actions):
     """The physics of a rollout alone: ``actions`` replayed by the compiled traction step."""
     for a in actions:
-        _traction_control_step(space, robot, ball, substeps, dt, twists[a, 0], twists[a, 1], limits[0], limits[1],
-                               limits[2], limits[3], limits[4])
+        traction_control_step(space, robot, ball, substeps, dt, twists[a, 0], twists[a, 1], limits[0], limits[1],
+                              limits[2], limits[3], limits[4])
 
 
 def bench_greedy_rollouts(cfg: SoccerConfig, n_starts: int, steps: int, repeats: int = 3) -> list:

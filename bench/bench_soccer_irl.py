@@ -18,11 +18,11 @@ import numpy as np
 from fuzzy_irl_ros.engine.loop import IrlLoop
 from fuzzy_irl_ros.engine.qlearning import QLearningConfig
 from fuzzy_irl_ros.engine.readings import get_reading
-from fuzzy_irl_ros.envs.soccer import SoccerConfig
-from fuzzy_irl_ros.envs.soccer_model import build_model
+from fuzzy_irl_ros.envs.soccer.config import SoccerConfig
+from fuzzy_irl_ros.envs.soccer.model import build_model
 from fuzzy_irl_ros.experiments.soccer import cached_model, cached_task, run_soccer
-from fuzzy_irl_ros.tasks.soccer import SoccerSettings
-from fuzzy_irl_ros.tasks.soccer_learner import SoccerLearner
+from fuzzy_irl_ros.tasks.soccer.learner import SoccerLearner
+from fuzzy_irl_ros.tasks.soccer.settings import SoccerSettings
 
 
 def per_iteration(config, settings, method, reading, q, model, iterations):

@@ -13,7 +13,7 @@ def _register_envs() -> None:
 
     for env_id, entry_point in (
         ("Maze-v0", "fuzzy_irl_ros.envs.maze:MazeEnv"),
-        ("Soccer-v0", "fuzzy_irl_ros.envs.soccer:SoccerEnv"),
+        ("Soccer-v0", "fuzzy_irl_ros.envs.soccer.env:SoccerEnv"),
     ):
         if env_id not in registry:
             register(id=env_id, entry_point=entry_point)

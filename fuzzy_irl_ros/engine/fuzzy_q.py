@@ -6,7 +6,7 @@ same agent learns in-process and over ROS: the loops that drive it are
 action values and updates are membership-weighted over the active cells; with
 ``fuzzy=False`` only the crisp cell is active (plain tabular Q-learning). ``fuzzy`` is the Q-learner's choice
 (engine.loop.uses_fuzzy_q_learner); the feature map φ of the reward and of μ is a separate one, the caller's
-(e.g. ``tasks.soccer.linear_reward_of`` and ``evaluate_policy`` with ``fuzzy_features``), and only in the
+(e.g. ``tasks.soccer.policy.linear_reward_of`` and ``evaluate_policy`` with ``fuzzy_features``), and only in the
 paper's pairing are they the agent's own cells (:meth:`GridQAgent.phi`).
 """
 
@@ -67,7 +67,7 @@ def fuzzy_greedy_decided(q, x, grid_floats, grid_ints):
 
 class GridQAgent:
     """Q over the cells of ``grid``; ``cell_of(x)`` is the crisp cell of a state (default ``grid.crisp_cell``:
-    a task whose cells are numbered by its own function, e.g. soccer's ``state_cell``, passes that)."""
+    a task whose cells are numbered by its own function, e.g. soccer's ``StateSpace.cell``, passes that)."""
 
     def __init__(self, grid: FuzzyGrid, n_actions: int, config: QLearningConfig, fuzzy: bool, seed: int,
                  cell_of=None):

@@ -1,7 +1,7 @@
 """``fuzzy-irl render soccer``: learn (or load) a soccer policy and draw one episode as GIF + PNG.
 
 The episode starts at a demonstration start (``--start``) or at a held-out start the run never trained on
-(``--heldout K``: start K of ``tasks.soccer.heldout_starts``, the starts of the experiments' held-out
+(``--heldout K``: start K of ``tasks.soccer.starts.heldout_starts``, the starts of the experiments' held-out
 evaluation); the expert's path from the same start is drawn beside the policy's (the demonstration, or the
 scripted expert played out from the held-out start)."""
 
@@ -48,9 +48,12 @@ def add_parser(sub) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from ..envs.soccer_render import render_state, save_gif, save_png
-    from ..tasks.soccer import HELDOUT_SEED, PymunkWorlds, heldout_starts, play_out, scored, soccer_agent
-    from ..tasks.soccer_baselines import ExpertPolicy
+    from ..envs.soccer.render import render_state, save_gif, save_png
+    from ..tasks.soccer.baselines import ExpertPolicy
+    from ..tasks.soccer.match import scored
+    from ..tasks.soccer.policy import play_out, soccer_agent
+    from ..tasks.soccer.starts import HELDOUT_SEED, heldout_starts
+    from ..tasks.soccer.worlds import PymunkWorlds
     from .soccer import DEFAULT_ROUNDS, cached_task, run_soccer
     from .soccer_cli import settings_from
 

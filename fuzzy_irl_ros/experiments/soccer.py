@@ -1,7 +1,7 @@
 """The robot-soccer experiment of §4.3–4.4 / Tables 4–5: one seeded IRL run.
 
 The task (state, features, μ_E, the match test) is :mod:`fuzzy_irl_ros.tasks.soccer`; the
-in-process learner is :class:`fuzzy_irl_ros.tasks.soccer_learner.SoccerLearner`. In short: the
+in-process learner is :class:`fuzzy_irl_ros.tasks.soccer.learner.SoccerLearner`. In short: the
 learner state is the ball's (angle, distance) relative to the robot on the paper's 18 × 10
 grid; an episode runs from a demonstration start until the robot first touches the ball; μ_E
 comes from the expert's demonstrations up to that touch; the learner Q-learns on a measured
@@ -14,7 +14,7 @@ Beyond the demonstration starts, a run's final greedy policy is evaluated on hel
 and scores, next to the scripted expert's and a random policy's from the same starts, and the
 **reward transfer** (:func:`transfer_shares`): a fresh Q-learner trained from zero on the run's final
 ω alone, from the held-out starts, and its scoring share there. ``method="cloning"`` is tabular
-behaviour cloning (``tasks.soccer_baselines``), evaluated the same way (no IRL iterations, no transfer).
+behaviour cloning (``tasks.soccer.baselines``), evaluated the same way (no IRL iterations, no transfer).
 """
 
 from __future__ import annotations
@@ -29,26 +29,18 @@ import numpy as np
 from ..engine.loop import IrlLoop
 from ..engine.qlearning import QLearningConfig
 from ..engine.readings import Reading
-from ..envs.soccer import SoccerConfig
-from ..envs.soccer_model import TransitionModel, load_or_build_model
-from ..tasks.soccer import (
-    HELDOUT_SEED,
-    MATCH_TESTS,
-    HeldoutStarts,
-    PymunkWorlds,
-    Shares,
-    SoccerSettings,
-    SoccerTask,
-    demonstrations_task,
-    evaluate_policy,
-    evaluate_scoring,
-    heldout_starts,
-    outcome_shares,
-    play_out,
-    scored,
-)
-from ..tasks.soccer_baselines import ExpertPolicy, RandomPolicy, cloning_from_task
-from ..tasks.soccer_learner import SoccerLearner
+from ..envs.soccer.config import SoccerConfig
+from ..envs.soccer.model import TransitionModel, load_or_build_model
+from ..tasks.soccer.baselines import ExpertPolicy, RandomPolicy, cloning_from_task
+from ..tasks.soccer.evaluation import Shares, outcome_shares
+from ..tasks.soccer.learner import SoccerLearner
+from ..tasks.soccer.match import MATCH_TESTS, scored
+from ..tasks.soccer.policy import evaluate_policy, evaluate_scoring, play_out
+from ..tasks.soccer.settings import SoccerSettings, default_rounds
+from ..tasks.soccer.state_space import STATE_SPACES
+from ..tasks.soccer.starts import HELDOUT_SEED, HeldoutStarts, heldout_starts
+from ..tasks.soccer.task import SoccerTask, demonstrations_task
+from ..tasks.soccer.worlds import PymunkWorlds
 from .results import RunResult, run_until_done
 
 
@@ -82,8 +74,8 @@ class SoccerRunResult(RunResult):
     rollout_s: float = 0.0
     rounds: int = 0  # Q-learning rounds per IRL iteration
     q: list | None = None
-    match_touch: bool | None = None  # the final greedy policy passes the frontal-touch match (SoccerTask.matches)
-    match_score: bool | None = None  # … and the scoring match (SoccerTask.scores), whichever stopped the run
+    match_touch: bool | None = None  # the final greedy policy passes the frontal-touch match (match.touch_matches)
+    match_score: bool | None = None  # … and the scoring match (policy.evaluate_scoring), whichever stopped the run
     # held-out starts (None without them): shares 0–1 of the starts from which the policy touched / scored
     heldout_touched: float | None = None
     heldout_scored: float | None = None
@@ -98,9 +90,9 @@ class SoccerRunResult(RunResult):
     heldout_s: float = 0.0  # time of the held-out evaluation and the transfer (not in wall_s)
 
 
-#: Q-learning rounds per IRL iteration when not given, per state space: Table 1's 100 for the paper's task; the
-#: goal-aware task has 12× the cells and half its rounds start from exploring starts (docs/method.md)
-DEFAULT_ROUNDS = {"paper": 100, "goal": 300}
+#: Q-learning rounds per IRL iteration when not given, per state space (``state_space.STATE_SPACES``): Table 1's 100
+#: for the paper's task; the goal-aware task has 12× the cells and half its rounds start from exploring starts
+DEFAULT_ROUNDS = {name: default_rounds(name) for name in STATE_SPACES}
 
 
 # ------------------------------------------------------------------ held-out evaluation
@@ -123,9 +115,9 @@ _BASELINES: dict = {}
 
 def heldout_baselines(config: SoccerConfig, settings: SoccerSettings, n: int, seed: int = HELDOUT_SEED
                       ) -> HeldoutBaselines:
-    """``n`` held-out starts (``tasks.soccer.heldout_starts``: start seeds ``seed``, ``seed`` + 1, …, none a
+    """``n`` held-out starts (``tasks.soccer.starts.heldout_starts``: start seeds ``seed``, ``seed`` + 1, …, none a
     demonstration start) and the shares of them from which the scripted expert and a uniformly random policy
-    (``RandomPolicy(seed)``) touch the ball and score, each played out with ``tasks.soccer.play_out`` for the
+    (``RandomPolicy(seed)``) touch the ball and score, each played out with ``tasks.soccer.policy.play_out`` for the
     world's ``max_steps`` (cached per config, settings, n and seed)."""
     key = (repr(config), settings, int(n), int(seed))
     if key not in _BASELINES:
@@ -207,9 +199,7 @@ def run_soccer(
     model = cached_model(config, settings, cache_dir) if settings.learner == "model" else None
     learner = SoccerLearner(task, method, q_config, seed, model, features=features, q_learner=q_learner)
     mu_expert = task.expert_mu(q_config.gamma, learner.fuzzy)
-    score_match = _ScoreMatch(learner, task)
-    matcher = task.matches if settings.match == "touch" else (lambda ev: score_match())
-    loop = IrlLoop(method, mu_expert, matcher, rule_options=reading.rule_options(method),
+    loop = IrlLoop(method, mu_expert, task.matches, rule_options=reading.rule_options(method),
                    max_iterations=max_iterations, epsilon=epsilon, seed=seed)
     ev = run_until_done(loop, learner)
     touched = goals = 0
@@ -218,12 +208,12 @@ def run_soccer(
         touched = sum(r.absorbed for r in outcomes)
         goals = sum(scored(r) for r in outcomes)
     result = SoccerRunResult.from_loop(
-        method, seed, loop, ev, started, keep_detail, agent_path=ev.info["cell_paths"][0],  # start 0
-        touched=touched, goals=goals, cell_agreement=float(np.mean(ev.info["cell_agreement"])),
+        method, seed, loop, ev, started, keep_detail, agent_path=ev.cell_paths[0],  # start 0
+        touched=touched, goals=goals, cell_agreement=float(np.mean(ev.cell_agreement)),
         q_learning_s=learner.timing["q_learning"], rollout_s=learner.timing["rollouts"], rounds=q_config.rounds,
         q=learner.q.tolist() if keep_detail else None,
     )
-    result.match_touch, result.match_score = bool(task.matches(ev)), score_match()
+    result.match_touch, result.match_score = _match_touch_and_score(learner.agent, learner.worlds, task, ev)
     if outcome and eval_starts > 0:
         t0 = time.perf_counter()
         base = heldout_baselines(config, settings, eval_starts, eval_seed)
@@ -237,25 +227,19 @@ def run_soccer(
     return result
 
 
-class _ScoreMatch:
-    """The scoring match (``tasks.soccer.evaluate_scoring``) of the learner's current greedy policy, cached on it."""
-
-    def __init__(self, learner: SoccerLearner, task: SoccerTask):
-        self.learner, self.task, self.cache = learner, task, {}
-
-    def __call__(self) -> bool:
-        key = self.learner.policy_key()
-        if key not in self.cache:
-            if len(self.cache) > 64:
-                self.cache.clear()
-            self.cache[key] = bool(evaluate_scoring(self.learner.agent, self.learner.worlds, self.task))
-        return self.cache[key]
+def _match_touch_and_score(policy, worlds, task: SoccerTask, ev) -> tuple[bool, bool]:
+    """Whether the policy of the evaluation ``ev`` passes the frontal-touch and the scoring match, whichever of them
+    stopped the run (the scoring match's play-outs are in ``ev`` where the task's match test plays out)."""
+    touch = bool(MATCH_TESTS["touch"].passes(task, ev))
+    if ev.goal_steps is not None:
+        return touch, bool(MATCH_TESTS["score"].passes(task, ev))
+    return touch, bool(evaluate_scoring(policy, worlds, task))
 
 
 def run_cloning(config: SoccerConfig, settings: SoccerSettings, seed: int, q_config: QLearningConfig,
                 epsilon: float = 1e-3, keep_detail: bool = False, outcome: bool = True, eval_starts: int = 0,
                 eval_seed: int = HELDOUT_SEED) -> SoccerRunResult:
-    """Behaviour cloning (``tasks.soccer_baselines.cloning_from_task``) evaluated as an IRL run's final policy.
+    """Behaviour cloning (``tasks.soccer.baselines.cloning_from_task``) evaluated as an IRL run's final policy.
 
     It has no IRL iterations: ``iterations`` is 1 if the table passes the match test of ``settings.match``, else
     None (a failure); ``epsilon_iteration`` is 1 if ‖μ_E − μ‖₂ ≤ ``epsilon`` (one-hot μ). It uses no seed (every
@@ -266,8 +250,8 @@ def run_cloning(config: SoccerConfig, settings: SoccerSettings, seed: int, q_con
     policy = cloning_from_task(task, q_config)
     worlds = PymunkWorlds(config, space=task.space)
     ev = evaluate_policy(policy, worlds, task)
-    match_touch, match_score = bool(task.matches(ev)), bool(evaluate_scoring(policy, worlds, task))
-    matched = match_touch if settings.match == "touch" else match_score
+    match_touch, match_score = _match_touch_and_score(policy, worlds, task, ev)
+    matched = task.matches(ev)
     delta = float(np.linalg.norm(task.expert_mu(q_config.gamma, False) - ev.mu))
     touched = goals = 0
     if outcome:
@@ -278,8 +262,8 @@ def run_cloning(config: SoccerConfig, settings: SoccerSettings, seed: int, q_con
         method="cloning", seed=seed, iterations=1 if matched else None, matched=matched,
         epsilon_iteration=1 if delta <= epsilon else None, goal_reached=ev.goal_reached, steps=ev.steps,
         wall_s=time.perf_counter() - started, delta_mu_norms=[delta] if keep_detail else [],
-        agent_path=list(ev.info["cell_paths"][0]) if keep_detail else None,
-        touched=touched, goals=goals, cell_agreement=float(np.mean(ev.info["cell_agreement"])),
+        agent_path=list(ev.cell_paths[0]) if keep_detail else None,
+        touched=touched, goals=goals, cell_agreement=float(np.mean(ev.cell_agreement)),
         rollout_s=time.perf_counter() - started, rounds=q_config.rounds, match_touch=match_touch,
         match_score=match_score,
     )

@@ -28,8 +28,11 @@ import numpy as np
 from ..engine.loop import METHODS
 from ..engine.qlearning import QLearningConfig
 from ..engine.readings import get_reading
-from ..envs.soccer import DEFAULT_CONFIG_PATH, SoccerConfig
-from ..tasks.soccer import DEFAULT_EXPLORING_STARTS, HELDOUT_SEED, MATCH_TESTS, STATE_SPACES
+from ..envs.soccer.config import DEFAULT_CONFIG_PATH, SoccerConfig
+from ..tasks.soccer.match import MATCH_TESTS
+from ..tasks.soccer.settings import LEARNERS, default_exploring_starts
+from ..tasks.soccer.starts import HELDOUT_SEED
+from ..tasks.soccer.state_space import STATE_SPACES
 from . import paper, plots, report
 from .maze_cli import (
     add_common_options,
@@ -67,7 +70,7 @@ def int_list(text):
 
 def add_soccer_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", type=Path, default=Path(DEFAULT_CONFIG_PATH), help="soccer world YAML (default config/soccer.yaml)")
-    p.add_argument("--learner", choices=("model", "pymunk"), default="model",
+    p.add_argument("--learner", choices=LEARNERS, default="model",
                    help="Q-learn on the measured transition model (default) or directly in pymunk (slow)")
     add_q_learning_options(p, alpha=0.7, gamma=0.9, note=", as Table 1")
     p.add_argument("--max-steps", type=positive_int, default=100, help="steps per Q-learning round (default 100)")
@@ -79,21 +82,21 @@ def add_soccer_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--model-resolution", type=positive_int, default=2, help="model sub-cells per grid cell and dimension (default 2)")
     p.add_argument("--no-absorbing", action="store_true", help="do not treat the touch state as absorbing")
     p.add_argument("--match", choices=MATCH_TESTS, default="touch",
-                   help="the match test that stops a run: 'touch' (default: a frontal touch within the touch caps "
-                        "from every demonstration start) or 'score' (a goal from every demonstration start within "
-                        "ceil(--score-factor × the expert's steps to the goal)); both are reported")
+                   help="the match test that stops a run (both are reported): "
+                        + "; ".join(f"'{t.name}'{' (default)' if t.name == 'touch' else ''}: {t.help}"
+                                    for t in MATCH_TESTS.values()).replace("score_factor", "--score-factor"))
     p.add_argument("--score-factor", type=positive_float, default=1.5,
                    help="scoring match: steps allowed to score as a multiple of the expert's (default 1.5)")
     p.add_argument("--state", choices=STATE_SPACES, default="paper",
-                   help="the learner's state: 'paper' (default: the ball's angle and distance from the robot, the "
-                        "paper's 18 × 10 grid) or 'goal' (also the goal's bearing relative to the robot-ball line, "
-                        "--bearing-bins more cells per paper cell; docs/method.md)")
+                   help="the learner's state: "
+                        + "; ".join(f"'{k.name}'{' (default)' if k.name == 'paper' else ''}: {k.help}"
+                                    for k in STATE_SPACES.values()).replace("bearing_bins", "--bearing-bins"))
     p.add_argument("--bearing-bins", type=positive_int, default=SoccerSettings.bearing_bins,
-                   help=f"state goal: bins of the goal's bearing (default {SoccerSettings.bearing_bins})")
+                   help=f"goal-aware state: bins of the field goal's bearing (default {SoccerSettings.bearing_bins})")
     p.add_argument("--exploring-starts", type=nonnegative_int, default=None,
                    help="Q-learning also starts every other round from these many seeded random starts (exploring "
-                        f"starts; default {DEFAULT_EXPLORING_STARTS['paper']} with --state paper, "
-                        f"{DEFAULT_EXPLORING_STARTS['goal']} with --state goal)")
+                        "starts; default " + ", ".join(f"{k.exploring_starts} with --state {k.name}"
+                                                      for k in STATE_SPACES.values()) + ")")
     p.add_argument("--cache-dir", type=Path, default=None, help="transition-model cache (default ~/.cache/fuzzy_irl_ros)")
 
 
@@ -141,7 +144,7 @@ def settings_from(args, n_demos: int | None = None) -> tuple[SoccerConfig, Socce
                               distance_sub=args.model_resolution, absorbing=not args.no_absorbing,
                               match=args.match, score_factor=args.score_factor, state=args.state,
                               bearing_bins=args.bearing_bins,
-                              exploring_starts=(DEFAULT_EXPLORING_STARTS[args.state] if args.exploring_starts is None
+                              exploring_starts=(default_exploring_starts(args.state) if args.exploring_starts is None
                                                 else args.exploring_starts))
     return config, settings
 
@@ -476,16 +479,14 @@ def reward_heatmaps(config, task, rewards: dict, paths: dict, path: Path, title:
     goal-aware state the slice of bearing bin 0 (robot, ball and goal lined up), paths projected onto it."""
     import matplotlib.pyplot as plt
 
-    nd = config.n_distance_bins
-    per_paper_cell = task.space.n_cells // config.n_cells  # bearing bins, or 1
+    space = task.space
     n = len(rewards)
     fig, axes = plt.subplots(1, n, figsize=(4.0 * n, 5.2), squeeze=False)
     for ax, (method, w) in zip(axes[0], rewards.items()):
-        w = np.asarray(w).reshape(config.n_angle_bins, nd, per_paper_cell)[:, :, 0]
-        im = ax.imshow(w, cmap="viridis", aspect="auto", origin="lower")
+        im = ax.imshow(space.angle_distance_slice(w), cmap="viridis", aspect="auto", origin="lower")
         for cells, style, label in ((task.expert_cells[0], "-w", "expert"), (paths.get(method), "--r", "agent")):
             if cells:
-                ar, dc = np.divmod(np.asarray(cells) // per_paper_cell, nd)
+                ar, dc = space.angle_distance_bins(cells)
                 ax.plot(dc, ar, style, lw=2, alpha=0.85, label=label)
         ax.set_xlabel("distance bin")
         ax.set_ylabel("angle bin (20° each)")
@@ -511,6 +512,6 @@ def _plots(config, settings, task, args, reading, q_config, methods, runs, folde
                           f"soccer, reading '{reading.name}', seed {seed}")
     paths = {m: d.agent_path for m, d in detail.items()}
     reward_heatmaps(config, task, {m: d.omega for m, d in detail.items()}, paths, folder / "reward_map.png",
-                    f"learned ω (angle × distance{', bearing bin 0' if task.space.goal_aware else ''}), "
+                    f"learned ω (angle × distance{''.join(f', {d} bin 0' for d in task.space.dimension_names[2:])}), "
                     f"reading '{reading.name}', seed {seed}, start 0")
 

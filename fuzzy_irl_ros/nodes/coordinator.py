@@ -26,13 +26,13 @@ parameter ``reward_weights`` (double array): the current ω, set by the node (so
 Flow
 ----
 1. Phase ``waiting_for_demonstrations``: demonstration episodes are collected
-   (``tasks.recordings.EpisodeCollector``); the stream is complete when no demo message came for
-   ``demo_idle_s``. The task is ``tasks.soccer.task_from_episodes`` of the first ``demo_episodes``
+   (``tasks.soccer.recordings.EpisodeCollector``); the stream is complete when no demo message came for
+   ``demo_idle_s``. The task is ``tasks.soccer.task.task_from_episodes`` of the first ``demo_episodes``
    episodes in which the expert touched the ball, μ_E = ``SoccerTask.expert_mu`` (eq. 3 up to the
    first touch, absorbing tail). A new run gets a random run_id; the task and the request for
    iteration 1 (ω₀) are published.
 2. An answer counts when it carries the run's id and the expected iteration, has the right length and
-   finite values; the coordinator applies the task's match test (``SoccerTask.passes``: the frontal
+   finite values; the coordinator applies the task's match test (``SoccerTask.matches``: the frontal
    touch, or with ``match:=score`` the steps to the goal per start) to the rollout outcomes in the answer (the learner's own verdict is only compared), then
    ``IrlLoop.observe``, checkpoint, and the next request. Anything else is rejected with one warning.
 3. ``matched`` ends the run (phase matched); ``max_iterations`` without a match: phase failed.
@@ -50,6 +50,7 @@ the next run.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -62,22 +63,18 @@ from rclpy.parameter import Parameter
 
 from ..engine.loop import IrlLoop, PolicyEvaluation
 from ..engine.readings import READINGS, get_reading
-from ..envs.soccer import SoccerConfig
-from ..tasks.recordings import EpisodeCollector, control_step_episodes
-from ..tasks.soccer import (
-    DEFAULT_EXPLORING_STARTS,
-    MATCH_TESTS,
-    STATE_SPACES,
-    SoccerSettings,
-    SoccerTask,
-    StateSpace,
-    task_from_episodes,
-)
+from ..envs.soccer.config import SoccerConfig
+from ..tasks.soccer.evaluation import expert_evaluation
+from ..tasks.soccer.match import MATCH_TESTS
+from ..tasks.soccer.recordings import EpisodeCollector, control_step_episodes
+from ..tasks.soccer.settings import SoccerSettings, default_exploring_starts
+from ..tasks.soccer.state_space import STATE_SPACES, StateSpace
+from ..tasks.soccer.task import SoccerTask, task_from_episodes
 from . import interfaces as ifc
 from ._node_main import FinishMixin, NodeStartupError, run_node, wall_timer
 from .params import Param, declare_params
 from .state_files import atomic_write, node_state_path
-from .task_msgs import RunTask, task_message
+from .task_msgs import RunTask, evaluation_from_message, evaluation_message, task_message
 
 IRL_METHODS = ("projection", "ensemble", "dissimilarity", "fuzzy")
 CHECKPOINT_VERSION = 4  # 4: goal-aware state, scoring match; 3: the coordinator owns the task (run_id, IrlTask)
@@ -95,17 +92,19 @@ PARAMS = (
           low=0.0, high=1000.0, applies=RUN),
     Param("front_bins", _DEFAULTS.front_bins, "match: the ball within ± this many angle bins of straight ahead",
           low=0, high=1000, applies=RUN),
-    Param("match", _DEFAULTS.match, "the match test: touch (a frontal touch within the touch caps) or score (a goal "
-          "within ceil(score_factor × the expert's steps to the goal) from every demonstration start)",
-          choices=MATCH_TESTS, applies=RUN),
+    Param("match", _DEFAULTS.match,
+          "the match test: " + "; or ".join(f"{t.name} ({t.help})" for t in MATCH_TESTS.values()),
+          choices=tuple(MATCH_TESTS), applies=RUN),
     Param("score_factor", _DEFAULTS.score_factor, "scoring match: steps allowed to score, as a multiple of the "
           "expert's", low=0.0, high=1000.0, low_open=True, applies=RUN),
-    Param("state", _DEFAULTS.state, "the learner's state: paper (ball angle, distance) or goal (also the goal's "
-          "bearing; docs/method.md)", choices=STATE_SPACES, applies=RUN),
+    Param("state", _DEFAULTS.state,
+          "the learner's state: " + "; or ".join(f"{k.name} ({k.help})" for k in STATE_SPACES.values()),
+          choices=tuple(STATE_SPACES), applies=RUN),
     Param("bearing_bins", _DEFAULTS.bearing_bins, "state goal: bins of the goal's bearing", low=1, high=360,
           applies=RUN),
     Param("exploring_starts", -1, "Q-learning also starts every other round from this many seeded random starts "
-          f"(-1: the state's default, {DEFAULT_EXPLORING_STARTS})", low=-1, high=1000000, applies=RUN),
+          f"(-1: the state's default, {({k: v.exploring_starts for k, v in STATE_SPACES.items()})})", low=-1,
+          high=1000000, applies=RUN),
     Param("demo_episodes", 3, "demonstration episodes (each with a touch of the ball) for μ_E and the starts",
           low=1, high=100000, applies=RUN),
     Param("min_episode_poses", 2, "pose pairs an episode needs to count (drops the simulator's start-up episode 0)",
@@ -153,8 +152,7 @@ def combined_evaluation(answers: dict, passes) -> PolicyEvaluation:
     names = sorted(answers)
     chosen = next((n for n in names if passes(answers[n])), names[0])
     mu = np.mean([answers[n].mu for n in names], axis=0) if len(names) > 1 else answers[chosen].mu
-    ev = answers[chosen]
-    return PolicyEvaluation(mu, ev.trajectory, ev.goal_reached, ev.steps, info={**ev.info, "learner": chosen})
+    return dataclasses.replace(answers[chosen], mu=mu)
 
 
 def task_settings(settings: dict, n_demos: int) -> SoccerSettings:
@@ -164,7 +162,7 @@ def task_settings(settings: dict, n_demos: int) -> SoccerSettings:
                           front_bins=int(settings["front_bins"]), match=str(settings["match"]),
                           score_factor=float(settings["score_factor"]), state=str(settings["state"]),
                           bearing_bins=int(settings["bearing_bins"]),
-                          exploring_starts=DEFAULT_EXPLORING_STARTS[settings["state"]] if exploring < 0 else exploring)
+                          exploring_starts=default_exploring_starts(settings["state"]) if exploring < 0 else exploring)
 
 
 class CoordinatorNode(FinishMixin, Node):
@@ -342,7 +340,7 @@ class CoordinatorNode(FinishMixin, Node):
         self.run = RunTask(secrets.token_hex(8), st["method"], float(st["gamma"]), bool(st["fuzzy_features"]), task)
         self.mu_expert = task.expert_mu(self.run.gamma, self.run.fuzzy)
         reading = get_reading(st["reading"])
-        self.loop = IrlLoop(st["method"], self.mu_expert, task.passes,
+        self.loop = IrlLoop(st["method"], self.mu_expert, task.matches,
                             rule_options=reading.rule_options(st["method"]), max_iterations=int(st["max_iterations"]),
                             epsilon=float(st["epsilon"]), seed=int(st["seed"]))
         self.get_logger().info(
@@ -373,23 +371,10 @@ class CoordinatorNode(FinishMixin, Node):
             return  # already counted (a re-sent answer)
         if msg.iteration > expected:
             return self._reject(msg, f"iteration {msg.iteration} was never requested (expecting {expected})")
-        problem = ifc.vector_problem(list(msg.mu), run.n_features)
-        k = len(run.task.starts)
-        if problem is None and not (len(msg.rollout_steps) == len(msg.rollout_touched) == len(msg.rollout_final_cells)
-                                    == k):
-            problem = f"rollout outcomes for {len(msg.rollout_steps)} starts, expected {k}"
-        scoring = run.task.settings.match == "score"
-        if problem is None and scoring and len(msg.rollout_goal_steps) != k:
-            problem = f"steps to the goal for {len(msg.rollout_goal_steps)} starts, expected {k} (scoring match)"
-        if problem is not None:
-            return self._reject(msg, problem)
-        touched = [bool(t) for t in msg.rollout_touched]
-        ev = PolicyEvaluation(np.asarray(msg.mu, dtype=np.float64), list(msg.trajectory_cells), all(touched),
-                              int(sum(msg.rollout_steps)),
-                              info={"touched": touched, "touch_steps": [int(s) for s in msg.rollout_steps],
-                                    "touch_cells": [int(c) for c in msg.rollout_final_cells],
-                                    "goal_steps": [None if int(g) < 0 else int(g) for g in msg.rollout_goal_steps],
-                                    "learner_matched": bool(msg.matched)})
+        try:
+            ev = evaluation_from_message(msg, run.task)
+        except ValueError as exc:
+            return self._reject(msg, str(exc))
         name = msg.learner or "learner"
         if name in self.answers:
             return  # its re-sent answer
@@ -425,11 +410,11 @@ class CoordinatorNode(FinishMixin, Node):
     def _count_iteration(self, answers: dict) -> None:
         """One IRL iteration from the learners' answers (``combined_evaluation``): observe, checkpoint, publish."""
         loop = self.loop
-        ev = combined_evaluation(answers, self.run.task.passes)
+        ev = combined_evaluation(answers, self.run.task.matches)
         rec = loop.observe(ev)
-        if len(answers) == 1 and rec.matched != ev.info["learner_matched"]:
+        if len(answers) == 1 and rec.matched != ev.learner_matched:
             self.get_logger().warning(f"iteration {rec.iteration}: the learner says matched="
-                                      f"{ev.info['learner_matched']}, the task's match test says {rec.matched}; "
+                                      f"{ev.learner_matched}, the task's match test says {rec.matched}; "
                                       f"counted as {rec.matched}")
         self.last = rec
         self._save()
@@ -512,24 +497,9 @@ class CoordinatorNode(FinishMixin, Node):
         self._publish_status()
 
     def _expert_message(self):
-        task = self.run.task
-        msg = self._FE()
-        msg.header.stamp = self.get_clock().now().to_msg()
-        msg.header.frame_id = ifc.FRAME_ID
-        msg.source = self._FE.SOURCE_EXPERT
-        msg.run_id = self.run.run_id
-        msg.mu = [float(v) for v in self.mu_expert]
-        msg.episodes = len(task.starts)
-        msg.rollout_steps = [int(t) for t in task.expert_touch_steps]
-        msg.rollout_touched = [True] * len(task.starts)
-        msg.rollout_final_cells = [int(cells[-1]) for cells in task.expert_cells]
-        robots, balls = task.expert_episodes[0] if task.expert_episodes else (task.expert_poses[0], [])
-        msg.trajectory_xy = [float(v) for pose in robots for v in pose[:2]]
-        msg.ball_xy = [float(v) for ball in balls for v in ball[:2]]
-        if task.goal_steps:
-            msg.rollout_goal_steps = [-1 if t is None else int(t) for t in task.goal_steps]
-        msg.trajectory_cells = [int(c) for c in task.expert_cells[0]]
-        return msg
+        return evaluation_message(self._FE, expert_evaluation(self.run.task, self.mu_expert),
+                                  source=self._FE.SOURCE_EXPERT, run_id=self.run.run_id,
+                                  stamp=self.get_clock().now().to_msg())
 
     def _publish_request(self) -> None:
         omega = self.loop.omega
@@ -732,7 +702,7 @@ class CoordinatorNode(FinishMixin, Node):
                               goal_steps=list(t["goal_steps"]),
                               expert_episodes=[([tuple(p) for p in robots], [tuple(b) for b in balls])
                                                for robots, balls in t["expert_episodes"]])
-            loop = IrlLoop.from_state_dict(state["loop"], task.passes)
+            loop = IrlLoop.from_state_dict(state["loop"], task.matches)
             mu_e = np.asarray(state["mu_expert"], dtype=np.float64)
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise NodeStartupError(f"coordinator: cannot resume checkpoint {path}: {exc}") from None

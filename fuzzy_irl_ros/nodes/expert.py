@@ -1,4 +1,4 @@
-"""expert: the scripted soccer expert (fuzzy_irl_ros.envs.soccer_expert) driving the simulator.
+"""expert: the scripted soccer expert (fuzzy_irl_ros.envs.soccer.expert) driving the simulator.
 
 ``mode: lockstep`` -- the discrete :class:`SoccerExpert`: for every pose pair + terminal the
 simulator publishes (see the lockstep protocol in :mod:`fuzzy_irl_ros.nodes.simulator`) it
@@ -23,7 +23,7 @@ import time
 from rclpy.node import Node
 
 from ..envs.soccer import SoccerConfig
-from ..envs.soccer_expert import SoccerExpert, SoccerVelocityExpert
+from ..envs.soccer.expert import SoccerExpert, SoccerVelocityExpert
 from . import interfaces as ifc
 from ._node_main import FinishMixin, NodeStartupError, run_node, wall_timer
 from .params import Param, declare_params

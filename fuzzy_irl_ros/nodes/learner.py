@@ -1,10 +1,10 @@
 """learner: answers IRL iteration requests — Q-learning for ω against the simulator, then μ_i.
 
 The learner holds ROS I/O, parameters and QoS only; the iteration itself is the task layer's
-(``tasks.soccer.learn_policy`` then ``evaluate_policy``, i.e. ``engine.episodes.train_rounds`` and
+(``tasks.soccer.policy.learn_policy`` then ``evaluate_policy``, i.e. ``engine.episodes.train_rounds`` and
 ``greedy_rollouts``), run on the simulator's batched lockstep (``nodes.lockstep.LockstepWorlds``).
 With ``q_learning_on:=model`` step 2 below runs instead on the transition model measured from the
-world of ``config`` (``tasks.soccer_learner.learn_policy_on_model``, as the batch experiment does);
+world of ``config`` (``tasks.soccer.learner.learn_policy_on_model``, as the batch experiment does);
 the rollouts of steps 3–4 always run on the simulator.
 
 Topics and services (names in :mod:`fuzzy_irl_ros.nodes.interfaces`)
@@ -40,7 +40,7 @@ One iteration (per request of the current run)
 3. Greedy rollouts from every start (to the touch or ceil((1 + tolerance)·T_E) steps) → μ_i (eq. 3 with
    the absorbing tail) and the frontal-touch match.
 4. With the task's scoring match, the greedy policy also plays on from every start until the goal or the
-   largest scoring cap (``tasks.soccer.play_out``): the steps to the goal per start go into the answer.
+   largest scoring cap (``tasks.soccer.policy.play_out``): the steps to the goal per start go into the answer.
 5. Publish μ_i; save Q and the RNG state to ``state_file``.
 
 Faults. If the simulator stops answering (``step_timeout_s``), Q and the RNG are restored to the
@@ -64,17 +64,17 @@ import numpy as np
 from rclpy.node import Node
 
 from ..engine.qlearning import QLearningConfig
-from ..envs.soccer import SoccerConfig
-from ..envs.soccer_model import load_or_build_model
-from ..tasks.soccer import evaluate_policy, learn_policy, play_out, soccer_agent, steps_to_goal
-from ..tasks.soccer_learner import learn_policy_on_model
+from ..envs.soccer.config import SoccerConfig
+from ..envs.soccer.model import load_or_build_model
+from ..tasks.soccer.learner import learn_policy_on_model
+from ..tasks.soccer.policy import evaluate_policy, learn_policy, soccer_agent
 from . import interfaces as ifc
 from ._node_main import FinishMixin, NodeStartupError, run_node
 from .batch_client import BatchClient, BatchTimeout
 from .lockstep import LockstepWorlds
 from .params import Param, declare_params
 from .state_files import atomic_write, node_state_path
-from .task_msgs import RunTask, task_from_message
+from .task_msgs import RunTask, evaluation_message, task_from_message
 
 PARAMS = (
     Param("rounds_per_iteration", 30, "ε-greedy training rounds per IRL iteration (round r from demo start r mod k)",
@@ -329,22 +329,20 @@ class LearnerNode(FinishMixin, Node):
                 stats = learn_policy(agent, worlds, run.task, omega, rounds, max_steps, check, iteration)
                 trained = f"{rounds} rounds ({stats.absorbed} touched), {worlds.steps} training"
             train_steps = worlds.steps
-            ev = evaluate_policy(agent, worlds, run.task, check)
-            played = None
-            if run.task.settings.match == "score":
-                played = play_out(agent, worlds, run.task, run.task.starts, max(run.task.score_caps))
+            ev = evaluate_policy(agent, worlds, run.task, check)  # played on past the touch for a scoring match
         except BatchTimeout as exc:
             raise SimulatorUnavailable(f"the simulator stopped answering ({exc})") from None
         lockstep_s = time.monotonic() - t0
-        matched = run.task.matches(ev) if played is None else run.task.scores(played)
-        msg = self._mu_message(run, iteration, ev, matched, played)
+        matched = run.task.matches(ev)
+        msg = evaluation_message(self._FeatureExpectation, ev, source=self._FeatureExpectation.SOURCE_LEARNER,
+                                 run_id=run.run_id, iteration=iteration, matched=matched,
+                                 learner=self.get_fully_qualified_name(), stamp=self.get_clock().now().to_msg())
         self.last_steps_per_s = worlds.steps / max(lockstep_s, 1e-9)
-        info = ev.info
         outcome = ", ".join(f"{s}/{c}{'' if h else ' no touch'}"
-                            for s, c, h in zip(info["touch_steps"], run.task.caps, info["touched"]))
-        if played is not None:
+                            for s, c, h in zip(ev.touch_steps, run.task.caps, ev.touched))
+        if ev.goal_steps is not None:
             outcome += "; steps to the goal/cap per start: " + ", ".join(
-                f"{'no goal' if g < 0 else g}/{c}" for g, c in zip(msg.rollout_goal_steps, run.task.score_caps))
+                f"{'no goal' if g is None else g}/{c}" for g, c in zip(ev.goal_steps, run.task.score_caps))
         self.get_logger().info(
             f"iteration {iteration}: {trained} + {worlds.steps - train_steps} eval steps in {lockstep_s:.1f} s; lockstep {self.last_steps_per_s:.0f} "
             f"steps/s ({worlds.n_worlds} worlds, {worlds.round_trips} round trips, "
@@ -359,30 +357,6 @@ class LearnerNode(FinishMixin, Node):
             self.get_logger().info(f"transition model {self._model.key} of the world in "
                                    f"{self.params.config or 'config/soccer.yaml'} ready in {time.monotonic() - t0:.1f} s")
         return self._model
-
-    def _mu_message(self, run: RunTask, iteration: int, ev, matched: bool, played=None):
-        info = ev.info
-        msg = self._FeatureExpectation()
-        msg.header.stamp = self.get_clock().now().to_msg()
-        msg.header.frame_id = ifc.FRAME_ID
-        msg.source = self._FeatureExpectation.SOURCE_LEARNER
-        msg.run_id = run.run_id
-        msg.learner = self.get_fully_qualified_name()
-        msg.iteration = int(iteration)
-        msg.mu = [float(v) for v in ev.mu]
-        msg.episodes = len(info["touched"])
-        msg.matched = bool(matched)
-        msg.rollout_steps = [int(s) for s in info["touch_steps"]]
-        msg.rollout_touched = [bool(t) for t in info["touched"]]
-        msg.rollout_final_cells = [int(c) for c in info["touch_cells"]]
-        first = info["rollouts"][0] if played is None else played[0]
-        frames = list(first.infos) + list(first.after or [])
-        msg.trajectory_xy = [float(v) for f in frames for v in f.robot[:2]]
-        msg.ball_xy = [float(v) for f in frames for v in f.ball[:2]]
-        if played is not None:
-            msg.rollout_goal_steps = [-1 if g is None else int(g) for g in map(steps_to_goal, played)]
-        msg.trajectory_cells = [int(c) for c in info["cell_paths"][0]]
-        return msg
 
     # ------------------------------------------------------------------ state across restarts
     def _save_state(self, run_id: str, iteration: int) -> None:

@@ -1,8 +1,11 @@
-"""The run's task on the wire: fuzzy_irl_ros_msgs/IrlTask ⇄ :class:`~fuzzy_irl_ros.tasks.soccer.SoccerTask`.
+"""The run's task and its evaluations on the wire: fuzzy_irl_ros_msgs/IrlTask ⇄
+:class:`~fuzzy_irl_ros.tasks.soccer.task.SoccerTask` and fuzzy_irl_ros_msgs/FeatureExpectation ⇄
+:class:`~fuzzy_irl_ros.tasks.soccer.evaluation.SoccerEvaluation`, each converted here and nowhere else.
 
 The coordinator owns the task (γ, the feature map, the grid, the match test, the demonstration
 starts) and publishes it on ``/irl/task``; a learner builds its task from that message only, so
-the two cannot disagree (docs/method.md, "The node graph").
+the two cannot disagree (docs/method.md, "The node graph"). A learner answers with its policy's
+evaluation, the coordinator publishes the expert's the same way.
 """
 
 from __future__ import annotations
@@ -10,8 +13,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..envs.soccer import TWO_PI, SoccerConfig
-from ..tasks.soccer import DIMENSION_NAMES, MATCH_TESTS, SoccerSettings, SoccerTask, StateSpace
+import numpy as np
+
+from ..tasks.soccer.evaluation import SoccerEvaluation
+from ..tasks.soccer.match import MATCH_TESTS
+from ..tasks.soccer.settings import SoccerSettings
+from ..tasks.soccer.state_space import StateSpace
+from ..tasks.soccer.task import SoccerTask
+from . import interfaces as ifc
 
 
 @dataclass(frozen=True)
@@ -41,8 +50,8 @@ def task_message(msg_cls, pose_cls, point_cls, run: RunTask, stamp=None):
     space = task.space
     msg.dimension_names = list(space.dimension_names)
     msg.grid_shape = [int(k) for k in space.shape]
-    msg.grid_upper = [TWO_PI, float(cfg.distance_upper)] + ([TWO_PI] if space.goal_aware else [])
-    msg.goal = point_cls(x=float(cfg.goal_center[0]), y=float(cfg.goal_center[1]), z=0.0)
+    msg.grid_upper = space.grid_upper()
+    msg.goal = point_cls(x=space.field_goal[0], y=space.field_goal[1], z=0.0)  # the field goal's centre
     msg.match = task.settings.match
     msg.score_factor = float(task.settings.score_factor)
     msg.expert_goal_steps = [-1 if t is None else int(t) for t in task.goal_steps] if task.goal_steps else []
@@ -62,18 +71,8 @@ def task_from_message(msg) -> RunTask:
         raise ValueError("run_id is empty")
     if not (math.isfinite(msg.gamma) and 0.0 <= msg.gamma < 1.0):
         raise ValueError(f"gamma {msg.gamma!r} is not in [0, 1)")
-    names = tuple(msg.dimension_names)
-    state = next((k for k, v in DIMENSION_NAMES.items() if v == names), None)
-    if state is None or len(msg.grid_shape) != len(names) or len(msg.grid_upper) != len(names):
-        raise ValueError(f"grid {list(names)} {list(msg.grid_shape)} is not one of "
-                         f"{', '.join(str(list(v)) for v in DIMENSION_NAMES.values())} with a size and an upper edge "
-                         "per dimension")
-    n_angle, n_distance = (int(v) for v in msg.grid_shape[:2])
-    bearing_bins = int(msg.grid_shape[2]) if state == "goal" else SoccerSettings.bearing_bins
-    if bearing_bins < 1:
-        raise ValueError(f"grid shape {list(msg.grid_shape)}: no bearing bins")
-    if n_angle < 1 or n_distance < 1 or not (math.isfinite(msg.grid_upper[1]) and msg.grid_upper[1] > 0):
-        raise ValueError(f"grid shape {list(msg.grid_shape)} / upper {list(msg.grid_upper)} out of range")
+    space = StateSpace.from_grid(msg.dimension_names, list(msg.grid_shape), list(msg.grid_upper),
+                                 (msg.goal.x, msg.goal.y), SoccerSettings.bearing_bins)
     if not (math.isfinite(msg.fuzzy_width) and msg.fuzzy_width > 0):
         raise ValueError(f"fuzzy_width {msg.fuzzy_width!r} is not positive")
     if not (math.isfinite(msg.tolerance) and msg.tolerance >= 0):
@@ -90,8 +89,6 @@ def task_from_message(msg) -> RunTask:
         starts.append(((float(r.x), float(r.y), float(r.theta)), (float(b.x), float(b.y))))
     if any(int(t) < 1 for t in msg.expert_steps):
         raise ValueError(f"expert steps {list(msg.expert_steps)} must all be >= 1")
-    if not (math.isfinite(msg.goal.x) and msg.goal.x > 0 and msg.goal.y == 0.0):
-        raise ValueError(f"goal ({msg.goal.x!r}, {msg.goal.y!r}) is not on the +x end line (x > 0, y = 0)")
     if msg.match not in MATCH_TESTS:
         raise ValueError(f"match {msg.match!r} is not one of {', '.join(MATCH_TESTS)}")
     if not (math.isfinite(msg.score_factor) and msg.score_factor > 0):
@@ -99,15 +96,61 @@ def task_from_message(msg) -> RunTask:
     goal_steps = [None if int(t) < 0 else int(t) for t in msg.expert_goal_steps]
     if goal_steps and len(goal_steps) != k:
         raise ValueError(f"{len(goal_steps)} expert goal step counts for {k} starts")
-    if msg.match == "score" and (not goal_steps or None in goal_steps):
+    if MATCH_TESTS[msg.match].plays_out and (not goal_steps or None in goal_steps):
         raise ValueError(f"the scoring match needs the expert's steps to the goal from every start, got "
                          f"{list(msg.expert_goal_steps)}")
-    config = SoccerConfig(n_angle_bins=n_angle, n_distance_bins=n_distance, distance_max=float(msg.grid_upper[1]),
-                          field_length=2.0 * float(msg.goal.x))  # the goal-aware state needs only the goal centre
     settings = SoccerSettings(n_demos=k, tolerance=float(msg.tolerance), front_bins=int(msg.front_bins),
-                              fuzzy_width=float(msg.fuzzy_width), absorbing=bool(msg.absorbing), state=state,
-                              bearing_bins=bearing_bins, match=str(msg.match), score_factor=float(msg.score_factor),
-                              exploring_starts=int(msg.exploring_starts))
-    task = SoccerTask(config, settings, starts, [], [int(t) for t in msg.expert_steps],
-                      StateSpace.of_settings(config, settings).grid(settings.fuzzy_width), goal_steps=goal_steps)
+                              fuzzy_width=float(msg.fuzzy_width), absorbing=bool(msg.absorbing), state=space.name,
+                              bearing_bins=space.bearing_bins, match=str(msg.match),
+                              score_factor=float(msg.score_factor), exploring_starts=int(msg.exploring_starts))
+    task = SoccerTask(space.config, settings, starts, [], [int(t) for t in msg.expert_steps],
+                      space.grid(settings.fuzzy_width), goal_steps=goal_steps)
     return RunTask(str(msg.run_id), str(msg.method), float(msg.gamma), bool(msg.fuzzy_features), task)
+
+
+def evaluation_message(msg_cls, evaluation: SoccerEvaluation, *, source: str, run_id: str, iteration: int = 0,
+                       matched: bool = False, learner: str = "", stamp=None):
+    """The FeatureExpectation message of an evaluation (a learner's answer with its own verdict ``matched``, or the
+    expert's, ``iteration`` 0): μ, per start the rollout's steps, touch and last cell, the steps to the goal where
+    it was played on (else empty), and the first start's path shown (cells, robot and ball positions)."""
+    ev = evaluation
+    msg = msg_cls()
+    if stamp is not None:
+        msg.header.stamp = stamp
+    msg.header.frame_id = ifc.FRAME_ID
+    msg.source, msg.run_id, msg.iteration, msg.learner = source, run_id, int(iteration), learner
+    msg.mu = [float(v) for v in ev.mu]
+    msg.episodes = len(ev.touched)
+    msg.matched = bool(matched)
+    msg.rollout_steps = [int(s) for s in ev.touch_steps]
+    msg.rollout_touched = [bool(t) for t in ev.touched]
+    msg.rollout_final_cells = [int(c) for c in ev.touch_cells]
+    msg.trajectory_xy = [float(v) for xy in ev.robot_path for v in xy[:2]]
+    msg.ball_xy = [float(v) for xy in ev.ball_path for v in xy[:2]]
+    if ev.goal_steps is not None:
+        msg.rollout_goal_steps = [-1 if g is None else int(g) for g in ev.goal_steps]
+    msg.trajectory_cells = [int(c) for c in ev.cell_paths[0]] if ev.cell_paths else []
+    return msg
+
+
+def evaluation_from_message(msg, task: SoccerTask) -> SoccerEvaluation:
+    """A learner's answer as an evaluation of ``task``'s policy; ValueError naming what does not fit the task (μ's
+    length or values, the number of rollout outcomes, the steps to the goal its match test needs)."""
+    problem = ifc.vector_problem(list(msg.mu), task.grid.n_features)
+    if problem is not None:
+        raise ValueError(problem)
+    k = len(task.starts)
+    if not len(msg.rollout_steps) == len(msg.rollout_touched) == len(msg.rollout_final_cells) == k:
+        raise ValueError(f"rollout outcomes for {len(msg.rollout_steps)} starts, expected {k}")
+    if MATCH_TESTS[task.settings.match].plays_out and len(msg.rollout_goal_steps) != k:
+        raise ValueError(f"steps to the goal for {len(msg.rollout_goal_steps)} starts, expected {k} (scoring match)")
+    touched = [bool(t) for t in msg.rollout_touched]
+    cells = [int(c) for c in msg.trajectory_cells]
+    xy, ball = list(msg.trajectory_xy), list(msg.ball_xy)
+    return SoccerEvaluation(
+        mu=np.asarray(msg.mu, dtype=np.float64), trajectory=cells, goal_reached=all(touched),
+        steps=int(sum(msg.rollout_steps)), touched=touched, touch_steps=[int(s) for s in msg.rollout_steps],
+        touch_cells=[int(c) for c in msg.rollout_final_cells], cell_paths=[cells],
+        goal_steps=[None if int(g) < 0 else int(g) for g in msg.rollout_goal_steps] if len(msg.rollout_goal_steps)
+        else None, robot_path=list(zip(xy[0::2], xy[1::2])), ball_path=list(zip(ball[0::2], ball[1::2])),
+        learner_matched=bool(msg.matched), learner=str(msg.learner))

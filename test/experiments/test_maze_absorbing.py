@@ -129,7 +129,7 @@ def test_off_is_the_run_without_the_option(tmp_path):
 def test_engine_tail_is_soccers_bit_for_bit():
     """The soccer task's μ (tasks/soccer.py, now the engine's equation) is bit for bit the formula its committed
     tables were made with: the per-trajectory sum then γ^{len}/(1−γ)·φ(x_T), written out here independently."""
-    from fuzzy_irl_ros.tasks.soccer import absorbing_mu
+    from fuzzy_irl_ros.tasks.soccer.task import absorbing_mu
 
     def committed_formula(phi, trajectories, touched, gamma, absorbing):
         total = None

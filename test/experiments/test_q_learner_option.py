@@ -155,64 +155,19 @@ def test_mountain_car_cli_records_a_forced_q_learner(tmp_path, capsys):
 # ------------------------------------------------------------------ soccer
 @pytest.fixture(scope="module")
 def soccer():
-    from fuzzy_irl_ros.envs.soccer import SoccerConfig
-    from fuzzy_irl_ros.envs.soccer_model import load_or_build_model
+    from fuzzy_irl_ros.envs.soccer.config import SoccerConfig
+    from fuzzy_irl_ros.envs.soccer.model import load_or_build_model
     from fuzzy_irl_ros.experiments.soccer import cached_task
-    from fuzzy_irl_ros.tasks.soccer import SoccerSettings
+    from fuzzy_irl_ros.tasks.soccer.settings import SoccerSettings
 
     config = SoccerConfig()
     return config, cached_task(config, SoccerSettings()), load_or_build_model(config, 2, 2, None)
 
 
-def test_soccer_model_kernel_crisp_q_with_fuzzy_features(soccer):
-    """One model step from a demonstration start with α = 1: crisp Q updates the one crisp cell of x, by the
-    membership-weighted reward of x'; fuzzy Q with one-hot Φ spreads ω at x''s cell over x's memberships."""
-    from fuzzy_irl_ros.envs.soccer_model import REST
-    from fuzzy_irl_ros.tasks.soccer_learner import q_learning_model
-
-    _config, task, model = soccer
-    grid = task.grid
-    x = task.space.state(*task.starts[0])
-    omega = np.arange(grid.n_features, dtype=np.float64)
-    for fuzzy_q, fuzzy_features in ((False, True), (True, False)):
-        q = np.zeros((grid.n_features, 4))
-        seed_kernels(5)
-        q_learning_model(q, omega, np.array([x]), model.delta, model.touch, model.bearing, model.n_angle,
-                         model.n_distance, *grid.kernel_args(), fuzzy_q, fuzzy_features, 1, 1, 1.0, 0.9, 0.0, True)
-        (a,) = np.flatnonzero(np.any(q != 0.0, axis=0))
-        a2, d2, touched = model.step(x[0], x[1], REST, int(a))
-        assert not touched
-        x_next = (a2, d2)
-        if not fuzzy_q:
-            (row,) = np.flatnonzero(q[:, a])
-            assert row == task.space.cell(x)
-            assert q[row, a] == pytest.approx(float(omega @ grid.phi(x_next)), rel=1e-12)
-        else:
-            np.testing.assert_allclose(q[:, a], grid.phi(x) * omega[task.space.cell(x_next)], rtol=1e-12)
-
-
-def test_soccer_learner_keeps_the_two_choices_apart(soccer):
-    from fuzzy_irl_ros.tasks.soccer_learner import SoccerLearner
-
-    _config, task, model = soccer
-    cfg = QLearningConfig(alpha=0.7, gamma=0.9, epsilon=0.05, rounds=20, max_steps=60)
-    crisp_q = SoccerLearner(task, "projection", cfg, 0, model, features="fuzzy", q_learner="crisp")
-    assert crisp_q.fuzzy and not crisp_q.fuzzy_q and not crisp_q.agent.fuzzy
-    ev = crisp_q.learn(np.random.default_rng(0).normal(size=task.grid.n_features))
-    # μ_i under the fuzzy feature map (memberships: more cells than states), Q only on crisp cells of visited states
-    assert np.array_equal(ev.mu, crisp_q.mu([r.states for r in ev.info["rollouts"]],
-                                            [r.absorbed for r in ev.info["rollouts"]]))
-    onehot_mu = task.evaluation(ev.info["rollouts"], cfg.gamma, False).mu
-    assert np.count_nonzero(ev.mu) > np.count_nonzero(onehot_mu)
-    auto = SoccerLearner(task, "fuzzy", cfg, 0, model)
-    assert auto.fuzzy and auto.fuzzy_q
-    assert not SoccerLearner(task, "fuzzy", cfg, 0, model, q_learner="crisp").fuzzy_q
-
-
 @pytest.mark.parametrize("learner", ["model", "pymunk"])
 def test_soccer_auto_is_the_pairing_and_the_combinations_differ(soccer, learner):
     from fuzzy_irl_ros.experiments.soccer import run_soccer
-    from fuzzy_irl_ros.tasks.soccer import SoccerSettings
+    from fuzzy_irl_ros.tasks.soccer.settings import SoccerSettings
 
     config = soccer[0]
     settings = SoccerSettings(n_demos=1, learner=learner)

@@ -1,5 +1,6 @@
-"""Soccer evaluation beyond the demonstration starts: held-out starts, the scoring match, behaviour cloning,
-the expert and random baselines, the reward transfer, and the default tables left as they were."""
+"""The soccer experiment beyond the demonstration starts: the expert and random baselines and the reward transfer on
+held-out starts, the scoring match and behaviour cloning from the CLI, and the default tables left as they were (the
+task's pieces themselves: test/tasks/soccer/)."""
 
 from __future__ import annotations
 
@@ -13,33 +14,16 @@ import numpy as np
 import pytest
 
 from fuzzy_irl_ros.cli import main as cli_main
-from fuzzy_irl_ros.engine.episodes import Rollout
 from fuzzy_irl_ros.engine.qlearning import QLearningConfig
-from fuzzy_irl_ros.envs.soccer import SoccerConfig, state_cell
+from fuzzy_irl_ros.envs.soccer.config import SoccerConfig
 from fuzzy_irl_ros.experiments import soccer as soccer_experiment
 from fuzzy_irl_ros.experiments.soccer import cached_task, heldout_baselines, heldout_shares
-from fuzzy_irl_ros.tasks.soccer import (
-    HELDOUT_SEED,
-    Frame,
-    PymunkWorlds,
-    SoccerSettings,
-    StateSpace,
-    goal_caps,
-    heldout_starts,
-    outcome_shares,
-    play_out,
-    same_start,
-    scoring_match,
-    steps_to_goal,
-)
-from fuzzy_irl_ros.tasks.soccer_baselines import (
-    CLONING_DEFAULT_ACTION,
-    CloningPolicy,
-    ExpertPolicy,
-    RandomPolicy,
-    cloning_from_task,
-    cloning_table,
-)
+from fuzzy_irl_ros.tasks.soccer.baselines import ExpertPolicy, RandomPolicy
+from fuzzy_irl_ros.tasks.soccer.evaluation import outcome_shares
+from fuzzy_irl_ros.tasks.soccer.policy import play_out
+from fuzzy_irl_ros.tasks.soccer.settings import SoccerSettings
+from fuzzy_irl_ros.tasks.soccer.starts import HELDOUT_SEED, heldout_starts, same_start
+from fuzzy_irl_ros.tasks.soccer.worlds import PymunkWorlds
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = SoccerConfig()
@@ -50,111 +34,7 @@ def task():
     return cached_task(CONFIG, SoccerSettings())
 
 
-# ------------------------------------------------------------------ held-out starts
-def test_heldout_starts_are_deterministic_and_disjoint_from_the_demonstrations(task):
-    a = heldout_starts(CONFIG, 30, task.starts)
-    b = heldout_starts(CONFIG, 30, task.starts)
-    assert a == b  # the same seeds and starts every time
-    assert a.seeds == list(range(HELDOUT_SEED, HELDOUT_SEED + 30))  # nothing skipped on the default stream
-    demo = {tuple(r) + tuple(ball) for r, ball in task.starts}
-    assert not demo & {tuple(r) + tuple(ball) for r, ball in a.starts}
-    assert len({tuple(r) + tuple(ball) for r, ball in a.starts}) == 30  # no start twice
-    assert heldout_starts(CONFIG, 30, task.starts, seed=HELDOUT_SEED + 1).starts[:29] == a.starts[1:]
-    # the demonstrations are start seeds 0, 1, 2 (all three successful): a held-out stream from seed 0 skips them
-    assert [d.seed for d in task.demos] == [0, 1, 2]
-    assert heldout_starts(CONFIG, 2, task.starts, seed=0).seeds == [3, 4]
-    assert heldout_starts(CONFIG, 2, (), seed=0).starts[0] == task.starts[0]  # seed 0 is demonstration 0's start
-
-
-# ------------------------------------------------------------------ the scoring match
-def _rollout(touch_step: int, after_steps: int, end: str | None) -> Rollout:
-    """A hand-made play_out rollout: touch at ``touch_step``, then ``after_steps`` more, the last ending ``end``."""
-    frame = Frame((0.0, 0.0, 0.0), (0.0, 0.0))
-    r = Rollout(states=[(0.0, 1.0)] * (touch_step + 1), absorbed=True, infos=[frame] * (touch_step + 1),
-                actions=[0] * (touch_step + after_steps))
-    r.after = [frame] * (after_steps - 1) + [Frame((0.0, 0.0, 0.0), (1.2, 0.0), end)]
-    return r
-
-
-def test_goal_caps_hand_worked(task):
-    assert goal_caps([46, 53, 75], 1.5) == [69, 80, 113]  # ceil(69.0), ceil(79.5), ceil(112.5)
-    assert goal_caps([10], 1.0) == [10]
-    assert task.expert_goal_steps == [46, 53, 75]  # the demonstrations end at the goal
-    assert task.score_caps == [69, 80, 113]
-
-
-def test_steps_to_goal_hand_worked():
-    assert steps_to_goal(_rollout(30, 16, "goal")) == 46  # 30 steps to the touch + 16 played on
-    assert steps_to_goal(_rollout(30, 16, "ball_out")) is None  # a touch, then the ball left the field
-    assert steps_to_goal(_rollout(30, 400, None)) is None  # a touch, no goal by the end of the play-on
-    untouched = Rollout(states=[(0.0, 1.0)] * 401, infos=[Frame((0.0, 0.0, 0.0), (0.0, 0.0))] * 401,
-                        actions=[0] * 400)
-    assert steps_to_goal(untouched) is None
-
-
-@pytest.mark.parametrize("goal_steps, ok", [
-    ([69, 80, 113], True),  # every goal exactly at its cap: passes
-    ([10, 20, 30], True),
-    ([70, 80, 113], False),  # one step over the first cap
-    ([69, 80, 114], False),  # one step over the last cap
-    ([69, None, 113], False),  # start 2 touched the ball but did not score
-])
-def test_scoring_match_cap_boundary(goal_steps, ok):
-    assert scoring_match(goal_steps, [69, 80, 113]) is ok
-
-
-def test_scoring_match_on_rollouts(task):
-    on_time = [_rollout(30, 39, "goal"), _rollout(20, 60, "goal"), _rollout(45, 68, "goal")]  # 69, 80, 113 steps
-    assert task.scores(on_time)
-    late = [_rollout(30, 40, "goal")] + on_time[1:]  # a goal at step 70 > 69
-    assert not task.scores(late)
-    no_goal = [_rollout(30, 39, "ball_lodged")] + on_time[1:]  # touched within the cap, never scored
-    assert not task.scores(no_goal)
-    assert not scoring_match([], [])
-    with pytest.raises(ValueError):  # one outcome per start
-        scoring_match([69, 80], [69, 80, 113])
-
-
-# ------------------------------------------------------------------ behaviour cloning
-def test_cloning_table_hand_made():
-    """Cell 5: forward twice, clockwise twice (a tie → the lower action, forward); cell 7: backward once,
-    anticlockwise once (tie → backward); cell 2: clockwise twice, forward once → clockwise; the rest unseen →
-    the default (forward). The last state of each demonstration (no action after it) is ignored."""
-    cells = [[5, 5, 5, 7, 2, 9], [5, 7, 2, 2]]
-    actions = [[0, 2, 2, 1, 2], [0, 3, 0, 2]]
-    table = cloning_table(cells, actions, 12)
-    assert table.tolist() == [0, 0, 2, 0, 0, 0, 0, 1, 0, 0, 0, 0]
-    assert CLONING_DEFAULT_ACTION == 0
-    assert cloning_table(cells, actions, 12, default=3).tolist() == [3, 3, 2, 3, 3, 0, 3, 1, 3, 3, 3, 3]
-    policy = CloningPolicy(table, StateSpace(CONFIG))
-    angle, distance = 0.01, 0.2  # angle bin 0, distance bin 1: cell 1 (unseen) → forward
-    assert state_cell(angle, distance, CONFIG) == 1 and policy.greedy((angle, distance)) == 0
-    assert policy.greedy((0.01, 2 * 0.15 + 0.01)) == 2  # cell 2
-
-
-def test_cloning_from_task_uses_the_demonstrations_up_to_the_touch(task):
-    policy = cloning_from_task(task)
-    counts = np.zeros((180, 4), dtype=int)
-    for demo, t in zip(task.demos, task.expert_touch_steps):
-        for c, a in zip(demo.cells[:t], demo.actions[:t]):
-            counts[c, a] += 1
-    assert counts.sum() == sum(task.expert_touch_steps) == 28 + 20 + 45
-    seen = counts.sum(axis=1) > 0
-    assert np.array_equal(policy.table[seen], np.argmax(counts[seen], axis=1))
-    assert (policy.table[~seen] == CLONING_DEFAULT_ACTION).all()
-
-
 # ------------------------------------------------------------------ baselines on the same starts
-def test_expert_policy_is_the_demonstrating_expert(task):
-    worlds = PymunkWorlds(CONFIG)
-    rolls = play_out(ExpertPolicy(worlds), worlds, task, task.starts, CONFIG.max_steps)
-    for roll, demo in zip(rolls, task.demos):
-        assert steps_to_goal(roll) == len(demo.actions)
-        assert roll.actions == demo.actions.tolist()
-        poses = [f.robot for f in roll.infos + roll.after]
-        assert np.allclose(poses, demo.robot_pose, rtol=0, atol=0)
-
-
 def test_expert_and_random_shares_on_the_same_starts(task, monkeypatch):
     seen = []
     real = soccer_experiment.play_out
@@ -189,13 +69,6 @@ def test_expert_and_random_shares_on_the_same_starts(task, monkeypatch):
     held = [s for name, s, steps in seen if len(s) == 6]
     assert len(held) == 2 and all(s == expected.starts for s in held)  # the final policy, then the transfer learner
     assert r.expert_heldout_scored == base.expert.scored and r.random_heldout_scored == base.random.scored
-
-
-def test_outcome_shares_hand_worked():
-    rolls = [_rollout(3, 2, "goal"), _rollout(3, 2, "ball_out"),
-             Rollout(states=[(0.0, 1.0)] * 3, infos=[None] * 3, actions=[0, 0])]
-    rolls[2].infos = [Frame((0.0, 0.0, 0.0), (0.0, 0.0))] * 3
-    assert outcome_shares(rolls) == (2 / 3, 1 / 3)
 
 
 # ------------------------------------------------------------------ the CLI

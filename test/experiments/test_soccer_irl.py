@@ -1,19 +1,14 @@
-"""Soccer IRL: transition model vs pymunk, fuzzy features, end-to-end runs, CLI smoke."""
+"""Soccer IRL: end-to-end runs, CLI smoke (the world's and the task's pieces: test/envs/soccer/, test/tasks/soccer/)."""
 
-import math
-
-import numpy as np
 import pytest
 from PIL import Image
 
 from fuzzy_irl_ros.cli import main as cli_main
 from fuzzy_irl_ros.engine.qlearning import QLearningConfig
 from fuzzy_irl_ros.engine.readings import get_reading
-from fuzzy_irl_ros.envs.soccer import SoccerConfig, state_cell
-from fuzzy_irl_ros.envs.soccer_model import load_or_build_model, measure
-from fuzzy_irl_ros.experiments.soccer import cached_task, run_soccer
-from fuzzy_irl_ros.tasks.soccer import SoccerSettings, soccer_grid
-from fuzzy_irl_ros.tasks.soccer import learner_features
+from fuzzy_irl_ros.envs.soccer.config import SoccerConfig
+from fuzzy_irl_ros.experiments.soccer import run_soccer
+from fuzzy_irl_ros.tasks.soccer.settings import SoccerSettings
 
 
 @pytest.fixture(scope="module")
@@ -24,61 +19,6 @@ def cache():
 @pytest.fixture(scope="module")
 def config():
     return SoccerConfig()
-
-
-@pytest.fixture(scope="module")
-def model(config, cache):
-    return load_or_build_model(config, 2, 2, cache)
-
-
-def test_model_agrees_with_pymunk(config, model):
-    rng = np.random.default_rng(1)
-    for _ in range(40):
-        a, d = rng.uniform(0, 2 * math.pi), rng.uniform(0.2, 1.4)
-        prev, act = int(rng.integers(5)), int(rng.integers(4))
-        a1, d1, t1 = measure(config, a, d, prev, act)
-        a2, d2, t2 = model.step(a, d, prev, act)
-        assert abs((a1 - a2 + math.pi) % (2 * math.pi) - math.pi) < math.radians(4)
-        assert abs(d1 - d2) < 0.012
-        assert t1 == t2 is False  # far from the ball: no touch
-
-
-def test_model_touch_and_cache(config, model, cache):
-    a, d, touched = model.step(0.01, 0.125, 4, 0)  # ball just ahead, drive forward
-    assert touched
-    again = load_or_build_model(config, 2, 2, cache)  # from the cache file
-    assert again.key == model.key and np.array_equal(again.delta, model.delta)
-
-
-def test_fuzzy_features_sum_to_one_and_wrap(config):
-    grid = soccer_grid(config, 1.0)
-    rng = np.random.default_rng(0)
-    cells, weights, scratch_cells, scratch_weights = grid.buffers()
-    for _ in range(200):
-        x = (rng.uniform(0, 2 * math.pi), rng.uniform(0, 2.0))
-        phi = grid.phi(x)
-        assert phi.sum() == pytest.approx(1.0)
-        n = learner_features(x[0], x[1], 0.0, True, *grid.kernel_args(), cells, weights, scratch_cells, scratch_weights)
-        dense = np.zeros(180)
-        np.add.at(dense, cells[:n], weights[:n])
-        assert np.allclose(dense, phi)  # the compiled kernel's memberships equal FuzzyGrid's
-        assert grid.crisp_cell(x) == state_cell(x[0], x[1], config)
-        assert learner_features(x[0], x[1], 0.0, False, *grid.kernel_args(), cells, weights, scratch_cells,
-                                scratch_weights) == 1 and cells[0] == state_cell(x[0], x[1], config)
-    phi = grid.phi((0.01, 0.5))  # just past 0°: shares membership with the last angle bin
-    active = {c // 10 for c in np.flatnonzero(phi)}
-    assert active == {0, 17}
-
-
-def test_expert_demos_touch(config):
-    task = cached_task(config, SoccerSettings())
-    assert len(task.starts) == 3
-    for demo, t, states in zip(task.demos, task.expert_touch_steps, task.expert_states):
-        assert demo.success  # the expert went on to score
-        moved = np.hypot(*(np.asarray(demo.ball) - demo.ball[0]).T)  # the ball's displacement from its start
-        assert np.all(moved[:t] <= 1e-5) and moved[t] > 1e-5  # T_E is the first step after which it moved
-        assert len(states) == t + 1 and tuple(task.starts[0][1]) == tuple(task.demos[0].ball[0])
-        assert np.allclose(states, demo.states[: t + 1], rtol=0, atol=0)  # the demonstration's own states
 
 
 @pytest.mark.parametrize("method", ["projection", "fuzzy"])

@@ -29,19 +29,22 @@ SHARED_IRL = [arg for topic in ("irl/task", "irl/reward_weights_full", "irl/stat
 
 def test_combined_evaluation_means_mu_and_matches_when_one_learner_does():
     pytest.importorskip("rclpy")
-    from fuzzy_irl_ros.engine.loop import PolicyEvaluation
     from fuzzy_irl_ros.nodes.coordinator import combined_evaluation
+    from fuzzy_irl_ros.tasks.soccer.evaluation import SoccerEvaluation
 
-    def ev(mu, ok):
-        return PolicyEvaluation(np.array(mu), [], True, 1, info={"ok": ok})
+    def ev(name, mu, ok):
+        return SoccerEvaluation(np.array(mu), [], True, 1, learner_matched=ok, learner=name)
 
-    answers = {"/b/learner": ev([1.0, 0.0], True), "/a/learner": ev([0.0, 2.0], False)}
-    got = combined_evaluation(answers, lambda e: e.info["ok"])
-    assert np.array_equal(got.mu, [0.5, 1.0]) and got.info["learner"] == "/b/learner" and got.info["ok"]
-    got = combined_evaluation({"/b/learner": ev([1.0, 0.0], False), "/a/learner": ev([0.0, 2.0], False)},
-                              lambda e: e.info["ok"])
-    assert got.info["learner"] == "/a/learner" and not got.info["ok"]  # none passes: the first by name
-    one = combined_evaluation({"/a/learner": ev([3.0, 4.0], False)}, lambda e: False)
+    def passes(e):
+        return e.learner_matched
+
+    answers = {"/b/learner": ev("/b/learner", [1.0, 0.0], True), "/a/learner": ev("/a/learner", [0.0, 2.0], False)}
+    got = combined_evaluation(answers, passes)
+    assert np.array_equal(got.mu, [0.5, 1.0]) and got.learner == "/b/learner" and got.learner_matched
+    got = combined_evaluation({"/b/learner": ev("/b/learner", [1.0, 0.0], False),
+                               "/a/learner": ev("/a/learner", [0.0, 2.0], False)}, passes)
+    assert got.learner == "/a/learner" and not got.learner_matched  # none passes: the first by name
+    one = combined_evaluation({"/a/learner": ev("/a/learner", [3.0, 4.0], False)}, lambda e: False)
     assert np.array_equal(one.mu, [3.0, 4.0])
 
 

@@ -896,7 +896,7 @@ def test_lockstep_training_is_the_in_process_training(batch_sim, n_worlds):
         client.configure(worlds=N_BATCH)  # the module's other tests expect N_BATCH worlds
     assert s_dds.steps == s_local.steps > 0 and s_dds.absorbed == s_local.absorbed
     assert np.array_equal(q_dds, q_local)
-    assert np.array_equal(e_dds.mu, e_local.mu) and e_dds.info["touch_steps"] == e_local.info["touch_steps"]
+    assert np.array_equal(e_dds.mu, e_local.mu) and e_dds.touch_steps == e_local.touch_steps
 
 
 def _train_over_dds_and_in_process(client, n_worlds):

@@ -1,5 +1,6 @@
-"""IrlTask ⇄ SoccerTask (nodes/task_msgs.py): everything a learner must agree on survives the wire, for the
-paper's task and the goal-aware scoring task, and a malformed task names its bad field."""
+"""IrlTask ⇄ SoccerTask and FeatureExpectation ⇄ SoccerEvaluation (nodes/task_msgs.py): everything a learner must
+agree on survives the wire, for the paper's task and the goal-aware scoring task; a learner's answer reaches the
+coordinator's match test as it was; a malformed task or answer names its bad field."""
 
 from __future__ import annotations
 
@@ -10,12 +11,22 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from fuzzy_irl_ros_msgs.msg import IrlTask  # noqa: E402
+from fuzzy_irl_ros_msgs.msg import FeatureExpectation, IrlTask  # noqa: E402
 from geometry_msgs.msg import Point, Pose2D  # noqa: E402
 
-from fuzzy_irl_ros.envs.soccer import SoccerConfig  # noqa: E402
-from fuzzy_irl_ros.nodes.task_msgs import RunTask, task_from_message, task_message  # noqa: E402
-from fuzzy_irl_ros.tasks.soccer import SoccerSettings, demonstrations_task, task_from_episodes  # noqa: E402
+from fuzzy_irl_ros.engine.episodes import Rollout  # noqa: E402
+from fuzzy_irl_ros.envs.soccer.config import SoccerConfig  # noqa: E402
+from fuzzy_irl_ros.nodes.task_msgs import (  # noqa: E402
+    RunTask,
+    evaluation_from_message,
+    evaluation_message,
+    task_from_message,
+    task_message,
+)
+from fuzzy_irl_ros.tasks.soccer.evaluation import expert_evaluation, with_play_outs  # noqa: E402
+from fuzzy_irl_ros.tasks.soccer.settings import SoccerSettings  # noqa: E402
+from fuzzy_irl_ros.tasks.soccer.task import demonstrations_task, task_from_episodes  # noqa: E402
+from fuzzy_irl_ros.tasks.soccer.worlds import Frame  # noqa: E402
 
 CONFIG = SoccerConfig.from_yaml()
 
@@ -76,3 +87,79 @@ def test_scoring_needs_every_demonstration_to_score():
     broken = dataclasses.replace(task, goal_steps=[46, None, 75])
     with pytest.raises(ValueError, match="every demonstration to score"):
         broken.expert_goal_steps  # noqa: B018
+
+
+# ------------------------------------------------------------------ evaluations on the wire
+def _rollouts(task, reach=(0, 0, 0)):
+    """The expert's own states as greedy rollouts (touching), each ``reach`` steps longer (a later touch)."""
+    out = []
+    for states, (robots, balls), extra in zip(task.expert_states, task.expert_episodes, reach):
+        n = len(states)
+        frames = [Frame(tuple(r), tuple(b)) for r, b in zip(robots[:n], balls[:n])]
+        out.append(Rollout(list(states) + [states[-1]] * extra, absorbed=True, infos=frames + frames[-1:] * extra))
+    return out
+
+
+def _fields(ev):
+    return (ev.mu.tolist(), ev.touched, ev.touch_steps, ev.touch_cells, ev.goal_steps, ev.cell_paths[:1],
+            ev.robot_path, ev.ball_path)
+
+
+def test_a_learners_evaluation_round_trips_through_its_message():
+    task = recorded_task()
+    ev = task.evaluation(_rollouts(task, (0, 2, 0)), 0.9, fuzzy=True)
+    msg = evaluation_message(FeatureExpectation, ev, source=FeatureExpectation.SOURCE_LEARNER, run_id="r1",
+                             iteration=4, matched=task.matches(ev), learner="/x/learner")
+    assert (msg.source, msg.run_id, msg.iteration, msg.learner, msg.episodes) == ("learner", "r1", 4, "/x/learner", 3)
+    assert list(msg.rollout_goal_steps) == []  # a touch task: not played on
+    back = evaluation_from_message(msg, task)
+    assert _fields(back) == _fields(ev) and back.cell_paths == ev.cell_paths[:1]
+    assert back.learner == "/x/learner" and back.learner_matched is task.matches(ev) is True
+    assert back.goal_reached == ev.goal_reached and back.steps == ev.steps
+    assert task.matches(back) == task.matches(ev)  # the coordinator's test sees what the learner's saw
+    late = task.evaluation(_rollouts(task, (0, 30, 0)), 0.9, fuzzy=True)
+    assert not task.matches(evaluation_from_message(
+        evaluation_message(FeatureExpectation, late, source="learner", run_id="r1", iteration=5), task))
+
+
+def test_a_scoring_learners_steps_to_the_goal_round_trip_none_as_minus_one():
+    task = recorded_task(match="score")
+    ev = task.evaluation(_rollouts(task), 0.9, fuzzy=False)
+    played = _rollouts(task)
+    played[1].after = [Frame((0.0, 0.0, 0.0), (1.2, 0.0), "goal")] * 10  # start 1 scores 10 steps after its touch
+    played[1].actions = [0] * (len(played[1].states) - 1 + 10)
+    ev = with_play_outs(ev, played)
+    assert ev.goal_steps == [None, task.expert_touch_steps[1] + 10, None]
+    msg = evaluation_message(FeatureExpectation, ev, source="learner", run_id="r1", iteration=1)
+    assert list(msg.rollout_goal_steps) == [-1, task.expert_touch_steps[1] + 10, -1]
+    back = evaluation_from_message(msg, task)
+    assert _fields(back) == _fields(ev) and not task.matches(back)
+    assert task.matches(dataclasses.replace(back, goal_steps=list(task.score_caps)))
+
+
+def test_the_experts_message_is_its_evaluations():
+    task = recorded_task(match="score")
+    mu = task.expert_mu(0.9, True)
+    msg = evaluation_message(FeatureExpectation, expert_evaluation(task, mu), source="expert", run_id="r1")
+    assert msg.iteration == 0 and list(msg.mu) == mu.tolist() and list(msg.rollout_touched) == [True] * 3
+    assert list(msg.rollout_steps) == task.expert_touch_steps and list(msg.rollout_goal_steps) == [46, 53, 75]
+    assert list(msg.rollout_final_cells) == [c[-1] for c in task.expert_cells]
+    assert list(msg.trajectory_cells) == task.expert_cells[0]
+    robots, balls = task.expert_episodes[0]
+    assert list(msg.trajectory_xy) == [v for r in robots for v in r[:2]] and len(msg.ball_xy) == 2 * len(balls)
+
+
+@pytest.mark.parametrize("field, value, words", [
+    ("mu", [0.0] * 179, "180"),
+    ("mu", [float("nan")] * 180, "finite|nan|NaN"),
+    ("rollout_touched", [True, True], "rollout outcomes for 3 starts|expected 3"),
+    ("rollout_goal_steps", [], "steps to the goal for 0 starts"),
+])
+def test_a_malformed_answer_names_its_field(field, value, words):
+    task = recorded_task(match="score")
+    ev = with_play_outs(task.evaluation(_rollouts(task), 0.9, fuzzy=False), _rollouts(task))
+    msg = evaluation_message(FeatureExpectation, ev, source="learner", run_id="r1", iteration=1)
+    evaluation_from_message(msg, task)  # as sent: fine
+    setattr(msg, field, value)
+    with pytest.raises(ValueError, match=words):
+        evaluation_from_message(msg, task)

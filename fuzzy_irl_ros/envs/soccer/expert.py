@@ -1,4 +1,4 @@
-"""Scripted soccer expert and demonstrations (save/load as .npz).
+"""The scripted soccer expert and its demonstrations (save/load as .npz).
 
 Expert strategy (:class:`SoccerExpert`), recomputed every control step from
 the robot pose and ball position only:
@@ -39,17 +39,10 @@ from typing import List, Optional, Sequence
 
 import numpy as np
 
-from fuzzy_irl_ros.envs.soccer import (
-    BACKWARD,
-    FORWARD,
-    ROTATE_CCW,
-    ROTATE_CW,
-    TWO_PI,
-    SoccerConfig,
-    SoccerWorld,
-    relative_ball_from,
-    state_cell,
-)
+from .actions import BACKWARD, FORWARD, ROTATE_CCW, ROTATE_CW
+from .config import SoccerConfig
+from .geometry import TWO_PI, relative_ball_from
+from .world import SoccerWorld
 
 
 def _angdiff(a: float) -> float:
@@ -224,20 +217,19 @@ class Demonstration:
     """One expert episode.
 
     Arrays over time, ``T`` control steps: ``robot_pose (T+1, 3)`` [x, y, θ],
-    ``ball (T+1, 2)``, ``actions (T,)`` int, ``states (T+1, 2)`` continuous
-    (angle, distance), ``cells (T+1,)`` discrete cell of :func:`state_cell`.
-    Entry ``t`` of pose/ball/state/cell is *before* ``actions[t]``.
+    ``ball (T+1, 2)``, ``actions (T,)`` int, ``states (T+1, 2)`` the ball's
+    (angle, distance) from the robot (``geometry.relative_ball_from``).
+    Entry ``t`` of pose/ball/state is *before* ``actions[t]``.
     """
 
     robot_pose: np.ndarray
     ball: np.ndarray
     actions: np.ndarray
     states: np.ndarray
-    cells: np.ndarray
     success: bool = False
     seed: int = -1
 
-    _KEYS = ("robot_pose", "ball", "actions", "states", "cells", "success", "seed")
+    _KEYS = ("robot_pose", "ball", "actions", "states", "success", "seed")
 
     def __len__(self) -> int:
         return int(len(self.actions))
@@ -251,7 +243,6 @@ class Demonstration:
             ball=np.asarray(self.ball, dtype=np.float64),
             actions=np.asarray(self.actions, dtype=np.int64),
             states=np.asarray(self.states, dtype=np.float64),
-            cells=np.asarray(self.cells, dtype=np.int64),
             success=np.asarray(bool(self.success)),
             seed=np.asarray(int(self.seed)),
         )
@@ -272,13 +263,12 @@ class Demonstration:
             d["robot_pose"].shape == (T + 1, 3)
             and d["ball"].shape == (T + 1, 2)
             and d["states"].shape == (T + 1, 2)
-            and d["cells"].shape == (T + 1,)
             and d["actions"].ndim == 1
         )
         if not shapes_ok:
             raise ValueError(f"inconsistent array shapes in soccer demonstration file {path!r}")
-        return cls(d["robot_pose"], d["ball"], d["actions"].astype(np.int64), d["states"],
-                   d["cells"].astype(np.int64), bool(d["success"]), int(d["seed"]))
+        return cls(d["robot_pose"], d["ball"], d["actions"].astype(np.int64), d["states"], bool(d["success"]),
+                   int(d["seed"]))
 
 
 def run_expert(
@@ -298,15 +288,13 @@ def run_expert(
     world.reset(robot_pose, ball_xy, rng=rng)
     expert = SoccerExpert(c)
     cap = c.max_steps if max_steps is None else int(max_steps)
-    poses, balls, acts, states, cells = [], [], [], [], []
+    poses, balls, acts, states = [], [], [], []
 
     def record():
         p, b = world.robot_pose, world.ball_position
-        a, d = relative_ball_from(p, b)
         poses.append(p)
         balls.append(b)
-        states.append((a, d))
-        cells.append(state_cell(a, d, c))
+        states.append(relative_ball_from(p, b))
 
     record()
     success = False
@@ -325,7 +313,6 @@ def run_expert(
         ball=np.array(balls, dtype=np.float64),
         actions=np.array(acts, dtype=np.int64),
         states=np.array(states, dtype=np.float64),
-        cells=np.array(cells, dtype=np.int64),
         success=success,
         seed=-1 if seed is None else int(seed),
     )
@@ -348,17 +335,3 @@ def generate_demonstrations(config: Optional[SoccerConfig], n: int, seed: int = 
         if d.success or not only_successful:
             demos.append(d)
     return demos
-
-
-def save_demonstrations(demos: Sequence[Demonstration], directory: str, prefix: str = "soccer_demo") -> List[str]:
-    return [d.save(os.path.join(directory, f"{prefix}_{i:03d}.npz")) for i, d in enumerate(demos)]
-
-
-def load_demonstrations(directory: str, prefix: str = "soccer_demo") -> List[Demonstration]:
-    names = sorted(f for f in os.listdir(directory) if f.startswith(prefix) and f.endswith(".npz"))
-    return [Demonstration.load(os.path.join(directory, f)) for f in names]
-
-
-def success_rate(config: Optional[SoccerConfig] = None, n: int = 50, seed: int = 0) -> float:
-    demos = generate_demonstrations(config, n, seed)
-    return sum(d.success for d in demos) / max(1, len(demos))

@@ -1,34 +1,32 @@
 """Greedy rollouts of the soccer task in the real pymunk world are frozen: same Q and starts, same rollouts, bit for bit.
 
-``test/data/soccer_rollouts_reference.npz`` was recorded, before the greedy rollout path was compiled
-(``tasks.soccer.PymunkWorlds`` stepping and reading the world, the Q-learner's greedy action), by running this file
-as a script::
+``test/data/soccer_rollouts_reference.npz`` was recorded with the engine's generic loops (``PymunkWorlds`` stepped
+and read one Python call at a time, the Q-learner's own greedy action) by running this file as a script::
 
-    PYTHONPATH=. .venv/bin/python test/tasks/test_soccer_rollouts.py --write
+    PYTHONPATH=. .venv/bin/python test/tasks/soccer/test_soccer_rollouts.py --write
 
 It stores its inputs (the starts, the Q tables, the match caps) and, per case (state space × Q table × Q-learner),
 what the engine's loops give on :class:`~fuzzy_irl_ros.tasks.soccer.PymunkWorlds`:
 
-* ``play`` — ``tasks.soccer.play_out`` from every start (greedy to the first touch within ``PLAY_STEPS`` steps, then
+* ``play`` — ``tasks.soccer.policy.play_out`` from every start (greedy to the first touch within ``PLAY_STEPS`` steps, then
   up to as many more: what the held-out evaluation does): every state, action, robot pose, ball position and end
   reason, during the touch phase and after it, and the flags absorbed / ended / ended_after;
-* ``eval`` — ``tasks.soccer.evaluate_policy`` from the demonstration starts to the touch or the match cap: μ under
+* ``eval`` — ``tasks.soccer.policy.evaluate_policy`` from the demonstration starts to the touch or the match cap: μ under
   both feature maps, touched, steps and touch cells.
 
 Cases: the paper's state (angle, distance) and the goal-aware one (+ the goal's bearing); a Q table that turns to
 the ball and drives at it (touches, pushes, goals, the ball lodged or out), a noisier one and the all-zero one (every
 action tied); the tabular and the membership-weighted Q-learner (and one with wider triangles). The starts are the
-demonstration starts and held-out starts (``tasks.soccer.heldout_starts``); both are stored, so the reference depends
+demonstration starts and held-out starts (``tasks.soccer.starts.heldout_starts``); both are stored, so the reference depends
 neither on numpy's RNG streams nor on the expert (the test checks the demonstration starts still come out the same).
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
 import sys
-
-import hashlib
-import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -36,32 +34,17 @@ import pytest
 from fuzzy_irl_ros.engine.episodes import greedy_rollouts
 from fuzzy_irl_ros.engine.fuzzy_q import GridQAgent
 from fuzzy_irl_ros.engine.qlearning import QLearningConfig
-from fuzzy_irl_ros.envs.soccer import (
-    TERMINAL_REASONS,
-    TOUCH_EPS,
-    TWO_PI,
-    SoccerConfig,
-    SoccerWorld,
-    ball_in_goal,
-    ball_touched,
-    relative_ball_from,
-    state_cell,
-    wrap_angle,
-)
-from fuzzy_irl_ros.tasks.soccer import (
-    PymunkWorlds,
-    SoccerSettings,
-    StateSpace,
-    bearing_bin,
-    demonstrations_task,
-    evaluate_policy,
-    goal_bearing_from,
-    heldout_starts,
-    play_out,
-    soccer_agent,
-)
+from fuzzy_irl_ros.envs.soccer.config import SoccerConfig
+from fuzzy_irl_ros.envs.soccer.rules import TERMINAL_REASONS
+from fuzzy_irl_ros.tasks.soccer import rollouts
+from fuzzy_irl_ros.tasks.soccer.policy import evaluate_policy, play_out, soccer_agent
+from fuzzy_irl_ros.tasks.soccer.rollouts import GreedyPolicy, greedy_action
+from fuzzy_irl_ros.tasks.soccer.settings import SoccerSettings
+from fuzzy_irl_ros.tasks.soccer.starts import heldout_starts
+from fuzzy_irl_ros.tasks.soccer.task import demonstrations_task
+from fuzzy_irl_ros.tasks.soccer.worlds import PymunkWorlds
 
-REFERENCE = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "data", "soccer_rollouts_reference.npz")
+REFERENCE = str(Path(__file__).resolve().parents[2] / "data" / "soccer_rollouts_reference.npz")
 CONFIG = SoccerConfig()
 N_HELDOUT = 21  # held-out starts, beside the 3 demonstration starts
 PLAY_STEPS = 100  # play_out: up to this many steps to the touch and as many after it
@@ -149,11 +132,10 @@ def _flatten_play(rolls) -> dict:
 
 def _flatten_eval(ev_own, ev_other, fuzzy: bool) -> dict:
     onehot, fz = (ev_other, ev_own) if fuzzy else (ev_own, ev_other)
-    info = ev_own.info
     return {"mu_onehot": np.asarray(onehot.mu, dtype=np.float64), "mu_fuzzy": np.asarray(fz.mu, dtype=np.float64),
-            "touched": np.array(info["touched"], dtype=np.bool_),
-            "touch_steps": np.array(info["touch_steps"], dtype=np.int64),
-            "touch_cells": np.array(info["touch_cells"], dtype=np.int64),
+            "touched": np.array(ev_own.touched, dtype=np.bool_),
+            "touch_steps": np.array(ev_own.touch_steps, dtype=np.int64),
+            "touch_cells": np.array(ev_own.touch_cells, dtype=np.int64),
             "trajectory": np.array(ev_own.trajectory, dtype=np.int64)}
 
 
@@ -289,126 +271,6 @@ def test_a_rollout_started_again_mid_way_agrees():
         assert np.array_equal(np.array(roll.states), ref["paper_chase_crisp.play.states"][offsets[j]:offsets[j + 1]])
 
 
-# --------------------------------------------------------------------------
-# the compiled state, touch and terminal tests against the Python functions they replaced (kept here, verbatim)
-# --------------------------------------------------------------------------
-def _py_wrap_angle(a):
-    a = math.fmod(a, TWO_PI)
-    if a < 0.0:
-        a += TWO_PI
-    if a >= TWO_PI:
-        a = 0.0
-    return a
-
-
-def _py_relative_ball_from(robot_pose, ball_xy):
-    x, y, th = robot_pose
-    dx, dy = ball_xy[0] - x, ball_xy[1] - y
-    return _py_wrap_angle(math.atan2(dy, dx) - th), math.hypot(dx, dy)
-
-
-def _py_goal_bearing_from(robot_pose, ball_xy, goal_xy):
-    x, y, _ = robot_pose
-    bx, by = ball_xy
-    return _py_wrap_angle(math.atan2(goal_xy[1] - by, goal_xy[0] - bx) - math.atan2(by - y, bx - x))
-
-
-def _py_ball_touched(ball_start, ball_xy):
-    return math.hypot(ball_xy[0] - ball_start[0], ball_xy[1] - ball_start[1]) > TOUCH_EPS
-
-
-def _py_terminal_reason(robot_xy, ball_xy, c):
-    """SoccerWorld.goal_scored / ball_out / ball_lodged / robot_out / terminal_reason as they were."""
-    bx, by = ball_xy
-    x, y = robot_xy
-    hl, hw = c.field_length / 2, c.field_width / 2
-    if bx - c.ball_radius > c.field_length / 2 and abs(by) < c.goal_width / 2:
-        return "goal"
-    tol = c.ball_radius
-    if abs(by) > hw + tol or bx < -hl - tol:
-        return "ball_out"
-    if bx > hl + tol and (abs(by) > c.goal_width / 2 + tol or bx > hl + c.goal_depth + tol):
-        return "ball_out"
-    m = c.corner_margin + c.ball_radius
-    if abs(by) > hw - m and abs(bx) > hl - m:
-        return "ball_lodged"
-    if abs(y) > hw or x < -hl or x > hl + c.goal_depth or (x > hl and abs(y) > c.goal_width / 2):
-        return "robot_out"
-    return None
-
-
-def _py_angle_distance_cell(angle, distance, c):
-    b = int(_py_wrap_angle(float(angle)) * c.n_angle_bins / TWO_PI)
-    a = min(max(b, 0), c.n_angle_bins - 1)
-    d = min(int(max(float(distance), 0.0) * c.n_distance_bins / c.distance_upper), c.n_distance_bins - 1)
-    return a * c.n_distance_bins + d
-
-
-def _bits(v) -> bytes:
-    return np.float64(v).tobytes()
-
-
-def _points(rng, n):
-    """Robot poses and ball positions over and around the field, many on the lines the tests draw."""
-    c = CONFIG
-    hl, hw = c.field_length / 2, c.field_width / 2
-    robots = np.column_stack([rng.uniform(-hl - 0.3, hl + 0.4, n), rng.uniform(-hw - 0.2, hw + 0.2, n),
-                              rng.uniform(-20.0, 20.0, n)])
-    balls = np.column_stack([rng.uniform(-hl - 0.1, hl + c.goal_depth + 0.1, n), rng.uniform(-hw - 0.1, hw + 0.1, n)])
-    edges = [hl + c.ball_radius, hl, -hl, hw, -hw, c.goal_width / 2, hl - c.corner_margin - c.ball_radius,
-             hl + c.goal_depth + c.ball_radius, hw + c.ball_radius, 0.0, -0.0]
-    k = n // 4
-    balls[:k, 0] = rng.choice(edges, k) + rng.choice([0.0, 1e-16, -1e-16, 1e-9], k)
-    balls[k:2 * k, 1] = rng.choice(edges, k) * rng.choice([1, -1], k)
-    robots[2 * k:3 * k, 0] = rng.choice(edges, k)
-    robots[2 * k:3 * k, 2] = rng.choice([0.0, -0.0, TWO_PI, -TWO_PI, math.pi, 1e-17, -1e-17], k)
-    balls[3 * k:3 * k + 50] = robots[3 * k:3 * k + 50, :2]  # the ball on the robot's centre
-    balls[3 * k + 50:3 * k + 100, 0] = robots[3 * k + 50:3 * k + 100, 0]  # straight above / below
-    return robots, balls
-
-
-def test_compiled_state_functions_are_the_python_ones_bit_for_bit():
-    rng = np.random.default_rng(11)
-    robots, balls = _points(rng, 20000)
-    paper, goal = StateSpace(CONFIG), StateSpace(CONFIG, "goal", 12)
-    for r, b in zip(robots.tolist(), balls.tolist()):
-        a, d = _py_relative_ball_from(r, b)
-        assert [_bits(v) for v in relative_ball_from(r, b)] == [_bits(a), _bits(d)]
-        beta = _py_goal_bearing_from(r, b, CONFIG.goal_center)
-        assert _bits(goal_bearing_from(r, b, CONFIG.goal_center)) == _bits(beta)
-        assert [_bits(v) for v in paper.state(r, b)] == [_bits(a), _bits(d)]
-        assert [_bits(v) for v in goal.state(r, b)] == [_bits(a), _bits(d), _bits(beta)]
-        assert _bits(wrap_angle(r[2])) == _bits(_py_wrap_angle(r[2]))
-        for x in ((a, d), (r[2], b[0] - r[0]), (-r[2], d)):  # also angles not wrapped, distances below zero
-            assert paper.cell(x) == _py_angle_distance_cell(*x, CONFIG) == state_cell(*x, CONFIG)
-            assert goal.cell(x + (beta,)) == _py_angle_distance_cell(*x, CONFIG) * 12 + int(bearing_bin(beta, 12))
-    for v in (0.0, -0.0, 1e-300, -1e-300, -1e-17, TWO_PI, -TWO_PI, 1e17, -3 * TWO_PI, 5, -5):
-        assert _bits(wrap_angle(v)) == _bits(_py_wrap_angle(v)), v
-
-
-def test_compiled_touch_and_terminal_tests_are_the_python_ones():
-    rng = np.random.default_rng(12)
-    robots, balls = _points(rng, 20000)
-    world = SoccerWorld(CONFIG)
-    reasons = set()
-    for r, b in zip(robots.tolist(), balls.tolist()):
-        b0 = (b[0] + rng.choice([0.0, TOUCH_EPS, -TOUCH_EPS * 0.7, 1e-6, 1e-4]), b[1] + rng.choice([0.0, TOUCH_EPS * 0.7]))
-        assert ball_touched(b0, b) == _py_ball_touched(b0, b)
-        want = _py_terminal_reason(r[:2], b, CONFIG)
-        assert ball_in_goal(b, CONFIG) == (want == "goal")
-        world.robot.position, world.ball.position = r[:2], b
-        assert world.terminal_reason == want
-        assert world.goal_scored == (want == "goal")
-        if want != "goal":
-            assert world.ball_out == (want == "ball_out")
-        if want not in ("goal", "ball_out"):
-            assert world.ball_lodged == (want == "ball_lodged")
-        if want is None:
-            assert not world.robot_out
-        reasons.add(want)
-    assert reasons == {None, *TERMINAL_REASONS}
-
-
 def test_greedy_is_the_argmax_of_the_values():
     """GridQAgent.greedy (compiled, NumPy's BLAS values on near-ties) is np.argmax(values(x)) for every state, with
     Q tables that tie exactly, nearly (a few units in the last place) and not at all."""
@@ -441,18 +303,16 @@ def test_compiled_rollouts_are_the_generic_loop(monkeypatch):
     """``PymunkWorlds.compiled_greedy_rollouts`` (policy, physics and stopping rules in one compiled loop, NumPy on
     near ties) gives exactly the rollouts of the engine's generic loop: random, integer (many exact ties) and
     near-tied Q tables, both Q-learners, both states, with and without playing on, caps from 0 up."""
-    from fuzzy_irl_ros.tasks import soccer_rollouts
-
     calls = {"compiled": 0, "needs_action": 0}
-    kernel = soccer_rollouts.greedy_control_steps
+    kernel = rollouts.greedy_control_steps
 
     def counting(*args):
         out = kernel(*args)
         calls["compiled"] += 1
-        calls["needs_action"] += out[1] == soccer_rollouts.NEEDS_ACTION
+        calls["needs_action"] += out[1] == rollouts.NEEDS_ACTION
         return out
 
-    monkeypatch.setattr(soccer_rollouts, "greedy_control_steps", counting)
+    monkeypatch.setattr(rollouts, "greedy_control_steps", counting)
     ref = load_reference()
     rng = np.random.default_rng(5)
     for state, width in (("paper", 1.0), ("goal", 1.0), ("paper", 1.5)):
@@ -475,43 +335,24 @@ def test_compiled_rollouts_are_the_generic_loop(monkeypatch):
 
 
 def test_compiled_greedy_action_is_the_agents():
-    """``soccer_rollouts.greedy_action`` is ``GridQAgent.greedy`` wherever it decides (−1 only for a fuzzy near tie)."""
-    from fuzzy_irl_ros.tasks.soccer_rollouts import greedy_action
-
+    """``rollouts.greedy_action`` is ``GridQAgent.greedy`` wherever it decides (−1 only for a fuzzy near tie)."""
     rng = np.random.default_rng(17)
     for state in ("paper", "goal"):
         task = _task(state)
-        goal, _, _, n_angle, n_distance, upper, bearing_bins = task.space._numbers
+        grid = task.kernel_grid
         base = rng.normal(size=(task.grid.n_features, 4))
         xs = np.column_stack([rng.uniform(-1, 7, 2000), rng.uniform(-0.2, 1.8, 2000), rng.uniform(-1, 7, 2000)])
         for q in (base, np.round(base), np.zeros_like(base)):
             for fuzzy in (False, True):
                 agent = _agent(task, q, fuzzy)
                 undecided = 0
+                policy = GreedyPolicy(agent.q, fuzzy, agent._grid_floats, agent._grid_ints)
                 for a, d, b in xs.tolist():
-                    got = greedy_action(agent.q, a, d, b, fuzzy, goal, agent._grid_floats, agent._grid_ints, n_angle,
-                                        n_distance, upper, bearing_bins)
-                    want = agent.greedy((a, d, b) if goal else (a, d))
+                    got = greedy_action(a, d, b, policy, grid)
+                    want = agent.greedy((a, d, b)[:task.space.n_dims])
                     undecided += got == -1
                     assert got == want or (fuzzy and got == -1), (state, fuzzy, a, d, b, got, want)
                 assert fuzzy or undecided == 0
-
-
-def test_state_features_are_cell_and_active():
-    """``SoccerTask.state_features`` gives :meth:`SoccerTask.cell` and :meth:`SoccerTask.active` of every state."""
-    rng = np.random.default_rng(3)
-    for state, width in (("paper", 1.0), ("goal", 1.0), ("paper", 1.5)):
-        task = _task(state, width)
-        d = len(task.grid.counts)
-        xs = np.column_stack([rng.uniform(-1, 7, 500), rng.uniform(-0.2, 1.8, 500), rng.uniform(-1, 7, 500)])[:, :d]
-        states = [tuple(x) for x in xs.tolist()]
-        for fuzzy in (False, True):
-            crisp, (cells, weights, n) = task.state_features(states, fuzzy)
-            for i, x in enumerate(states):
-                assert crisp[i] == task.cell(x)
-                want_cells, want_weights = task.active(x, fuzzy)
-                assert cells[i, :n[i]].tolist() == want_cells.tolist()
-                assert weights[i, :n[i]].tolist() == want_weights.tolist()
 
 
 if __name__ == "__main__":

@@ -1,9 +1,9 @@
 """Policies the soccer IRL policies are compared with, evaluated by the same loops (``engine.episodes``).
 
-Each is an agent for ``greedy_rollouts`` / ``tasks.soccer.play_out`` (it has ``greedy(x)``):
+Each is an agent for ``greedy_rollouts`` / ``policy.play_out`` (it has ``greedy(x)``):
 
-* :class:`ExpertPolicy` — the scripted :class:`~fuzzy_irl_ros.envs.soccer_expert.SoccerExpert` that made the
-  demonstrations, on a :class:`~fuzzy_irl_ros.tasks.soccer.PymunkWorlds` with one world (it acts on the
+* :class:`ExpertPolicy` — the scripted :class:`~fuzzy_irl_ros.envs.soccer.expert.SoccerExpert` that made the
+  demonstrations, on a :class:`~fuzzy_irl_ros.tasks.soccer.worlds.PymunkWorlds` with one world (it acts on the
   robot's pose and the ball's position, which the learner's state does not hold).
 * :class:`RandomPolicy` — uniformly random actions, seeded.
 * :class:`CloningPolicy` — tabular behaviour cloning (:func:`cloning_table`): the expert's most frequent
@@ -17,10 +17,12 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..engine.qlearning import QLearningConfig
-from ..envs.soccer import FORWARD
-from ..envs.soccer_expert import SoccerExpert
-from .soccer import N_ACTIONS, PymunkWorlds, SoccerTask, StateSpace
+from ...engine.qlearning import QLearningConfig
+from ...envs.soccer.actions import FORWARD, N_ACTIONS
+from ...envs.soccer.expert import SoccerExpert
+from .state_space import StateSpace
+from .task import SoccerTask
+from .worlds import PymunkWorlds
 
 #: Cloning's action in a cell the demonstrations never visit: forward (action 0) — also what a greedy Q-policy
 #: does in a cell it never learned (Q = 0 for every action, first maximum).
@@ -32,7 +34,7 @@ class ExpertPolicy:
 
     ``greedy`` ignores the learner state and reads the pose and ball from the world; the expert's memory
     (push hysteresis, stuck detection) is reset at the start of each episode (the world's step 0), so an
-    episode is exactly ``envs.soccer_expert.run_expert`` from the same start.
+    episode is exactly ``envs.soccer.expert.run_expert`` from the same start.
     """
 
     def __init__(self, worlds: PymunkWorlds):
@@ -79,7 +81,7 @@ class CloningPolicy:
     """The cloned table as an agent: ``greedy(x)`` = ``table[space.cell(x)]``.
 
     ``config`` (a :class:`QLearningConfig`, only its γ is used) and ``fuzzy`` = False let
-    ``tasks.soccer.evaluate_policy`` evaluate it exactly as it evaluates a Q-learner.
+    ``policy.evaluate_policy`` evaluate it exactly as it evaluates a Q-learner.
     """
 
     fuzzy = False

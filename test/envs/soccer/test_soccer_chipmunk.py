@@ -1,9 +1,9 @@
 """The soccer world's trajectories are frozen: same seed and actions, same pymunk state, bit for bit.
 
 ``test/data/soccer_traction_reference.npz`` was recorded with the pure-Python traction loop
-(``SoccerWorld._run`` before it was compiled, issue 10) by running this file as a script::
+(``SoccerWorld._run_python``, the specification of the compiled one) by running this file as a script::
 
-    PYTHONPATH=. .venv/bin/python test/envs/test_soccer_traction.py --write
+    PYTHONPATH=. .venv/bin/python test/envs/soccer/test_soccer_chipmunk.py --write
 
 Each scenario stores its start (robot pose, ball position, initial ball velocity), its commands
 (``kind, a, b`` rows: kind 0 = ``step_discrete(a)``, kind 1 = ``step_velocity(a, b)``) and the
@@ -13,9 +13,9 @@ streams.  The scenarios cover random discrete actions, ball pushes, wall contact
 ball, goals (discrete and continuous experts) and ``step_velocity`` with several (v, ω),
 including commands beyond the wheel-speed limit.
 
-The compiled traction loop is also compared directly with the pure-Python reference loop kept
-in ``soccer.py`` (``SoccerWorld._run_python``), and its port of CPython's ``math.hypot`` with
-``math.hypot`` itself.
+The compiled traction loop (``envs.soccer.chipmunk``) is also compared directly with the pure-Python
+reference loop (``SoccerWorld._run_python``); its port of CPython's ``math.hypot`` is tested in
+``test_soccer_hypot.py``.
 """
 
 from __future__ import annotations
@@ -23,14 +23,16 @@ from __future__ import annotations
 import math
 import os
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 from numba import njit
 
-from fuzzy_irl_ros.envs.soccer import SoccerConfig, SoccerWorld, _py_hypot, _vector_norm2_fma
+from fuzzy_irl_ros.envs.soccer.config import SoccerConfig
+from fuzzy_irl_ros.envs.soccer.world import SoccerWorld
 
-REFERENCE = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "data", "soccer_traction_reference.npz")
+REFERENCE = str(Path(__file__).resolve().parents[2] / "data" / "soccer_traction_reference.npz")
 
 #: one row per recorded world state
 STATE_FIELDS = ("robot_x", "robot_y", "robot_angle", "robot_vx", "robot_vy", "robot_w",
@@ -84,7 +86,7 @@ def bits(a: np.ndarray) -> np.ndarray:
 # recording (run once, with the code whose trajectories are frozen)
 # --------------------------------------------------------------------------
 def _record_scenarios() -> dict:
-    from fuzzy_irl_ros.envs.soccer_expert import SoccerExpert, SoccerVelocityExpert
+    from fuzzy_irl_ros.envs.soccer.expert import SoccerExpert, SoccerVelocityExpert
 
     c = SoccerConfig()
     w = SoccerWorld(c)
@@ -247,90 +249,12 @@ def test_compiled_loop_on_a_non_default_config():
 
 
 @njit
-def _py_hypot_many(x, y):
-    out = np.empty_like(x)
-    for i in range(x.size):
-        out[i] = _py_hypot(x[i], y[i])
-    return out
-
-
-@njit
 def _sin_cos_many(th):
     """sin and cos of the same angle side by side, as in the traction loop (where LLVM may fuse them)."""
     s, c = np.empty_like(th), np.empty_like(th)
     for i in range(th.size):
         c[i], s[i] = math.cos(th[i]), math.sin(th[i])
     return s, c
-
-
-def test_py_hypot_is_cpython_math_hypot():
-    rng = np.random.default_rng(0)
-    x = np.concatenate([
-        rng.normal(size=20000) * 10.0 ** rng.integers(-12, 3, size=20000),
-        [0.0, -0.0, 1.0, -3.0, 5e-324, -2e-310, 1e-200, 1e300, 3.0, math.inf, -math.inf, math.nan, 0.0],
-    ])
-    y = np.concatenate([
-        rng.normal(size=20000) * 10.0 ** rng.integers(-12, 3, size=20000),
-        [0.0, 0.0, -0.0, 4.0, 5e-324, 3e-310, 0.0, 1e300, math.nan, 1.0, math.nan, 1.0, 2e-320],
-    ])
-    got = _py_hypot_many(x, y)
-    want = np.array([math.hypot(a, b) for a, b in zip(x, y)])
-    same = (bits(got) == bits(want)) | (np.isnan(got) & np.isnan(want))
-    assert same.all(), (x[~same][:5], y[~same][:5])
-
-
-def _other_cpython_3_12_plus() -> list:
-    """Interpreters of CPython >= 3.12 on this machine (pyenv installs included), for the 3.12+ hypot port."""
-    import glob
-    import shutil
-    import subprocess
-
-    cands = [shutil.which(f"python3.{m}") for m in range(12, 16)]
-    cands += sorted(glob.glob(os.path.join(os.environ.get("PYENV_ROOT", os.path.expanduser("~/.pyenv")),
-                                           "versions", "3.1[2-9]*", "bin", "python3")))
-    found = {}
-    for exe in filter(None, cands):
-        try:
-            r = subprocess.run([exe, "-c", "import sys; print(sys.version_info >= (3, 12), sys.version.split()[0])"],
-                               capture_output=True, text=True, timeout=30)
-        except (OSError, subprocess.TimeoutExpired):
-            continue
-        if r.returncode == 0 and r.stdout.startswith("True"):
-            found.setdefault(r.stdout.split()[1], exe)
-    return sorted(found.values())
-
-
-@njit
-def _hypot_fma_many(x, y):
-    out = np.empty_like(x)
-    for i in range(x.size):
-        ax, ay = abs(x[i]), abs(y[i])
-        out[i] = _vector_norm2_fma(ax, ay, max(ax, ay))
-    return out
-
-
-def test_py_hypot_fma_port_is_cpython_3_12_math_hypot(tmp_path):
-    """The 3.12+ vector_norm port (not the one this interpreter uses if it is 3.11) against a real 3.12+."""
-    import subprocess
-
-    exes = _other_cpython_3_12_plus()
-    if not exes:
-        pytest.skip("no CPython >= 3.12 interpreter on this machine")
-    rng = np.random.default_rng(2)
-    n = 20000
-    x = np.concatenate([rng.normal(size=n) * 10.0 ** rng.integers(-12, 3, size=n), [1.0, 3.0, 5e-324, 1e-310, 1e300]])
-    y = np.concatenate([rng.normal(size=n) * 10.0 ** rng.integers(-12, 3, size=n), [0.0, 4.0, 5e-324, 3e-309, 1e300]])
-    (tmp_path / "xy.bin").write_bytes(np.stack([x, y]).tobytes())
-    got = _hypot_fma_many(x, y)
-    code = ("import math, struct, sys; d = open(sys.argv[1], 'rb').read(); n = len(d) // 16; "
-            "v = struct.unpack(f'{2 * n}d', d); "
-            "sys.stdout.write(struct.pack(f'{n}d', *[math.hypot(v[i], v[n + i]) for i in range(n)]).hex())")
-    for exe in exes:
-        r = subprocess.run([exe, "-c", code, str(tmp_path / "xy.bin")], capture_output=True, text=True, timeout=120)
-        assert r.returncode == 0, r.stderr
-        want = np.frombuffer(bytes.fromhex(r.stdout), dtype=np.float64)
-        same = bits(got) == bits(want)
-        assert same.all(), (exe, x[~same][:5], y[~same][:5])
 
 
 def test_libm_sin_cos_match_python():

@@ -1,21 +1,25 @@
-"""Demonstrations from any recording: the shipped real-time demo (poses every 20 ms, the continuous expert driving
-through cmd_vel) against the lockstep demo (one pose pair per 0.1 s control step, the discrete expert), from the
-same ten starts, through the coordinator's own pipeline (tasks.recordings → tasks.soccer)."""
+"""tasks.soccer.recordings: demonstration episodes from a stream of stamped poses (by stamp, by arrival, by gaps;
+resampled to the control period), and the shipped recordings through the coordinator's own pipeline: the real-time
+demo (poses every 20 ms, the continuous expert driving through cmd_vel) against the lockstep demo (one pose pair per
+0.1 s control step, the discrete expert), from the same ten starts (tasks.soccer.recordings → tasks.soccer.task)."""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import pytest
 
-from fuzzy_irl_ros.envs.soccer import SoccerConfig
+from fuzzy_irl_ros.envs.soccer.config import SoccerConfig
 from fuzzy_irl_ros.resources import data_path
-from fuzzy_irl_ros.tasks.recordings import EpisodeCollector, control_step_episodes
-from fuzzy_irl_ros.tasks.soccer import SoccerSettings, task_from_episodes
+from fuzzy_irl_ros.tasks.soccer.recordings import Episode, EpisodeCollector, control_step_episodes, resample
+from fuzzy_irl_ros.tasks.soccer.settings import SoccerSettings
+from fuzzy_irl_ros.tasks.soccer.task import task_from_episodes
 
 LOCKSTEP, REALTIME = data_path("bags", "soccer_expert_demo"), data_path("bags", "soccer_expert_realtime")
 CONFIG = SoccerConfig()
 PERIOD_NS = int(round(CONFIG.control_period * 1e9))
-pytestmark = pytest.mark.skipif(not (LOCKSTEP.exists() and REALTIME.exists()), reason="shipped bags missing")
+bags = pytest.mark.skipif(not (LOCKSTEP.exists() and REALTIME.exists()), reason="shipped bags missing")
 
 
 def collected(bag) -> EpisodeCollector:
@@ -54,12 +58,14 @@ def task(episodes, n=10):
     return task_from_episodes(CONFIG, SoccerSettings(n_demos=n), [(e.robots, e.balls) for e in episodes])
 
 
+@bags
 def test_recording_rates(demos):
     assert {e.period_ns for e in demos["lockstep"][0]} == {PERIOD_NS}
     assert {e.period_ns for e in demos["realtime"][0]} == {20_000_000}
     assert demos["lockstep"][1] == demos["lockstep"][0]  # at the control period: unchanged, bit for bit
 
 
+@bags
 def test_real_time_demo_counts_control_steps_like_the_lockstep_demo(demos):
     """Same starts; the expert's steps to its first touch within ±3 control steps of the lockstep demo's (the two
     experts are different controllers — four discrete actions against a continuous twist — so their touches come at
@@ -74,6 +80,7 @@ def test_real_time_demo_counts_control_steps_like_the_lockstep_demo(demos):
     assert all(4 * a <= b for a, b in zip(lock.expert_touch_steps, raw.expert_touch_steps))
 
 
+@bags
 def test_real_time_mu_e_is_close_to_the_lockstep_demos(demos):
     """μ_E (fuzzy features, γ 0.9, ten demonstrations): relative L2 distance to the lockstep demo's under 0.45 and
     cosine over 0.9 (measured 0.36 and 0.93; the remaining distance is the two controllers' different paths), and
@@ -85,3 +92,62 @@ def test_real_time_mu_e_is_close_to_the_lockstep_demos(demos):
     raw_dist = np.linalg.norm(raw - lock) / np.linalg.norm(lock)
     assert dist < 0.45 and rt @ lock / np.linalg.norm(rt) / np.linalg.norm(lock) > 0.9, dist
     assert dist < 0.5 * raw_dist, (dist, raw_dist)
+
+
+def test_episode_collector_by_stamp_and_by_arrival():
+    c = EpisodeCollector()
+    c.mark_episode_start(100)
+    for s in (100, 200, 300):
+        c.add_robot(s, (s, 0, 0))
+        c.add_ball(s, (0, 0))
+    c.mark_episode_start(400)
+    c.add_ball(400, (0, 0))  # ball before robot: stamps pair them anyway
+    c.add_robot(400, (400, 0, 0))
+    assert [len(e.robots) for e in c.episodes(complete_last=False)] == [3]
+    assert [len(e.robots) for e in c.episodes(complete_last=True)] == [3, 1]
+    assert len(c.episodes(complete_last=True, min_poses=2)) == 1
+    c2 = EpisodeCollector()
+    for s in (1, 2):
+        c2.add_robot(s, (s, 0, 0))
+        c2.add_ball(s, (0, 0))
+    c2.mark_episode()
+    c2.add_robot(3, (3, 0, 0))
+    c2.add_ball(3, (0, 0))
+    assert [e.robots[0][0] for e in c2.episodes(complete_last=True)] == [1.0, 3.0]
+
+
+def _stream(period_ns, n, t0=1_000_000_000):
+    """A robot turning on the spot while driving, the ball still: pose k at t0 + k·period."""
+    stamps = [t0 + k * period_ns for k in range(n)]
+    robots = [(0.01 * k, -0.002 * k, (0.3 * k) % (2 * math.pi)) for k in range(n)]
+    return Episode(stamps, robots, [(0.5, 0.0)] * n)
+
+
+def test_resample_at_the_control_period_is_the_identity():
+    ep = _stream(100_000_000, 30)
+    assert resample(ep, 100_000_000) == ep
+
+
+def test_resample_50_hz_to_10_hz_is_every_fifth_pose():
+    ep = _stream(20_000_000, 136)
+    out = resample(ep, 100_000_000)
+    assert out.stamps == ep.stamps[::5] and out.robots == ep.robots[::5] and out.balls == ep.balls[::5]
+    assert ep.period_ns == 20_000_000
+
+
+def test_resample_interpolates_between_poses_and_the_heading_along_the_short_arc():
+    ep = Episode([0, 300_000_000], [(0.0, 0.0, 6.2), (0.3, -0.3, 0.1)], [(1.0, 0.0), (1.0, 0.3)])
+    out = resample(ep, 100_000_000)
+    assert out.stamps == [0, 100_000_000, 200_000_000, 300_000_000]
+    assert out.robots[1][:2] == pytest.approx((0.1, -0.1)) and out.balls[2] == pytest.approx((1.0, 0.2))
+    step = ((0.1 - 6.2 + math.pi) % (2 * math.pi) - math.pi) / 3  # +0.061: across 0, not back round 2π
+    assert out.robots[1][2] == pytest.approx(6.2 + step) and step > 0
+
+
+def test_episodes_split_by_stamp_gaps_without_markers():
+    c = EpisodeCollector()
+    for s in (0, 100, 200, 5_000, 5_100):
+        c.add_robot(s, (s, 0, 0))
+        c.add_ball(s, (0, 0))
+    assert [e.stamps for e in c.episodes(complete_last=True, gap_ns=1_000)] == [[0, 100, 200], [5_000, 5_100]]
+    assert [e.stamps for e in c.episodes(complete_last=False, gap_ns=1_000)] == [[0, 100, 200]]

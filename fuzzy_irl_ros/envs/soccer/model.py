@@ -17,8 +17,8 @@ robot's absolute pose. This module measures that map once per world configuratio
 * the model step is then ``x' = x + Δ[fine(x), prev, a]`` on the *continuous* state
   (piecewise-constant displacement), terminal when that sample touched the ball;
 * with the same samples, the turn Δψ of the robot→ball direction in the field frame
-  (``bearing``): a state that also holds the goal's bearing relative to the robot–ball line
-  (``tasks.soccer``, state ``goal``) moves by −Δψ while the ball is at rest, so the model
+  (``bearing``): the field goal's bearing from the robot–ball line (``geometry.field_goal_bearing``, part of the
+  goal-aware learner state of ``tasks.soccer.state_space``) moves by −Δψ while the ball is at rest, so the model
   extends to it without new measurements of its own.
 
 The table is cached as ``.npz`` keyed on a hash of the configuration and the model
@@ -35,19 +35,34 @@ import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-from .soccer import TOUCH_EPS, TWO_PI, SoccerConfig, SoccerWorld, ball_touched, mod_two_pi, relative_ball_from
+from .actions import N_ACTIONS
+from .config import SoccerConfig
+from .geometry import TWO_PI, mod_two_pi, relative_ball_from
+from .rules import ball_touched
+from .world import SoccerWorld
 
 MODEL_VERSION = 2  # 2: adds ``bearing``; delta and touch are unchanged from 1
-N_ACTIONS = 4
 REST = N_ACTIONS  # "previous action" index of a robot at rest (episode start)
 
 
 def default_cache_dir() -> Path:
     return Path(os.environ.get("FUZZY_IRL_CACHE", Path.home() / ".cache" / "fuzzy_irl_ros"))
+
+
+class ModelTables(NamedTuple):
+    """A model's tables as compiled code takes them (:meth:`TransitionModel.tables`, :func:`model_step`)."""
+
+    delta: np.ndarray  # (F, 5, 4, 2) Δangle, Δdistance
+    touch: np.ndarray  # (F, 5, 4) the robot touched the ball
+    bearing: np.ndarray  # (F, 5, 4) Δψ
+    n_angle: int  # fine angle bins
+    n_distance: int  # fine distance bins
+    distance_max: float
 
 
 @dataclass
@@ -62,6 +77,10 @@ class TransitionModel:
     bearing: np.ndarray  # (F, 5, 4) float64: Δψ, turn of the field-frame robot→ball direction, in (-π, π]
     key: str = ""
     build_s: float = 0.0
+
+    def tables(self) -> ModelTables:
+        return ModelTables(self.delta, self.touch, self.bearing, int(self.n_angle), int(self.n_distance),
+                           float(self.distance_max))
 
     def fine_cell(self, angle: float, distance: float) -> int:
         return int(polar_cell(angle, distance, self.n_angle, self.n_distance, self.distance_max))
@@ -80,8 +99,8 @@ class TransitionModel:
 @njit(cache=True, inline='always')
 def polar_cell(angle, distance, n_angle, n_distance, distance_max):
     """Crisp cell of (angle, distance) on an ``n_angle`` × ``n_distance`` grid over [0, 2π) × [0, distance_max),
-    angle-major; out-of-range bins are clipped. With the learner's bins this is ``envs.soccer.state_cell``
-    (for a wrapped angle and a non-negative distance); with the fine bins, the model's cell."""
+    angle-major; out-of-range bins are clipped. With the fine bins, the model's cell; with the learner's bins, the
+    learner's (angle, distance) cell (``tasks.soccer.state_space.learner_cell``)."""
     ia = int(angle * n_angle / TWO_PI)
     if ia >= n_angle:
         ia = n_angle - 1
@@ -93,6 +112,14 @@ def polar_cell(angle, distance, n_angle, n_distance, distance_max):
     if idist < 0:
         idist = 0
     return ia * n_distance + idist
+
+
+@njit(cache=True, inline="always")
+def model_step(angle, distance, prev, action, model):
+    """One model step from the continuous (angle, distance), the robot moving as after action ``prev`` (REST: at
+    rest): (angle', distance', touched); ``model``: :meth:`TransitionModel.tables`."""
+    return _model_step(angle, distance, prev, action, model.delta, model.touch, model.n_angle, model.n_distance,
+                       model.distance_max)
 
 
 @njit(cache=True, inline="always")
