@@ -121,15 +121,11 @@ def verify_against_gymnasium(dynamics: MountainCarDynamics, n: int = 64, seed: i
 
 
 # --------------------------------------------------------------------------- expert and start states
-def expert_action(velocity: float) -> int:
-    """The scripted energy-pumping expert: push in the direction of the velocity (right at v = 0)."""
-    return 2 if velocity >= 0.0 else 0
-
-
 @njit(cache=True)
 def expert_rollout(position, velocity, max_steps, force, gravity, min_position, max_position, max_speed,
                    goal_position, goal_velocity):
-    """States s_0 … s_T of the expert from (position, velocity); returns (states (T+1, 2), goal reached)."""
+    """States s_0 … s_T of the scripted energy-pumping expert from (position, velocity): push in the direction of
+    the velocity (right at v = 0); returns (states (T+1, 2), goal reached)."""
     states = np.empty((max_steps + 1, 2))
     states[0, 0], states[0, 1] = position, velocity
     done = False

@@ -25,15 +25,16 @@ Every decision is documented in docs/method.md ("Mountain car"); in short:
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 
 import numpy as np
 from numba import njit
 
 from ..engine.episodes import absorbing_target
 from ..engine.expectations import absorbing_tail
-from ..engine.loop import IrlLoop, PolicyEvaluation, uses_fuzzy_features, uses_fuzzy_q_learner
 from ..engine.features import linear_reward_active
+from ..engine.kernels import QSchedule, flag_kernels
+from ..engine.loop import IrlLoop, PolicyEvaluation, uses_fuzzy_features, uses_fuzzy_q_learner
 from ..engine.qlearning import (
     QLearningConfig,
     epsilon_greedy,
@@ -169,7 +170,7 @@ class MountainCarTask:
 # --------------------------------------------------------------------------- kernels
 # The per-step arithmetic (memberships, action values, ε-greedy, the membership-weighted update,
 # R = ω·φ) is the engine's: compiled, allocation-free functions called from these kernels with
-# preallocated buffers (numba's small-array allocations cost ~100 ns each).
+# preallocated buffers (no small-array allocation per step).
 @njit(cache=True, inline="always")
 def _features(p, v, grid, cells, weights, scratch_cells, scratch_weights):
     return _features_as(p, v, grid, grid[6], cells, weights, scratch_cells, scratch_weights)
@@ -212,31 +213,34 @@ def _reward_lattice(omega, ps, vs, grid, slots):
     return out
 
 
-def mc_q_learning(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon, dyn, grid, slots, reward_grid,
-                  reward_slots, absorbing):
-    """ε-greedy Q-learning on gymnasium's mountain car dynamics over the grid (Algorithm 1, step 2).
-
-    Q(x, ·) = Σ_c m_c(x) Q[c, ·] over the Q-learner's cells ``grid``/``slots`` (``kernel_args(fuzzy Q)``: one slot
-    of weight 1 for crisp cells, i.e. tabular Q-learning); target R(x') + γ max_b Q(x', b), R(x') = Σ_c φ_c(x') ω_c
-    under the feature map ``reward_grid``/``reward_slots`` (``kernel_args(fuzzy Φ)``, the same as ``grid`` in the
-    paper's pairing), no successor value at the goal, and with ``absorbing`` the goal's target R(x')/(1−γ);
-    the membership-weighted update Q[c, a] += α m_c(x) (target − Q(x, a)) (engine ``fuzzy_q_update_active``).
-    Round r starts at starts[r mod n]. ``q`` is updated in place; returns the number of steps. ``grid`` and
-    ``reward_grid`` are ``kernel_args`` of one grid (they differ in the fuzzy flag alone, if at all).
-
-    The rounds are :func:`_mc_rounds`, compiled once per pair of flags (:data:`_MC_KERNELS`).
-    """
-    kernel = _MC_KERNELS[bool(grid[6]), bool(reward_grid[6])]
-    return kernel(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon, dyn, grid, slots, reward_grid,
-                  reward_slots, absorbing)
+@njit(cache=True, inline="always")
+def _slots(width, fuzzy):
+    """Entries per state of φ's (cells, weights): one crisp cell, or (2·ceil(width))² memberships
+    (``MountainCarGrid.slots``)."""
+    if fuzzy:
+        m = 2 * int(np.ceil(width))
+        return m * m
+    return 1
 
 
 @njit(cache=True, inline="always")
-def _mc_rounds(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon, dyn, grid, slots, reward_grid,
-               reward_slots, absorbing, fuzzy_q, fuzzy_features):
-    """The rounds of :func:`mc_q_learning`; inlined into a kernel per (``fuzzy_q``, ``fuzzy_features``) pair."""
+def mc_rounds(q, omega, starts, dyn, grid, schedule, fuzzy_q, fuzzy_features):
+    """ε-greedy Q-learning on gymnasium's mountain car dynamics over the grid (Algorithm 1, step 2), in the shape of
+    ``engine.kernels`` (compiled per pair of flags by :data:`MC_KERNELS`).
+
+    Q(x, ·) = Σ_c m_c(x) Q[c, ·] over the Q-learner's cells (``fuzzy_q``: the memberships; else one crisp cell of
+    weight 1, i.e. tabular Q-learning); target R(x') + γ max_b Q(x', b), R(x') = Σ_c φ_c(x') ω_c under the feature
+    map ``fuzzy_features`` (the Q-learner's own cells in the paper's pairing), no successor value at the goal, and
+    with ``schedule.absorbing`` the goal's target R(x')/(1−γ); the membership-weighted update
+    Q[c, a] += α m_c(x) (target − Q(x, a)) (engine ``fuzzy_q_update_active``). Round r starts at starts[r mod n].
+    ``dyn``: ``MountainCarDynamics.as_tuple()``; ``grid``: ``MountainCarGrid.kernel_args`` (its fuzzy flag unused:
+    the flags decide). ``q`` is updated in place; returns the number of steps.
+    """
     force, gravity, min_p, max_p, max_v, goal_p, goal_v = dyn
+    width = grid[7]
+    alpha, gamma, epsilon = schedule.alpha, schedule.gamma, schedule.epsilon
     own_reward = fuzzy_features != fuzzy_q  # the feature map differs from the Q-learner's cells
+    slots, reward_slots = _slots(width, fuzzy_q), _slots(width, fuzzy_features)
     cells, weights = np.empty(slots, dtype=np.int64), np.empty(slots)
     cells2, weights2 = np.empty(slots, dtype=np.int64), np.empty(slots)
     cells_r, weights_r = np.empty(reward_slots, dtype=np.int64), np.empty(reward_slots)
@@ -244,21 +248,21 @@ def _mc_rounds(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon, dyn, 
     sc, sw = np.zeros((2, m), dtype=np.int64), np.zeros((2, m))
     values = np.empty(q.shape[1])
     steps = 0
-    for r in range(rounds):
+    for r in range(schedule.rounds):
         p = starts[r % starts.shape[0], 0]
         v = starts[r % starts.shape[0], 1]
         n = _features_as(p, v, grid, fuzzy_q, cells, weights, sc, sw)
-        for _t in range(max_steps):
+        for _t in range(schedule.max_steps):
             fuzzy_action_values_into(q, cells, weights, n, values)
             a = epsilon_greedy(values, epsilon)
             p, v, done = gym_step(p, v, a, force, gravity, min_p, max_p, max_v, goal_p, goal_v)
             n2 = _features_as(p, v, grid, fuzzy_q, cells2, weights2, sc, sw)
             if own_reward:
-                n_r = _features_as(p, v, reward_grid, fuzzy_features, cells_r, weights_r, sc, sw)
+                n_r = _features_as(p, v, grid, fuzzy_features, cells_r, weights_r, sc, sw)
                 target = linear_reward_active(omega, cells_r, weights_r, n_r)
             else:
                 target = linear_reward_active(omega, cells2, weights2, n2)
-            if done and absorbing:
+            if done and schedule.absorbing:
                 target = target / (1.0 - gamma)  # engine.episodes.absorbing_target, inlined for numba
             if not done:
                 fuzzy_action_values_into(q, cells2, weights2, n2, values)
@@ -273,39 +277,13 @@ def _mc_rounds(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon, dyn, 
     return steps
 
 
-# One compiled kernel per (Q-learner, feature map) pair, the flags constants in each (as for the soccer model's,
-# tasks.soccer_learner): LLVM drops the other pairs' branches.
-@njit(cache=True)
-def _mc_rounds_crisp_q_onehot(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon, dyn, grid, slots,
-                              reward_grid, reward_slots, absorbing):
-    return _mc_rounds(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon, dyn, grid, slots, reward_grid,
-                      reward_slots, absorbing, False, False)
+#: (fuzzy Q-learner, fuzzy features) → the compiled :func:`mc_rounds`
+MC_KERNELS = flag_kernels(mc_rounds)
 
 
-@njit(cache=True)
-def _mc_rounds_crisp_q_fuzzy(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon, dyn, grid, slots,
-                             reward_grid, reward_slots, absorbing):
-    return _mc_rounds(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon, dyn, grid, slots, reward_grid,
-                      reward_slots, absorbing, False, True)
-
-
-@njit(cache=True)
-def _mc_rounds_fuzzy_q_onehot(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon, dyn, grid, slots,
-                              reward_grid, reward_slots, absorbing):
-    return _mc_rounds(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon, dyn, grid, slots, reward_grid,
-                      reward_slots, absorbing, True, False)
-
-
-@njit(cache=True)
-def _mc_rounds_fuzzy_q_fuzzy(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon, dyn, grid, slots,
-                             reward_grid, reward_slots, absorbing):
-    return _mc_rounds(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon, dyn, grid, slots, reward_grid,
-                      reward_slots, absorbing, True, True)
-
-
-#: (fuzzy Q-learner, fuzzy features) → the compiled rounds of :func:`mc_q_learning`
-_MC_KERNELS = {(False, False): _mc_rounds_crisp_q_onehot, (False, True): _mc_rounds_crisp_q_fuzzy,
-               (True, False): _mc_rounds_fuzzy_q_onehot, (True, True): _mc_rounds_fuzzy_q_fuzzy}
+def mc_q_learning(q, omega, starts, dyn, grid, schedule: QSchedule, fuzzy_q: bool, fuzzy_features: bool) -> int:
+    """:func:`mc_rounds` on ``q`` in place by the kernel of the pair of flags; returns the number of steps."""
+    return MC_KERNELS[bool(fuzzy_q), bool(fuzzy_features)](q, omega, starts, dyn, grid, schedule)
 
 
 @njit(cache=True)
@@ -331,34 +309,35 @@ def mc_greedy_rollout(q, p, v, max_steps, dyn, grid, slots):
     return states[:n], done
 
 
-def python_q_learning(q, omega, starts, rounds, max_steps, alpha, gamma, epsilon, env, grid, slots, reward_grid,
-                      reward_slots, absorbing):
-    """:func:`mc_q_learning` step for step, but every transition is gymnasium's ``env.unwrapped.step``,
-    and the per-step Q arithmetic is engine.qlearning's ``fuzzy_action_values`` / ``epsilon_greedy`` /
-    ``fuzzy_q_update``. Same numba RNG stream, so with the same seed it yields the same Q as the kernel.
+def python_q_learning(q, omega, starts, env, grid, schedule: QSchedule, fuzzy_q: bool, fuzzy_features: bool) -> int:
+    """:func:`mc_q_learning` step for step, but every transition is gymnasium's ``env.unwrapped.step``, and the
+    per-step Q arithmetic is engine.qlearning's ``fuzzy_action_values`` / ``epsilon_greedy`` / ``fuzzy_q_update``.
+    Same numba RNG stream, so with the same seed it yields the same Q as the kernel.
     """
+    width = grid[7]
+    slots, reward_slots = _slots(width, fuzzy_q), _slots(width, fuzzy_features)
     cells, weights, _, _ = feature_scratch(slots)
     cells2, weights2, _, _ = feature_scratch(slots)
-    cells_r, weights_r, sc, sw = feature_scratch(max(slots, reward_slots))  # scratch for either grid
-    own_reward = reward_grid != grid
+    cells_r, weights_r, sc, sw = feature_scratch(max(slots, reward_slots))  # scratch for either feature map
+    own_reward = bool(fuzzy_features) != bool(fuzzy_q)
     steps = 0
-    for r in range(rounds):
+    for r in range(schedule.rounds):
         p, v = float(starts[r % len(starts), 0]), float(starts[r % len(starts), 1])
-        n = _features(p, v, grid, cells, weights, sc, sw)
-        for _t in range(max_steps):
-            a = int(epsilon_greedy(fuzzy_action_values(q, cells[:n], weights[:n]), epsilon))
+        n = _features_as(p, v, grid, fuzzy_q, cells, weights, sc, sw)
+        for _t in range(schedule.max_steps):
+            a = int(epsilon_greedy(fuzzy_action_values(q, cells[:n], weights[:n]), schedule.epsilon))
             p, v, done = gymnasium_step(env, p, v, a)
-            n2 = _features(p, v, grid, cells2, weights2, sc, sw)
+            n2 = _features_as(p, v, grid, fuzzy_q, cells2, weights2, sc, sw)
             if own_reward:
-                n_r = _features(p, v, reward_grid, cells_r, weights_r, sc, sw)
+                n_r = _features_as(p, v, grid, fuzzy_features, cells_r, weights_r, sc, sw)
                 target = linear_reward_active(omega, cells_r, weights_r, n_r)
             else:
                 target = linear_reward_active(omega, cells2, weights2, n2)
             if done:
-                target = absorbing_target(target, gamma, absorbing)
+                target = absorbing_target(target, schedule.gamma, schedule.absorbing)
             else:
-                target += gamma * float(np.max(fuzzy_action_values(q, cells2[:n2], weights2[:n2])))
-            fuzzy_q_update(q, cells[:n], weights[:n], a, target, alpha)
+                target += schedule.gamma * float(np.max(fuzzy_action_values(q, cells2[:n2], weights2[:n2])))
+            fuzzy_q_update(q, cells[:n], weights[:n], a, target, schedule.alpha)
             steps += 1
             cells, cells2, weights, weights2, n = cells2, cells, weights2, weights, n2
             if done:
@@ -402,10 +381,8 @@ class MountainCarQLearner:
         self.total_steps = 0
         self.q_seconds = 0.0
         self.fuzzy_q = task.fuzzy if fuzzy_q is None else bool(fuzzy_q)
-        self._grid = task.grid.kernel_args(self.fuzzy_q)  # the Q-learner's cells
+        self._grid = task.grid.kernel_args(self.fuzzy_q)  # the Q-learner's cells (and the greedy rollouts')
         self._slots = task.grid.slots(self.fuzzy_q)
-        self._reward_grid = task.grid.kernel_args(task.fuzzy)  # the feature map's, for R = ω·φ
-        self._reward_slots = task.grid.slots(task.fuzzy)
         self._dyn = task.dynamics.as_tuple()
         if dynamics == "compiled":
             _verify_once(task.dynamics)
@@ -420,14 +397,13 @@ class MountainCarQLearner:
         omega = np.ascontiguousarray(omega, dtype=np.float64)
         seed_kernels(int(self.rng.integers(2**31 - 1)))
         started = time.perf_counter()
+        schedule = QSchedule.of(c, task.absorbing)
         if self._env is None:
-            self.total_steps += mc_q_learning(self.q, omega, task.starts, c.rounds, c.max_steps, c.alpha, c.gamma,
-                                              c.epsilon, self._dyn, self._grid, self._slots, self._reward_grid,
-                                              self._reward_slots, task.absorbing)
+            self.total_steps += mc_q_learning(self.q, omega, task.starts, self._dyn, self._grid, schedule,
+                                              self.fuzzy_q, task.fuzzy)
         else:
-            self.total_steps += python_q_learning(self.q, omega, task.starts, c.rounds, c.max_steps, c.alpha,
-                                                  c.gamma, c.epsilon, self._env, self._grid, self._slots,
-                                                  self._reward_grid, self._reward_slots, task.absorbing)
+            self.total_steps += python_q_learning(self.q, omega, task.starts, self._env, self._grid, schedule,
+                                                  self.fuzzy_q, task.fuzzy)
         self.q_seconds += time.perf_counter() - started
         return self.evaluate()
 
@@ -469,14 +445,6 @@ def _verify_once(dynamics) -> None:
 
 
 # --------------------------------------------------------------------------- one run
-@dataclass
-class MountainCarDetail:
-    """What the plots need from one run, besides its RunResult."""
-
-    omega: np.ndarray
-    agent_states: list[np.ndarray] = field(default_factory=list)
-
-
 def run_mountain_car(
     method: str,
     seed: int,

@@ -11,6 +11,7 @@ import json
 import os
 import subprocess
 import sys
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -111,3 +112,43 @@ def test_the_schedule_of_a_config():
     c = QLearningConfig(alpha=0.5, gamma=0.8, epsilon=0.1, rounds=30, max_steps=40)
     assert QSchedule.of(c, False) == QSchedule(30, 40, 0.5, 0.8, 0.1, False)
     assert QSchedule.of(c, True, rounds=3, max_steps=4) == QSchedule(3, 4, 0.5, 0.8, 0.1, True)
+
+
+@pytest.mark.slow
+def test_the_soccer_and_mountain_car_kernels_load_from_the_cache_in_a_new_process(tmp_path):
+    """The real kernels: a process that calls them (compiling them if the cache is cold) and then another, which
+    loads every one of them."""
+    code = textwrap.dedent('''
+        import json
+        import numpy as np
+        from fuzzy_irl_ros.engine.kernels import QSchedule
+        from fuzzy_irl_ros.envs.mountain_car import MountainCarDynamics, MountainCarGrid
+        from fuzzy_irl_ros.envs.soccer.config import SoccerConfig
+        from fuzzy_irl_ros.envs.soccer.model import build_model
+        from fuzzy_irl_ros.experiments.mountain_car import MC_KERNELS
+        from fuzzy_irl_ros.tasks.soccer.learner import MODEL_KERNELS
+        from fuzzy_irl_ros.tasks.soccer.state_space import StateSpace
+
+        cfg = SoccerConfig(n_angle_bins=2, n_distance_bins=2)
+        model = build_model(cfg, 1, 1).tables()
+        schedule = QSchedule(2, 3, 0.5, 0.9, 0.1, True)
+        out = {}
+        for name in ("paper", "goal"):
+            space = StateSpace(cfg, name, 2)
+            grid = space.kernel_grid(1.0)
+            for pair, kernel in MODEL_KERNELS.items():
+                kernel(np.zeros((space.n_cells, 4)), np.zeros(space.n_cells), np.zeros((1, 3)), model, grid, schedule)
+        mc = MountainCarGrid(4, 4)
+        for pair, kernel in MC_KERNELS.items():
+            kernel(np.zeros((16, 3)), np.zeros(16), np.array([[-0.5, 0.0]]),
+                   MountainCarDynamics.from_gymnasium().as_tuple(), mc.kernel_args(pair[0]), schedule)
+        for prefix, kernels in (("model", MODEL_KERNELS), ("mc", MC_KERNELS)):
+            for pair, kernel in kernels.items():
+                out[f"{prefix} {pair}"] = [sum(kernel.stats.cache_hits.values()), sum(kernel.stats.cache_misses.values())]
+        print(json.dumps(out))
+    ''')
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    runs = [json.loads(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                                      cwd=tmp_path, timeout=900, check=True).stdout.strip().splitlines()[-1])
+            for _ in range(2)]
+    assert len(runs[1]) == 8 and all(misses == 0 and hits >= 1 for hits, misses in runs[1].values()), runs

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from fuzzy_irl_ros.cli import main as cli_main
+from fuzzy_irl_ros.engine.kernels import QSchedule
 from fuzzy_irl_ros.engine.qlearning import QLearningConfig, seed_kernels
 from fuzzy_irl_ros.engine.readings import get_reading
 from fuzzy_irl_ros.envs.mountain_car import (
@@ -65,16 +66,14 @@ def test_compiled_learner_equals_gymnasium_step_learner(fuzzy, fuzzy_q, absorbin
     """Same seed → the kernel path and the env.unwrapped.step path learn the identical Q, for every pairing of
     feature map (reward) and Q-learner, with the goal absorbing or not."""
     task = MountainCarTask(MountainCarSetup(n_starts=2, position_cells=6, velocity_cells=6), fuzzy, 200, 0.99)
-    grid, slots = task.grid.kernel_args(fuzzy_q), task.grid.slots(fuzzy_q)
-    reward = task.grid.kernel_args(fuzzy), task.grid.slots(fuzzy)
+    grid = task.grid.kernel_args(fuzzy_q)
+    schedule = QSchedule(rounds=4, max_steps=200, alpha=0.1, gamma=0.99, epsilon=0.05, absorbing=absorbing)
     omega = np.random.default_rng(1).normal(size=task.n_features)
     q1, q2 = np.zeros((task.n_features, 3)), np.zeros((task.n_features, 3))
     seed_kernels(7)
-    n1 = mc_q_learning(q1, omega, task.starts, 4, 200, 0.1, 0.99, 0.05, DYN.as_tuple(), grid, slots, *reward,
-                       absorbing)
+    n1 = mc_q_learning(q1, omega, task.starts, DYN.as_tuple(), grid, schedule, fuzzy_q, fuzzy)
     seed_kernels(7)
-    n2 = python_q_learning(q2, omega, task.starts, 4, 200, 0.1, 0.99, 0.05, DYN.gymnasium_env(), grid, slots,
-                           *reward, absorbing)
+    n2 = python_q_learning(q2, omega, task.starts, DYN.gymnasium_env(), grid, schedule, fuzzy_q, fuzzy)
     assert n1 == n2 and np.array_equal(q1, q2)
 
 
@@ -214,12 +213,12 @@ def test_absorbing_goal_q_target(dynamics):
     for absorbing in (False, True):
         q = np.zeros((task.n_features, 3))
         seed_kernels(0)
-        args = (q, omega, start, 1, 5, 1.0, 0.99, 0.0)
-        grids = (g.kernel_args(False), g.slots(False), g.kernel_args(False), g.slots(False), absorbing)
+        schedule = QSchedule(rounds=1, max_steps=5, alpha=1.0, gamma=0.99, epsilon=0.0, absorbing=absorbing)
         if dynamics == "compiled":
-            steps = mc_q_learning(*args, DYN.as_tuple(), *grids)
+            steps = mc_q_learning(q, omega, start, DYN.as_tuple(), g.kernel_args(False), schedule, False, False)
         else:
-            steps = python_q_learning(*args, DYN.gymnasium_env(), *grids)
+            steps = python_q_learning(q, omega, start, DYN.gymnasium_env(), g.kernel_args(False), schedule, False,
+                                      False)
         assert steps == 1
         (a,) = np.flatnonzero(q.any(axis=0))
         p, v, done = gym_step(0.49, 0.02, int(a), *DYN.as_tuple())

@@ -14,6 +14,7 @@ import pytest
 
 from fuzzy_irl_ros.cli import main as cli_main
 from fuzzy_irl_ros.engine.loop import FEATURE_MAPS, METHODS, Q_LEARNERS, uses_fuzzy_features, uses_fuzzy_q_learner
+from fuzzy_irl_ros.engine.kernels import QSchedule
 from fuzzy_irl_ros.engine.qlearning import QLearningConfig, seed_kernels
 from fuzzy_irl_ros.engine.readings import get_reading
 from fuzzy_irl_ros.envs.mountain_car import gym_step
@@ -79,8 +80,9 @@ def _one_step_q(fuzzy_features: bool, fuzzy_q: bool, omega: np.ndarray, start=(-
     g = task.grid
     q = np.zeros((g.n_features, 3))
     seed_kernels(3)
-    mc_q_learning(q, omega, np.array([start]), 1, 1, 1.0, 0.99, 0.0, task.dynamics.as_tuple(), g.kernel_args(fuzzy_q),
-                  g.slots(fuzzy_q), g.kernel_args(fuzzy_features), g.slots(fuzzy_features), False)
+    one_step = QSchedule(rounds=1, max_steps=1, alpha=1.0, gamma=0.99, epsilon=0.0, absorbing=False)
+    mc_q_learning(q, omega, np.array([start]), task.dynamics.as_tuple(), g.kernel_args(fuzzy_q), one_step, fuzzy_q,
+                  fuzzy_features)
     (a,) = np.flatnonzero(np.any(q != 0.0, axis=0))  # the one action taken
     p, v, _ = gym_step(start[0], start[1], int(a), *task.dynamics.as_tuple())
     return task, q, int(a), (p, v)
