@@ -8,7 +8,9 @@ A domain writes its ε-greedy Q-learning rounds once, as an ``@njit(cache=True, 
 membership-weighted Q-learner rather than the tabular one, ``fuzzy_features`` the fuzzy feature map in R = ω·φ
 rather than the one-hot one), and :func:`flag_kernels` compiles it into four kernels, one per pair of flags, with
 the flags constants in each: LLVM then drops the other pairs' branches and keeps a crisp cell in registers, which a
-kernel taking the flags as arguments does not.
+kernel taking the flags as arguments does not. The typed arguments are named tuples; a rounds function takes any
+arrays out of them once, before its loops (numba counts a reference each time an array is taken out of a tuple),
+and a grid is best numbers and tuples only.
 
 numba's on-disk cache keys a function by its source file, its name and line, and its bytecode and closure
 variables (pickled). Each kernel is made from one template whose only closure variables are its two flags, named

@@ -125,8 +125,9 @@ def evaluation_message(msg_cls, evaluation: SoccerEvaluation, *, source: str, ru
     msg.rollout_steps = [int(s) for s in ev.touch_steps]
     msg.rollout_touched = [bool(t) for t in ev.touched]
     msg.rollout_final_cells = [int(c) for c in ev.touch_cells]
-    msg.trajectory_xy = [float(v) for xy in ev.robot_path for v in xy[:2]]
-    msg.ball_xy = [float(v) for xy in ev.ball_path for v in xy[:2]]
+    robots, balls = ev.shown_paths()
+    msg.trajectory_xy = [float(v) for xy in robots for v in xy[:2]]
+    msg.ball_xy = [float(v) for xy in balls for v in xy[:2]]
     if ev.goal_steps is not None:
         msg.rollout_goal_steps = [-1 if g is None else int(g) for g in ev.goal_steps]
     msg.trajectory_cells = [int(c) for c in ev.cell_paths[0]] if ev.cell_paths else []
@@ -152,5 +153,5 @@ def evaluation_from_message(msg, task: SoccerTask) -> SoccerEvaluation:
         steps=int(sum(msg.rollout_steps)), touched=touched, touch_steps=[int(s) for s in msg.rollout_steps],
         touch_cells=[int(c) for c in msg.rollout_final_cells], cell_paths=[cells],
         goal_steps=[None if int(g) < 0 else int(g) for g in msg.rollout_goal_steps] if len(msg.rollout_goal_steps)
-        else None, robot_path=list(zip(xy[0::2], xy[1::2])), ball_path=list(zip(ball[0::2], ball[1::2])),
+        else None, shown=(list(zip(xy[0::2], xy[1::2])), list(zip(ball[0::2], ball[1::2]))),
         learner_matched=bool(msg.matched), learner=str(msg.learner))

@@ -102,7 +102,7 @@ def _rollouts(task, reach=(0, 0, 0)):
 
 def _fields(ev):
     return (ev.mu.tolist(), ev.touched, ev.touch_steps, ev.touch_cells, ev.goal_steps, ev.cell_paths[:1],
-            ev.robot_path, ev.ball_path)
+            ev.shown_paths())
 
 
 def test_a_learners_evaluation_round_trips_through_its_message():

@@ -54,15 +54,23 @@ def default_cache_dir() -> Path:
     return Path(os.environ.get("FUZZY_IRL_CACHE", Path.home() / ".cache" / "fuzzy_irl_ros"))
 
 
+class FineGrid(NamedTuple):
+    """The model's fine (angle, distance) grid: ``n_angle`` × ``n_distance`` cells over [0, 2π) × [0, distance_max)."""
+
+    n_angle: int
+    n_distance: int
+    distance_max: float
+
+
 class ModelTables(NamedTuple):
-    """A model's tables as compiled code takes them (:meth:`TransitionModel.tables`, :func:`model_step`)."""
+    """A model's tables as compiled code takes them (:meth:`TransitionModel.tables`). A kernel takes the arrays out
+    once, before its loops (numba counts a reference each time an array is taken out of a tuple), and passes them to
+    :func:`model_step`."""
 
     delta: np.ndarray  # (F, 5, 4, 2) Δangle, Δdistance
     touch: np.ndarray  # (F, 5, 4) the robot touched the ball
     bearing: np.ndarray  # (F, 5, 4) Δψ
-    n_angle: int  # fine angle bins
-    n_distance: int  # fine distance bins
-    distance_max: float
+    fine: FineGrid
 
 
 @dataclass
@@ -79,8 +87,8 @@ class TransitionModel:
     build_s: float = 0.0
 
     def tables(self) -> ModelTables:
-        return ModelTables(self.delta, self.touch, self.bearing, int(self.n_angle), int(self.n_distance),
-                           float(self.distance_max))
+        return ModelTables(self.delta, self.touch, self.bearing,
+                           FineGrid(int(self.n_angle), int(self.n_distance), float(self.distance_max)))
 
     def fine_cell(self, angle: float, distance: float) -> int:
         return int(polar_cell(angle, distance, self.n_angle, self.n_distance, self.distance_max))
@@ -115,11 +123,10 @@ def polar_cell(angle, distance, n_angle, n_distance, distance_max):
 
 
 @njit(cache=True, inline="always")
-def model_step(angle, distance, prev, action, model):
+def model_step(angle, distance, prev, action, delta, touch, fine):
     """One model step from the continuous (angle, distance), the robot moving as after action ``prev`` (REST: at
-    rest): (angle', distance', touched); ``model``: :meth:`TransitionModel.tables`."""
-    return _model_step(angle, distance, prev, action, model.delta, model.touch, model.n_angle, model.n_distance,
-                       model.distance_max)
+    rest): (angle', distance', touched); ``delta``, ``touch``, ``fine``: those of :meth:`TransitionModel.tables`."""
+    return _model_step(angle, distance, prev, action, delta, touch, fine.n_angle, fine.n_distance, fine.distance_max)
 
 
 @njit(cache=True, inline="always")

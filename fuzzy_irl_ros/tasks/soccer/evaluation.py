@@ -40,10 +40,20 @@ class SoccerEvaluation(PolicyEvaluation):
     rollouts: list = field(default_factory=list)  # the Rollouts themselves (in process only)
     goal_steps: list | None = None  # steps to the goal played on past the touch (None: no goal); None: not played on
     played: list = field(default_factory=list)  # the played-on Rollouts (in process only)
-    robot_path: list = field(default_factory=list)  # the robot's (x, y) along the first start's rollout, as shown
-    ball_path: list = field(default_factory=list)  # the ball's (x, y) along it
+    shown: tuple | None = None  # (robot (x, y)s, ball (x, y)s) of the run shown, where not a rollout here (shown_paths)
     learner_matched: bool | None = None  # the answering learner's own verdict (from a message)
     learner: str = ""  # the answering learner's name (from a message)
+
+    def shown_paths(self) -> tuple[list, list]:
+        """The robot's and the ball's (x, y) along the first start's run as shown: the play-out where there is one,
+        else the rollout (or what the expert's or a message's evaluation was given)."""
+        if self.shown is not None:
+            return self.shown
+        roll = self.played[0] if self.played else self.rollouts[0] if self.rollouts else None
+        if roll is None:
+            return [], []
+        frames = list(roll.infos) + list(roll.after or [])
+        return [tuple(f.robot[:2]) for f in frames], [tuple(f.ball[:2]) for f in frames]
 
 
 def prefix_agreement(cells, expert_cells) -> float:
@@ -56,11 +66,6 @@ def prefix_agreement(cells, expert_cells) -> float:
     return n / len(expert_cells)
 
 
-def _paths(roll: Rollout) -> tuple[list, list]:
-    frames = list(roll.infos) + list(roll.after or [])
-    return [tuple(f.robot[:2]) for f in frames], [tuple(f.ball[:2]) for f in frames]
-
-
 def evaluation_of(task: SoccerTask, rollouts: Sequence[Rollout], gamma: float, fuzzy: bool) -> SoccerEvaluation:
     """μ_i (eq. 3 with the absorbing touch, under the feature map ``fuzzy``) and the rollout outcomes, from one
     greedy rollout per demonstration start."""
@@ -71,21 +76,17 @@ def evaluation_of(task: SoccerTask, rollouts: Sequence[Rollout], gamma: float, f
     ends = np.cumsum(lengths).tolist()
     flat = crisp.tolist()
     cells = [flat[end - n:end] for n, end in zip(lengths, ends)]
-    robot_path, ball_path = _paths(rollouts[0]) if rollouts else ([], [])
     return SoccerEvaluation(
         mu=mu, trajectory=[c for path in cells for c in path], goal_reached=all(r.absorbed for r in rollouts),
         steps=int(sum(r.steps for r in rollouts)), touched=[r.absorbed for r in rollouts],
         touch_steps=[r.steps for r in rollouts], touch_cells=[path[-1] for path in cells], cell_paths=cells,
-        cell_agreement=[prefix_agreement(c, e) for c, e in zip(cells, task.expert_cells)], rollouts=list(rollouts),
-        robot_path=robot_path, ball_path=ball_path)
+        cell_agreement=[prefix_agreement(c, e) for c, e in zip(cells, task.expert_cells)], rollouts=list(rollouts))
 
 
 def with_play_outs(evaluation: SoccerEvaluation, played: Sequence[Rollout]) -> SoccerEvaluation:
     """The evaluation with the steps to the goal of rollouts played on past the touch from the same starts (the
     scoring match's input); the first of them is the one shown."""
-    robot_path, ball_path = _paths(played[0]) if played else (evaluation.robot_path, evaluation.ball_path)
-    return dataclasses.replace(evaluation, goal_steps=[steps_to_goal(r) for r in played], played=list(played),
-                               robot_path=robot_path, ball_path=ball_path)
+    return dataclasses.replace(evaluation, goal_steps=[steps_to_goal(r) for r in played], played=list(played))
 
 
 def expert_evaluation(task: SoccerTask, mu) -> SoccerEvaluation:
@@ -101,7 +102,7 @@ def expert_evaluation(task: SoccerTask, mu) -> SoccerEvaluation:
         steps=int(sum(task.expert_touch_steps)), touched=[True] * len(task.starts),
         touch_steps=[int(t) for t in task.expert_touch_steps], touch_cells=[int(c[-1]) for c in cells],
         cell_paths=[list(c) for c in cells], goal_steps=list(task.goal_steps) if task.goal_steps else None,
-        robot_path=[tuple(p[:2]) for p in robots], ball_path=[tuple(b[:2]) for b in balls])
+        shown=([tuple(p[:2]) for p in robots], [tuple(b[:2]) for b in balls]))
 
 
 class Shares(NamedTuple):

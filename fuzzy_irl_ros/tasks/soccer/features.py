@@ -44,7 +44,7 @@ def learner_features(a, d, b, fuzzy, grid, cells, weights, scratch_cells, scratc
         cells[0] = learner_cell(a, d, b, grid)
         weights[0] = 1.0
         return 1
-    if grid.counts.shape[0] == 3:
+    if len(grid.counts) == 3:
         return memberships_into((a, d, b), grid.lows, grid.highs, grid.counts, grid.wrap, grid.width, cells, weights,
                                 scratch_cells, scratch_weights)
     return memberships_into((a, d), grid.lows, grid.highs, grid.counts, grid.wrap, grid.width, cells, weights,
@@ -55,7 +55,7 @@ def learner_features(a, d, b, fuzzy, grid, cells, weights, scratch_cells, scratc
 def _state_features(xs, fuzzy, grid, crisp, cells, weights, n_active):
     """Per row of ``xs`` (α, d, β): its crisp cell into ``crisp`` and φ's nonzero entries (:func:`learner_features`
     under the feature map ``fuzzy``) into ``cells`` / ``weights`` / ``n_active``."""
-    d = grid.counts.shape[0]
+    d = len(grid.counts)
     scratch_cells = np.zeros((d, 2 * int(np.ceil(grid.width))), dtype=np.int64)
     scratch_weights = np.zeros((d, 2 * int(np.ceil(grid.width))))
     for i in range(xs.shape[0]):

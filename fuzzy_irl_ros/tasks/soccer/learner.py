@@ -48,7 +48,8 @@ def model_rounds(q, omega, starts, model, grid, schedule, fuzzy_q, fuzzy_feature
     if ``schedule.absorbing``). Returns the number of steps taken.
     """
     own_reward = fuzzy_features != fuzzy_q  # the feature map is not the Q-learner's cells
-    dims = grid.counts.shape[0]
+    delta, touch, bearing, fine = model  # the arrays out of the tuple once (numba counts a reference per take)
+    dims = len(grid.counts)
     c0, w0, sc, sw = membership_buffers(dims, grid.width)
     c1, w1, _, _ = membership_buffers(dims, grid.width)
     c2, w2, _, _ = membership_buffers(dims, grid.width)
@@ -64,7 +65,7 @@ def model_rounds(q, omega, starts, model, grid, schedule, fuzzy_q, fuzzy_feature
         for _t in range(schedule.max_steps):
             fuzzy_action_values_into(q, c0, w0, n0, v)
             act = epsilon_greedy(v, epsilon)
-            a2, d2, b2, done = model_state_step(a, d, b, prev, act, model, grid)
+            a2, d2, b2, done = model_state_step(a, d, b, prev, act, delta, touch, bearing, fine, grid)
             n1 = learner_features(a2, d2, b2, fuzzy_q, grid, c1, w1, sc, sw)
             if own_reward:
                 n2 = learner_features(a2, d2, b2, fuzzy_features, grid, c2, w2, sc, sw)

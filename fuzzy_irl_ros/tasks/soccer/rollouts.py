@@ -40,7 +40,8 @@ _new_tuple = tuple.__new__
 
 class ControlPhysics(NamedTuple):
     """A world's control step as the kernel takes it: ``SoccerWorld.traction_args``, ``traction_limits`` and the
-    (linear, angular) command of each action (``discrete_twists``)."""
+    (linear, angular) command of each action (``discrete_twists``). Passed to the kernel as a plain tuple (numba
+    types a plain tuple faster than a named one at each call from Python)."""
 
     substeps: int
     dt: float
@@ -49,8 +50,8 @@ class ControlPhysics(NamedTuple):
 
 
 class GreedyPolicy(NamedTuple):
-    """A ``GridQAgent``'s greedy policy as the kernel takes it: Q, the Q-learner's kind and its grid packed for
-    ``fuzzy_greedy_decided``."""
+    """A ``GridQAgent``'s greedy policy as the kernel takes it (a plain tuple, as :class:`ControlPhysics`): Q, the
+    Q-learner's kind and its grid packed for ``fuzzy_greedy_decided``."""
 
     q: np.ndarray
     fuzzy: bool
@@ -59,15 +60,16 @@ class GreedyPolicy(NamedTuple):
 
 
 @njit(cache=True)
-def greedy_action(a, d, b, policy, grid):
+def greedy_action(a, d, b, q, fuzzy, grid_floats, grid_ints, grid):
     """``GridQAgent.greedy`` of the learner state (α, d, β), or −1 where the fuzzy value is a near tie
     (``fuzzy_greedy_decided``, over as many of the numbers as the grid has dimensions). Crisp: ``np.argmax`` of Q's
-    row of the state's cell (``StateSpace.cell``). ``grid``: ``StateSpace.kernel_grid``."""
-    if policy.fuzzy:
-        if grid.counts.shape[0] == 3:
-            return fuzzy_greedy_decided(policy.q, (a, d, b), policy.grid_floats, policy.grid_ints)
-        return fuzzy_greedy_decided(policy.q, (a, d), policy.grid_floats, policy.grid_ints)
-    return int(np.argmax(policy.q[learner_cell(a, d, b, grid)]))
+    row of the state's cell (``StateSpace.cell``). ``q`` … ``grid_ints``: a :class:`GreedyPolicy`'s; ``grid``:
+    ``StateSpace.kernel_grid``."""
+    if fuzzy:
+        if len(grid.counts) == 3:
+            return fuzzy_greedy_decided(q, (a, d, b), grid_floats, grid_ints)
+        return fuzzy_greedy_decided(q, (a, d), grid_floats, grid_ints)
+    return int(np.argmax(q[learner_cell(a, d, b, grid)]))
 
 
 @njit(cache=True)
@@ -76,8 +78,8 @@ def greedy_control_steps(bodies, physics, params, policy, grid, state, progress,
     step's observation in ``rows`` and its action in ``actions`` from row 0; returns (rows written, status, phase,
     steps, after).
 
-    ``bodies``: (cpSpace*, robot cpBody*, ball cpBody*); ``physics``: :class:`ControlPhysics`; ``params``:
-    ``SoccerWorld.observation_params`` of the episode; ``policy``: :class:`GreedyPolicy`; ``grid``:
+    ``bodies``: (cpSpace*, robot cpBody*, ball cpBody*); ``physics``: a :class:`ControlPhysics`'s tuple;
+    ``params``: ``SoccerWorld.observation_params`` of the episode; ``policy``: a :class:`GreedyPolicy`'s; ``grid``:
     ``StateSpace.kernel_grid``. ``progress`` = (action, phase, steps, after): ``action`` ≥ 0 is the first step's
     action (decided by the caller), else each step's is :func:`greedy_action`; phase 0 before the touch with
     ``steps`` steps recorded, phase 1 playing on after it with ``after`` steps played. The stopping rules are
@@ -87,11 +89,12 @@ def greedy_control_steps(bodies, physics, params, policy, grid, state, progress,
     """
     space, robot, ball = bodies
     action, phase, steps, after = progress
-    substeps, dt, limits, twists = physics.substeps, physics.dt, physics.limits, physics.twists
+    substeps, dt, limits, twists = physics  # the arrays out of the tuples once (numba counts a reference per take)
+    q, fuzzy, grid_floats, grid_ints = policy
     a, d, b = state[0], state[1], state[2]
     k = 0
     while k < rows.shape[0]:
-        act = action if k == 0 and action >= 0 else greedy_action(a, d, b, policy, grid)
+        act = action if k == 0 and action >= 0 else greedy_action(a, d, b, q, fuzzy, grid_floats, grid_ints, grid)
         if act < 0:
             return k, NEEDS_ACTION, phase, steps, after
         x, y, th, bx, by, alpha, dist, beta, touched, code = traction_control_step_observe(
@@ -129,6 +132,8 @@ class CompiledRollouts:
         self.worlds = worlds
         self._raw: RawSpace | None = None
         self._starts: dict = {}  # start → (observation params, first Step) in a freshly built RawSpace
+        self._physics: tuple = (None, None)  # (world config, ControlPhysics tuple) last used
+        self._grid: tuple = (None, None)  # (agent's FuzzyGrid, StateGrid) last used
 
     def __call__(self, agent, starts: Sequence, caps: Sequence[int], play_on: int = 0, check=None
                  ) -> list[Rollout] | None:
@@ -142,10 +147,13 @@ class CompiledRollouts:
             return None
         if self._raw is None:
             self._raw = RawSpace(world.config)
-        physics = ControlPhysics(*world.traction_args(), np.array(world.traction_limits(), dtype=np.float64),
-                                 world.discrete_twists())
-        policy = GreedyPolicy(agent.q, agent.fuzzy, agent._grid_floats, agent._grid_ints)
-        grid = space.kernel_grid(grid=agent.grid)
+        if self._physics[0] is not world.config:
+            self._physics = (world.config, tuple(ControlPhysics(
+                *world.traction_args(), np.array(world.traction_limits(), dtype=np.float64), world.discrete_twists())))
+        if self._grid[0] is not agent.grid:
+            self._grid = (agent.grid, space.kernel_grid(grid=agent.grid))
+        physics, grid = self._physics[1], self._grid[1]
+        policy = tuple(GreedyPolicy(agent.q, agent.fuzzy, agent._grid_floats, agent._grid_ints))
         max_rows = max([0, *caps]) + int(play_on) + 1
         rows, acts = np.empty((max_rows, OBSERVATION_COLUMNS)), np.empty(max_rows, dtype=np.int64)
         out = []
@@ -204,8 +212,8 @@ class CompiledRollouts:
         phase, so only their last can be one), the rest played on after it (``after``). In bulk, not one Python
         call per step. Returns the state the rollout is in (``rows`` is not empty)."""
         new = _new_tuple
-        states = self.worlds.space.states_of(rows[:, 5:8])
         rows = rows.tolist()
+        states = list(map(self.worlds.space.of_observation, rows))
         frames = [new(Frame, ((r[0], r[1], r[2]), (r[3], r[4]), TERMINAL_REASONS[int(r[9]) - 1] if r[9] else None))
                   for r in rows]
         roll.actions += actions

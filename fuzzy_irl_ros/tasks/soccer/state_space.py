@@ -23,6 +23,7 @@ the grid has dimensions (``features.learner_features``).
 from __future__ import annotations
 
 import math
+import operator
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -33,6 +34,7 @@ from ...engine.features import FuzzyGrid
 from ...envs.soccer.config import SoccerConfig
 from ...envs.soccer.geometry import TWO_PI, ball_geometry, mod_two_pi, wrap_angle
 from ...envs.soccer.model import TransitionModel, model_step, polar_cell
+from ...envs.soccer.observation import OBSERVATION_FIELDS
 
 
 @dataclass(frozen=True)
@@ -64,14 +66,15 @@ STATE_SPACES = {k.name: k for k in (
 
 
 class StateGrid(NamedTuple):
-    """A state space's grid as compiled code takes it (:meth:`StateSpace.kernel_grid`): the fuzzy grid
-    (``FuzzyGrid.kernel_args``: lows, highs, counts, wrap, width) and the crisp cells' numbers
-    (:func:`learner_cell`). ``bearing_bins`` is 0 where the state has no bearing."""
+    """A state space's grid as compiled code takes it (:meth:`StateSpace.kernel_grid`): the fuzzy grid (one number
+    per dimension in lows, highs, counts and wrap, and the width, as ``memberships_into`` takes them) and the crisp
+    cells' numbers (:func:`learner_cell`). ``bearing_bins`` is 0 where the state has no bearing. Numbers and tuples
+    only, so that a kernel can read it in its loops at no cost."""
 
-    lows: np.ndarray
-    highs: np.ndarray
-    counts: np.ndarray
-    wrap: np.ndarray
+    lows: tuple
+    highs: tuple
+    counts: tuple
+    wrap: tuple
     width: float
     n_angle: int
     n_distance: int
@@ -123,20 +126,26 @@ def observed_state(a, d, b, grid):
 
 
 @njit(cache=True, inline='always')
-def model_state_step(a, d, b, prev, action, model, grid):
+def model_state_step(a, d, b, prev, action, delta, touch, bearing, fine, grid):
     """One step of the measured transition model from the learner state (α, d, β), the robot moving as after
     action ``prev``: (α', d', β', touched). α and d move by the model's sample of their fine cell
     (``envs.soccer.model.model_step``); β, with the ball at rest, turns by −Δψ of the same sample
-    (:func:`turned_bearing`), and stays 0 where the state has no bearing. ``model``: ``TransitionModel.tables()``."""
-    a2, d2, touched = model_step(a, d, prev, action, model)
-    b2 = 0.0
-    if grid.bearing_bins > 0:
-        f = polar_cell(a, d, model.n_angle, model.n_distance, model.distance_max)
-        b2 = turned_bearing(b, model.bearing[f, prev, action])
+    (:func:`turned_bearing`), and stays 0 where the state has no bearing. ``delta`` … ``fine``: the fields of
+    ``TransitionModel.tables()``."""
+    f = polar_cell(a, d, fine.n_angle, fine.n_distance, fine.distance_max)  # the fine cell model_step reads too
+    a2, d2, touched = model_step(a, d, prev, action, delta, touch, fine)
+    # one expression, not an assignment in a branch: numba then lowers it to a select, measurably faster here
+    b2 = turned_bearing(b, bearing[f, prev, action]) if grid.bearing_bins > 0 else 0.0
     return a2, d2, b2, touched
 
 
 # ------------------------------------------------------------------ the state space
+def _picker(columns: list):
+    """A function of a sequence that gives the tuple of its entries at ``columns`` (a C call)."""
+    # one index would give a number, not a tuple: a one-dimensional state is a slice
+    return operator.itemgetter(*columns) if len(columns) > 1 else operator.itemgetter(slice(columns[0], columns[0] + 1))
+
+
 def soccer_grid(config: SoccerConfig, width: float = 1.0, bearing_bins: int = 0) -> FuzzyGrid:
     """The paper's 18 × 10 grid over (angle, distance), angle-major like the cells, angle wrapping; with
     ``bearing_bins`` > 0 a third, wrapping dimension over the bearing whose bin 0 is centred on 0
@@ -163,6 +172,21 @@ class StateSpace:
     def __post_init__(self):
         if self.name not in STATE_SPACES:
             raise ValueError(f"unknown soccer state {self.name!r}; choose from {', '.join(STATE_SPACES)}")
+        # what the per-step methods read, worked out once (plain attributes: the fastest to read in Python)
+        kind, c = STATE_SPACES[self.name], self.config
+        gx, gy = c.goal_center
+        columns = [OBSERVATION_FIELDS.index(d) for d in kind.dimension_names]
+        alpha = OBSERVATION_FIELDS.index("angle")  # ball_geometry's (α, d, β) are the observation's from here
+        fixed = {
+            "_goal_aware": kind.goal_aware,
+            "_cell_args": (int(c.n_angle_bins), int(c.n_distance_bins), float(c.distance_upper),
+                           int(self.bearing_bins) if kind.goal_aware else 0),
+            "_field_goal": (float(gx), float(gy)),
+            "of_observation": _picker(columns),
+            "_of_geometry": _picker([i - alpha for i in columns]),
+        }
+        for name, value in fixed.items():
+            object.__setattr__(self, name, value)
 
     @classmethod
     def of_settings(cls, config: SoccerConfig, settings) -> "StateSpace":
@@ -175,10 +199,13 @@ class StateSpace:
     @property
     def goal_aware(self) -> bool:
         """The state holds the field goal's bearing β (the goal-aware state)."""
-        return self.kind.goal_aware
+        return self._goal_aware
 
     @property
     def dimension_names(self) -> tuple:
+        """The state's dimensions, each an observed number (``envs.soccer.observation.OBSERVATION_FIELDS``); the
+        state of an observation (its tuple, or a row of them) is ``of_observation(observation)``, its numbers
+        named by these, picked in one C call (it runs once per world step)."""
         return self.kind.dimension_names
 
     @property
@@ -218,8 +245,7 @@ class StateSpace:
     @property
     def field_goal(self) -> tuple:
         """The centre of the field goal the bearing is measured to."""
-        gx, gy = self.config.goal_center
-        return float(gx), float(gy)
+        return self._field_goal
 
     def grid(self, width: float = 1.0) -> FuzzyGrid:
         """The fuzzy grid of φ and of the membership-weighted Q-learner (triangle half-width ``width`` cells)."""
@@ -228,25 +254,17 @@ class StateSpace:
     def kernel_grid(self, width: float = 1.0, grid: FuzzyGrid | None = None) -> StateGrid:
         """The grid (:meth:`grid` of ``width``, or ``grid`` itself: a task's) and the cells as compiled code takes
         them."""
-        c = self.config
         lows, highs, counts, wrap, width = (self.grid(width) if grid is None else grid).kernel_args()
-        return StateGrid(lows, highs, counts, wrap, width, int(c.n_angle_bins), int(c.n_distance_bins),
-                         float(c.distance_upper), int(self.bearing_bins) if self.goal_aware else 0)
+        return StateGrid(tuple(float(v) for v in lows), tuple(float(v) for v in highs), tuple(int(v) for v in counts),
+                         tuple(bool(v) for v in wrap), float(width), *self._cell_args)
 
     # ---------------------------------------------------------------- states
     def state(self, robot_pose, ball_xy) -> tuple:
-        """x of a robot pose (x, y, θ) and a ball position (x, y) (``envs.soccer.geometry.ball_geometry``)."""
-        gx, gy = self.field_goal
-        return self.of_geometry(*ball_geometry(float(robot_pose[0]), float(robot_pose[1]), float(robot_pose[2]),
+        """x of a robot pose (x, y, θ) and a ball position (x, y): the state of what the world would observe there
+        (``envs.soccer.geometry.ball_geometry``: α, d, β)."""
+        gx, gy = self._field_goal
+        return self._of_geometry(ball_geometry(float(robot_pose[0]), float(robot_pose[1]), float(robot_pose[2]),
                                                float(ball_xy[0]), float(ball_xy[1]), gx, gy))
-
-    def of_geometry(self, a: float, d: float, b: float) -> tuple:
-        """x of the observed (α, d, β)."""
-        return (a, d, b) if self.goal_aware else (a, d)
-
-    def states_of(self, geometry: np.ndarray) -> list:
-        """The states of observed (α, d, β) rows (an (N, 3) array), as :meth:`of_geometry` would make them."""
-        return list(zip(*geometry[:, :self.n_dims].T.tolist()))
 
     def padded(self, states) -> np.ndarray:
         """States as compiled code holds them: an (N, 3) array of (α, d, β), β = 0 where the space has none."""
@@ -261,10 +279,9 @@ class StateSpace:
 
     def cell(self, x) -> int:
         """The crisp cell of a state (the module docstring's numbering; :func:`cell_of`)."""
-        c = self.config
-        return int(cell_of(float(x[0]), float(x[1]), float(x[2]) if self.goal_aware else 0.0, int(c.n_angle_bins),
-                           int(c.n_distance_bins), float(c.distance_upper),
-                           int(self.bearing_bins) if self.goal_aware else 0))
+        n_angle, n_distance, upper, bearing_bins = self._cell_args
+        return int(cell_of(float(x[0]), float(x[1]), float(x[2]) if self._goal_aware else 0.0, n_angle, n_distance,
+                           upper, bearing_bins))
 
     def model_step(self, model: TransitionModel, x, prev: int, action: int) -> tuple:
         """(x', touched): one step of the measured model from x (:func:`model_state_step`, in Python)."""

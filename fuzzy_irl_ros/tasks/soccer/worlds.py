@@ -43,7 +43,7 @@ class PymunkWorlds:
         self.worlds = [SoccerWorld(config) for _ in range(self.n_worlds)]
         self.ball0 = [None] * self.n_worlds
         self._params = [None] * self.n_worlds  # per world: SoccerWorld.observation_params of its episode
-        self._state_of = self.space.of_geometry
+        self._state_of = self.space.of_observation
         self.steps = 0
         self._compiled = None  # rollouts.CompiledRollouts, made on first use
 
@@ -51,10 +51,10 @@ class PymunkWorlds:
         """The Step of an observation (``envs.soccer.observation.observe``); its touched flag and terminal code may
         be numbers. (The named tuples are made with ``tuple.__new__``: their generated ``__new__`` is a Python call,
         and this runs once per world step.)"""
-        x, y, th, bx, by, a, d, b, moved, code = observation
+        x, y, th, bx, by, _a, _d, _b, moved, code = observation
         code = int(code)
         frame = _new_tuple(Frame, ((x, y, th), (bx, by), TERMINAL_REASONS[code - 1] if code else None))
-        return _new_tuple(Step, (self._state_of(a, d, b), bool(moved) and not started, code != 0, frame))
+        return _new_tuple(Step, (self._state_of(observation), bool(moved) and not started, code != 0, frame))
 
     def reset(self, starts: Mapping[int, object]) -> dict[int, Step]:
         out = {}

@@ -46,15 +46,16 @@ def test_model_touch_and_cache(config, model, cache):
 
 @njit
 def _steps(xs, prevs, acts, tables):
+    delta, touch, _, fine = tables
     out = np.empty((xs.shape[0], 3))
     for i in range(xs.shape[0]):
-        a, d, t = model_step(xs[i, 0], xs[i, 1], prevs[i], acts[i], tables)
+        a, d, t = model_step(xs[i, 0], xs[i, 1], prevs[i], acts[i], delta, touch, fine)
         out[i, 0], out[i, 1], out[i, 2] = a, d, 1.0 if t else 0.0
     return out
 
 
 def test_compiled_model_step_on_the_tables_is_the_models_step(model):
-    """``model_step`` on ``TransitionModel.tables()`` (what the kernels call) is ``TransitionModel.step``, bit for
+    """``model_step`` on ``TransitionModel.tables()``'s (what the kernels call) is ``TransitionModel.step``, bit for
     bit, over the whole state range and beyond it (angles wrapped, distances clipped)."""
     rng = np.random.default_rng(4)
     xs = np.column_stack([rng.uniform(-1.0, 7.5, 3000), rng.uniform(-0.1, 2.0, 3000)])

@@ -55,7 +55,7 @@ def test_the_evaluation_of_the_expert_rollouts_is_the_experts(task):
     assert ev.cell_agreement == [1.0] * 3 and ev.goal_reached and ev.steps == sum(task.expert_touch_steps)
     assert ev.trajectory == [c for path in task.expert_cells for c in path] and ev.rollouts == rolls
     assert ev.goal_steps is None and ev.played == []  # not played on: the touch task
-    assert ev.robot_path == [tuple(p[:2]) for p in task.expert_poses[0]]
+    assert ev.shown_paths()[0] == [tuple(p[:2]) for p in task.expert_poses[0]]
     assert task.matches(ev)
 
 
@@ -64,7 +64,8 @@ def test_play_outs_add_the_steps_to_the_goal_and_show_the_first():
     played = [_rollout(3, 2, "goal"), _rollout(3, 4, "ball_out")]
     out = with_play_outs(ev, played)
     assert out.goal_steps == [5, None] and out.played == played and ev.goal_steps is None
-    assert out.ball_path[-1] == (1.2, 0.0) and len(out.robot_path) == 4 + 2
+    robots, balls = out.shown_paths()
+    assert balls[-1] == (1.2, 0.0) and len(robots) == 4 + 2 and ev.shown_paths() == ([], [])
 
 
 def test_the_experts_evaluation_is_what_the_coordinator_publishes(task):
@@ -74,7 +75,7 @@ def test_the_experts_evaluation_is_what_the_coordinator_publishes(task):
     assert ev.touch_cells == [c[-1] for c in task.expert_cells] and ev.cell_paths[0] == task.expert_cells[0]
     assert ev.goal_steps == [46, 53, 75]  # recorded whole (task_from_episodes)
     robots, balls = task.expert_episodes[0]
-    assert ev.robot_path == [tuple(p[:2]) for p in robots] and ev.ball_path == [tuple(b) for b in balls]
+    assert ev.shown_paths() == ([tuple(p[:2]) for p in robots], [tuple(b) for b in balls])
     touch_only = dataclasses.replace(task, goal_steps=[], expert_episodes=[])
     assert expert_evaluation(touch_only, mu).goal_steps is None
 

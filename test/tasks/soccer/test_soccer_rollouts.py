@@ -348,7 +348,7 @@ def test_compiled_greedy_action_is_the_agents():
                 undecided = 0
                 policy = GreedyPolicy(agent.q, fuzzy, agent._grid_floats, agent._grid_ints)
                 for a, d, b in xs.tolist():
-                    got = greedy_action(a, d, b, policy, grid)
+                    got = greedy_action(a, d, b, *policy, grid)
                     want = agent.greedy((a, d, b)[:task.space.n_dims])
                     undecided += got == -1
                     assert got == want or (fuzzy and got == -1), (state, fuzzy, a, d, b, got, want)

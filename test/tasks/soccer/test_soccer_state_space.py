@@ -183,8 +183,9 @@ def test_the_padded_and_kernel_states_hold_three_numbers():
     assert paper.padded([(1.0, 2.0)]).tolist() == [[1.0, 2.0, 0.0]]
     assert goal.padded([(1.0, 2.0, 3.0)]).tolist() == [[1.0, 2.0, 3.0]]
     assert paper.kernel_state((1.0, 2.0)).tolist() == [1.0, 2.0, 0.0]
-    assert paper.states_of(np.array([[1.0, 2.0, 3.0]])) == [(1.0, 2.0)] == [paper.of_geometry(1.0, 2.0, 3.0)]
-    assert goal.states_of(np.array([[1.0, 2.0, 3.0]])) == [(1.0, 2.0, 3.0)]
+    row = tuple(np.arange(10.0).tolist())  # x, y, θ, ball x, ball y, α, d, β, touched, code
+    assert paper.of_observation(row) == (5.0, 6.0) and paper.of_observation(list(row)) == (5.0, 6.0)
+    assert goal.of_observation(row) == (5.0, 6.0, 7.0)
     k = goal.kernel_grid(1.0)
     assert (k.n_angle, k.n_distance, k.distance_upper, k.bearing_bins) == (18, 10, 1.5, 12)
     assert paper.kernel_grid(1.0).bearing_bins == 0 and list(paper.kernel_grid(1.0).counts) == [18, 10]
