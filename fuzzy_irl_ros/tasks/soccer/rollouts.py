@@ -27,7 +27,7 @@ from ...engine.fuzzy_q import GridQAgent, fuzzy_greedy_decided
 from ...envs.soccer.chipmunk import RawSpace, body_poses, observe_bodies, traction_control_step_observe
 from ...envs.soccer.observation import OBSERVATION_COLUMNS
 from ...envs.soccer.rules import TERMINAL_REASONS
-from .state_space import learner_cell, observed_state
+from .state_space import StateGrid, learner_cell, observed_state
 from .worlds import Frame, PymunkWorlds
 
 #: :func:`greedy_control_steps` status: the rollout stopped (a rule of ``record_greedy_step``, or the buffer is full)
@@ -40,8 +40,8 @@ _new_tuple = tuple.__new__
 
 class ControlPhysics(NamedTuple):
     """A world's control step as the kernel takes it: ``SoccerWorld.traction_args``, ``traction_limits`` and the
-    (linear, angular) command of each action (``discrete_twists``). Passed to the kernel as a plain tuple (numba
-    types a plain tuple faster than a named one at each call from Python)."""
+    (linear, angular) command of each action (``discrete_twists``), passed to the kernel as a plain tuple
+    (:func:`greedy_control_steps`)."""
 
     substeps: int
     dt: float
@@ -73,14 +73,17 @@ def greedy_action(a, d, b, q, fuzzy, grid_floats, grid_ints, grid):
 
 
 @njit(cache=True)
-def greedy_control_steps(bodies, physics, params, policy, grid, state, progress, cap, play_on, rows, actions):
+def greedy_control_steps(bodies, physics, params, policy, grid_numbers, state, progress, cap, play_on, rows,
+                         actions):
     """Greedy control steps of one rollout from the world's current state ``state`` = (α, d, β), recording each
     step's observation in ``rows`` and its action in ``actions`` from row 0; returns (rows written, status, phase,
     steps, after).
 
     ``bodies``: (cpSpace*, robot cpBody*, ball cpBody*); ``physics``: a :class:`ControlPhysics`'s tuple;
-    ``params``: ``SoccerWorld.observation_params`` of the episode; ``policy``: a :class:`GreedyPolicy`'s; ``grid``:
-    ``StateSpace.kernel_grid``. ``progress`` = (action, phase, steps, after): ``action`` ≥ 0 is the first step's
+    ``params``: ``SoccerWorld.observation_params`` of the episode; ``policy``: a :class:`GreedyPolicy`'s;
+    ``grid_numbers``: ``tuple(StateSpace.kernel_grid(...))``, the kernel makes the ``StateGrid`` (each of these is
+    a plain tuple: this kernel is called from Python at every near tie, and numba types a named tuple there
+    slower). ``progress`` = (action, phase, steps, after): ``action`` ≥ 0 is the first step's
     action (decided by the caller), else each step's is :func:`greedy_action`; phase 0 before the touch with
     ``steps`` steps recorded, phase 1 playing on after it with ``after`` steps played. The stopping rules are
     those of ``engine.episodes.record_greedy_step``: in phase 0 a touch goes on (phase 1) only if ``play_on`` > 0
@@ -91,6 +94,7 @@ def greedy_control_steps(bodies, physics, params, policy, grid, state, progress,
     action, phase, steps, after = progress
     substeps, dt, limits, twists = physics  # the arrays out of the tuples once (numba counts a reference per take)
     q, fuzzy, grid_floats, grid_ints = policy
+    grid = StateGrid(*grid_numbers)
     a, d, b = state[0], state[1], state[2]
     k = 0
     while k < rows.shape[0]:
@@ -133,7 +137,7 @@ class CompiledRollouts:
         self._raw: RawSpace | None = None
         self._starts: dict = {}  # start → (observation params, first Step) in a freshly built RawSpace
         self._physics: tuple = (None, None)  # (world config, ControlPhysics tuple) last used
-        self._grid: tuple = (None, None)  # (agent's FuzzyGrid, StateGrid) last used
+        self._grid: tuple = (None, None)  # (agent's FuzzyGrid, its StateGrid's numbers) last used
 
     def __call__(self, agent, starts: Sequence, caps: Sequence[int], play_on: int = 0, check=None
                  ) -> list[Rollout] | None:
@@ -151,7 +155,7 @@ class CompiledRollouts:
             self._physics = (world.config, tuple(ControlPhysics(
                 *world.traction_args(), np.array(world.traction_limits(), dtype=np.float64), world.discrete_twists())))
         if self._grid[0] is not agent.grid:
-            self._grid = (agent.grid, space.kernel_grid(grid=agent.grid))
+            self._grid = (agent.grid, tuple(space.kernel_grid(grid=agent.grid)))
         physics, grid = self._physics[1], self._grid[1]
         policy = tuple(GreedyPolicy(agent.q, agent.fuzzy, agent._grid_floats, agent._grid_ints))
         max_rows = max([0, *caps]) + int(play_on) + 1

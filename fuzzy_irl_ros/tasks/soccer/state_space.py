@@ -16,8 +16,8 @@ Each kind of state space is an entry of :data:`STATE_SPACES`:
 :class:`StateSpace` is the Python side (states, cells, the grid, the model step, the grid on the wire);
 :meth:`StateSpace.kernel_grid` hands compiled code one typed argument, :class:`StateGrid`, which the compiled
 functions below read (:func:`observed_state`, :func:`learner_cell`, :func:`model_state_step`). A compiled kernel
-holds a state as three numbers, (α, d, β), β = 0 where the space has no bearing; its memberships are those of the first as many numbers as
-the grid has dimensions (``features.learner_features``).
+holds a state as three numbers, (α, d, β), β = 0 where the space has no bearing; its memberships are those of the
+first as many of them as the grid has dimensions (``features.learner_features``).
 """
 
 from __future__ import annotations
