@@ -100,7 +100,7 @@ PARAMS = (
     Param("state", _DEFAULTS.state,
           "the learner's state: " + "; or ".join(f"{k.name} ({k.help})" for k in STATE_SPACES.values()),
           choices=tuple(STATE_SPACES), applies=RUN),
-    Param("bearing_bins", _DEFAULTS.bearing_bins, "state goal: bins of the goal's bearing", low=1, high=360,
+    Param("bearing_bins", _DEFAULTS.bearing_bins, "goal-aware state: bins of the field goal's bearing", low=1, high=360,
           applies=RUN),
     Param("exploring_starts", -1, "Q-learning also starts every other round from this many seeded random starts "
           f"(-1: the state's default, {({k: v.exploring_starts for k, v in STATE_SPACES.items()})})", low=-1,
