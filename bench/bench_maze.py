@@ -8,8 +8,8 @@
    same run: a bare numba loop that walks the same transition table with one random draw per step
    and nothing else (:func:`bare_walk`), drawn as the kernel draws (engine.qlearning.numba_random,
    ``np.random.random()`` inlined), and the kernel's rate as a ratio to it. Also the same walk with
-   ``np.random.random()`` itself, i.e. a call per draw (:func:`bare_walk_np_call`; the ceiling before
-   the kernel's draws were inlined).
+   ``np.random.random()`` itself, i.e. a call per draw (:func:`bare_walk_np_call`: what inlining the
+   draws saves).
 2. Milliseconds per IRL iteration per method (reading ``ours``), split into the Q-learning
    kernel (soft value iteration for maxent), the rest of the learner (greedy rollout, μ), and
    the update rule + loop bookkeeping.

@@ -50,8 +50,8 @@ class QLearningConfig:
 # --------------------------------------------------------------------------- numba's NumPy RNG, inlined
 # In compiled code np.random.random() and np.random.randint(n) are each a call of a small numba function that LLVM
 # does not inline, which fetches the thread-local RNG state from numba's helper library on every draw. The tabular
-# Q-learning step makes about two draws (the ε test, the tie breaks), and those calls were most of its cost
-# (bench/bench_maze.py). These intrinsics emit the code of numba's own implementations of the two calls
+# Q-learning step makes about two draws (the ε test, the tie breaks), and those calls are most of the cost of
+# a step (bench/bench_maze.py). These intrinsics emit the code of numba's own implementations of the two calls
 # (numba/np/random/legacy.py: random_impl0; np_randint_impl_2 with low = 0, which randint(n) becomes), built from the
 # same numba.cpython.randomimpl helpers, but inline in the caller, where LLVM hoists the state look-up out of the
 # loop: the same Mersenne Twister state (seeded by seed_kernels / np.random.seed in compiled code) and the same
@@ -87,7 +87,7 @@ def numba_randint(typingctx, n):
 # active slots of a state as (cells, weights, n_active), i.e. the output of
 # engine.features.memberships_into (a crisp state is one cell with weight 1).
 # inline='always' (numba IR inlining): a plain call to an @njit function from another module is not
-# inlined by LLVM and costs tens of ns per step in these loops. numba's cache does not see edits to an
+# inlined by LLVM, and a call per step is a large share of these loops' time. numba's cache does not see edits to an
 # inlined or called helper from another file: after changing one, clear the callers' __pycache__/*.nb[ic].
 @njit(cache=True, inline='always')
 def greedy_action_random_ties(values):

@@ -4,8 +4,8 @@
 IRL iteration ("compute the optimal policy π_i"), Algorithm 1 step 5 as printed (D
 squared), eq. (11) as one scalar. ``ours`` is our best documented reading: Q warm-started
 across iterations, AdaBoost.M1's D update, per-feature dissimilarity. ``extended`` is our
-extension beyond the paper; only it makes the goal absorbing (the maze's goal and the mountain car's;
-the readings before it keep their committed tables). All use the exact feature test of Algorithm 1 step 4 and ω₀ = 0.
+extension beyond the paper; only it makes the goal absorbing (the maze's goal and the mountain car's).
+All use the exact feature test of Algorithm 1 step 4 and ω₀ = 0.
 """
 
 from __future__ import annotations

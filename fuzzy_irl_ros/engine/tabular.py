@@ -133,8 +133,8 @@ def _soft_backup(next_state, terminal, reward, gamma, v, q):
 def _soft_bellman_sweeps(next_state, terminal, reward, gamma, v, q, tol, max_sweeps):
     """Sweeps of :func:`soft_value_iteration` in place on ``v``; leaves in ``q`` the backup of the final V.
 
-    Compiled because the numpy form spent 0.13 ms of array overhead per sweep of a 400-state maze and
-    MaxEnt needs about 150 sweeps per IRL iteration.
+    Compiled: in numpy form the array overhead of each sweep dominates, and MaxEnt needs many sweeps per IRL
+    iteration.
     """
     n_states, n_actions = next_state.shape
     v_new = np.empty(n_states)

@@ -2,9 +2,9 @@
 
 The dynamics are gymnasium's :class:`~gymnasium.envs.classic_control.mountain_car.MountainCarEnv`
 (its ``step`` *is* eq. 13, plus the velocity clip, the position clip to [−1.2, 0.6] and the
-inelastic left wall). Calling ``MountainCarEnv.step`` costs ~36 µs (measured, numpy 2.4:
-the action-space assert, two ``np.clip`` on scalars, a float32 observation array), which
-would make the Table 3 workload take hours. So the learner's inner loop runs
+inelastic left wall). Each call of ``MountainCarEnv.step`` makes the action-space assert, two
+``np.clip`` on scalars and a float32 observation array, which at Table 3's millions of steps would
+take hours (docs/performance.md, mountain car). So the learner's inner loop runs
 :func:`gym_step`, a numba transcription of ``MountainCarEnv.step`` line by line, whose
 constants (force, gravity, bounds, goal) are read from a gymnasium instance
 (:meth:`MountainCarDynamics.from_gymnasium`) and which :func:`verify_against_gymnasium`

@@ -58,7 +58,7 @@ def add_parser(sub) -> None:
     p.add_argument("--step-tolerance", type=int, default=5, help="allowed |steps − expert steps| per start (default 5)")
     p.add_argument("--dynamics", choices=DYNAMICS, default="compiled",
                    help="'compiled': gymnasium's step transcribed to numba, verified bit for bit against it (default); "
-                        "'gymnasium': call MountainCarEnv.step every step (~40× slower)")
+                        "'gymnasium': call MountainCarEnv.step every step (much slower: docs/performance.md)")
     p.add_argument("--probe-fresh", action="store_true",
                    help="also learn every iteration's ω with Q from zero and report when that fresh learner would "
                         "first have matched (why warm starting changes the count; docs/method.md); the runs "
@@ -156,7 +156,7 @@ def main(args: argparse.Namespace) -> int:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         report.write_json(all_runs, args.json, "mountain-car",
                           {"features": args.features,
-                           # only when forced: the tables measured before the option have no such key
+                           # only when forced: ``auto`` writes no key, so the JSON says only what was chosen
                            **({} if args.q_learner == "auto" else {"q_learner": args.q_learner}),
                            "setup": setup.to_dict(),
                            # warm_start: each reading's own (run_mountain_car takes it from the reading), so

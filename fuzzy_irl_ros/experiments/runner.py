@@ -77,7 +77,7 @@ def _setup_objects_frozen():
     """While the runs go: every object alive at their start (imports, numba's dispatchers and their IR, the tasks,
     the model: millions of them) out of the cyclic garbage collector's reach (``gc.freeze``). Otherwise each
     collection of the oldest generation, which the runs' allocations trigger again and again, walks them all: the
-    soccer rollouts record Python objects per step, and the collector took ~7 % of a soccer sweep. Forked workers
+    soccer rollouts record Python objects per step, so the collections come often. Forked workers
     inherit the frozen state. Afterwards they are the collector's again (``gc.unfreeze``), unless the caller had
     frozen objects itself, which then stay frozen as it left them."""
     already = gc.get_freeze_count()

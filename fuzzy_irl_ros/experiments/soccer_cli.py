@@ -161,7 +161,7 @@ def sweep_settings(args, settings, tasks: dict, bases: dict, q_config: QLearning
         extra = {"settings": {**dataclasses.asdict(settings), "n_demos": demos_list},
                  "score_caps": {str(d): t.score_caps for d, t in tasks.items()},
                  "heldout": {str(d): heldout_doc(b, args) for d, b in bases.items()}}
-    forced = {} if args.q_learner == "auto" else {"q_learner": args.q_learner}  # the tables before it have none
+    forced = {} if args.q_learner == "auto" else {"q_learner": args.q_learner}  # only when forced: ``auto`` writes no key
     # rounds: each run's own; warm_start: each reading's (run_soccer)
     q = {k: v for k, v in q_config.to_dict().items() if k not in ("rounds", "warm_start")}
     return {"config": str(args.config), "features": args.features, **forced, **extra,

@@ -9,9 +9,8 @@ Timing: ``rate > 0`` keeps the recorded gaps divided by ``rate`` (1 = recorded s
 ``rate: 0`` publishes as fast as possible with reliable QoS: ``burst`` messages, then a
 ``burst_pause_s`` pause (default 20 per 5 ms, at most ~4k msg/s, which an rclpy subscriber
 with a keep_last 100 queue keeps up with). Waiting for acknowledgements between bursts
-would be the exact back-pressure, but Fast DDS acknowledges only on its heartbeat (~3 s:
-``Publisher.wait_for_all_acked`` measured 3.0 s per burst here), so it is used only at the
-end of the bag.
+would be the exact back-pressure, but Fast DDS acknowledges only on its heartbeat (seconds apart), so
+``Publisher.wait_for_all_acked`` is used only at the end of the bag.
 ``wait_for_subscribers: N`` (> 0) first waits until every publisher has N matched subscribers
 (up to ``wait_timeout_s``, else exit 1). QoS per topic: reliable, the recorded durability
 (transient_local if every recorded publisher offered it, so a latched topic stays latched), keep_last
