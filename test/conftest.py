@@ -32,6 +32,9 @@ import pytest
 _ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 if _ROOT not in sys.path:  # the editable install adds it too; be robust
     sys.path.insert(0, _ROOT)
+_TEST_DIR = os.path.dirname(os.path.abspath(__file__))
+if _TEST_DIR not in sys.path:  # shared test helpers (fuzz_support) for the tests in every sub-folder
+    sys.path.insert(0, _TEST_DIR)
 
 
 def _load_rosenv():

@@ -25,7 +25,7 @@ from .cli_options import (
     positive_int,
 )
 from .maze import STALL_PATIENCE, maze_features, run_maze, seed_free
-from .results import detail_runs
+from .results import checked_fields, detail_runs
 from .runner import run_many
 
 
@@ -81,11 +81,32 @@ def _baseline_runs(spec: str, this_run: list, readings) -> tuple[list, str]:
     if spec in readings:
         return [r for r in this_run if r.reading == spec and r.method == "projection"], f"`{spec}` of this run"
     path, _, reading = spec.rpartition(":")
-    doc = json.loads(Path(path).read_text())
-    runs = [SimpleNamespace(**r) for r in doc["runs"] if r["reading"] == reading and r["method"] == "projection"]
+    return _file_baseline_runs(path, reading), f"`{reading}` of {path}"
+
+
+#: what a comparison reads of each run of a runs.json (``maze`` only in sweeps over generated mazes)
+BASELINE_FIELDS = {"reading": "str", "method": "str", "seed": "int", "iterations": "int | None", "matched": "bool",
+                   "wall_s": "float", "maze": "str?"}
+
+
+def _file_baseline_runs(path: str, reading: str) -> list:
+    """Projection's runs of ``reading`` in the runs.json at ``path``, each checked (``results.result_from_record``);
+    ValueError naming the file otherwise."""
+    try:
+        doc = json.loads(Path(path).read_text(encoding="utf-8"))
+        records = doc["runs"]
+        if not isinstance(records, list):
+            raise ValueError(f"runs is {type(records).__name__}, not a list")
+    except (OSError, ValueError, KeyError, TypeError, UnicodeDecodeError, RecursionError) as err:
+        raise ValueError(f"--compare-with {path}: not a runs.json ({' '.join(str(err).split())})") from None
+    runs = []
+    for i, record in enumerate(records):
+        run = SimpleNamespace(**checked_fields(record, BASELINE_FIELDS, f"--compare-with {path}: run {i}"))
+        if run.reading == reading and run.method == "projection":
+            runs.append(run)
     if not runs:
-        raise ValueError(f"--compare-with {spec}: no projection runs of reading {reading!r} in {path}")
-    return runs, f"`{reading}` of {path}"
+        raise ValueError(f"--compare-with {path}:{reading}: no projection runs of reading {reading!r} in {path}")
+    return runs
 
 
 def main(args: argparse.Namespace) -> int:
@@ -121,6 +142,12 @@ def main(args: argparse.Namespace) -> int:
         print("error: --compare-with compares one setting per reading; give one --maxent-learning-rate",
               file=sys.stderr)
         return 2
+    if args.compare_with and args.compare_with not in READINGS:
+        try:  # a bad file is refused before the runs, not after them
+            _file_baseline_runs(*args.compare_with.rpartition(":")[::2])
+        except ValueError as err:
+            print(f"error: {err}", file=sys.stderr)
+            return 2
     # Load the compiled kernels once before the workers fork, so no run's wall time pays for it.
     run_maze(maze, "projection", 0, get_reading("ours"), q_config, max_iterations=1)
     all_runs = []

@@ -62,8 +62,12 @@ def main(args: argparse.Namespace) -> int:
     if refused:
         print(refused, file=sys.stderr)
         return 2
-    config, settings = settings_from(args)
-    task = cached_task(config, settings)
+    try:
+        config, settings = settings_from(args)
+        task = cached_task(config, settings)
+    except (ValueError, FileNotFoundError, RuntimeError) as err:  # a bad world file, or a world without demos
+        print(f"error: {err}", file=sys.stderr)
+        return 2
     if not 0 <= args.start < len(task.starts):
         print(f"error: --start must be in 0..{len(task.starts) - 1}", file=sys.stderr)
         return 2

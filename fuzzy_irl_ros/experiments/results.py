@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -60,3 +61,55 @@ def run_until_done(loop: IrlLoop, learner: PolicyLearner) -> PolicyEvaluation:
         evaluation = learner.learn(loop.omega.copy())
         loop.observe(evaluation)
     return evaluation
+
+
+def result_from_record(cls, record, where: str):
+    """A result of dataclass ``cls`` (a :class:`RunResult` kind) from one run of a runs.json, every field checked
+    against its annotation (int, float, bool, str, list, None and unions of them); fields the class does not have
+    are ignored. ValueError naming ``where`` and the field otherwise, so a damaged file is refused where it is read
+    instead of failing later in a table."""
+    if not isinstance(record, dict):
+        raise ValueError(f"{where}: a run must be an object, got {type(record).__name__}")
+    values = {}
+    for f in dataclasses.fields(cls):
+        if f.name not in record:
+            if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+                raise ValueError(f"{where}: a run without {f.name!r}")
+            continue
+        value = record[f.name]
+        if not _has_kind(value, str(f.type)):
+            raise ValueError(f"{where}: {f.name} {value!r} is not {f.type}")
+        values[f.name] = value
+    return cls(**values)
+
+
+def checked_fields(record, kinds: dict, where: str) -> dict:
+    """The fields ``kinds`` names (field → annotation as in :func:`result_from_record`; a trailing ``?``: may be
+    absent) of one run of a runs.json, each checked; ValueError naming ``where`` and the field otherwise."""
+    if not isinstance(record, dict):
+        raise ValueError(f"{where}: a run must be an object, got {type(record).__name__}")
+    out = {}
+    for name, kind in kinds.items():
+        optional = kind.endswith("?")
+        if name not in record:
+            if optional:
+                continue
+            raise ValueError(f"{where}: a run without {name!r}")
+        if not _has_kind(record[name], kind.rstrip("?")):
+            raise ValueError(f"{where}: {name} {record[name]!r} is not {kind.rstrip('?')}")
+        out[name] = record[name]
+    return out
+
+
+_KINDS = {"int": lambda v: isinstance(v, int) and not isinstance(v, bool),
+          "float": lambda v: isinstance(v, (int, float)) and not isinstance(v, bool),
+          "bool": lambda v: isinstance(v, bool), "str": lambda v: isinstance(v, str),
+          "list": lambda v: isinstance(v, list), "None": lambda v: v is None}
+
+
+def _has_kind(value, annotation: str) -> bool:
+    """Whether ``value`` fits ``annotation`` ("int | None", "list[float]", …); an annotation of another kind fits."""
+    kinds = [part.strip().split("[")[0] for part in annotation.split("|")]
+    if any(k not in _KINDS for k in kinds):
+        return True
+    return any(_KINDS[k](value) for k in kinds)

@@ -44,7 +44,7 @@ from .cli_options import (
     positive_int_list,
     refuse_model_based,
 )
-from .results import detail_runs
+from .results import detail_runs, result_from_record
 from .runner import run_many
 from .soccer import (DEFAULT_EVAL_STARTS, DEFAULT_ROUNDS, SoccerRunResult, SoccerSettings, cached_model, cached_task,
                      heldout_baselines, run_soccer)
@@ -173,16 +173,20 @@ def reusable_runs(path: Path, mine: dict, config: SoccerConfig) -> dict:
     Raises ValueError (naming the file and the first setting that differs) unless its settings are ``mine``
     (:func:`sweep_settings`) with the world config read from either file equal."""
     try:
-        doc = json.loads(Path(path).read_text())
+        doc = json.loads(Path(path).read_text(encoding="utf-8"))
         theirs = {k: v for k, v in doc.items() if k not in ("env", "runs")}
         runs = doc["runs"]
-    except (OSError, ValueError, KeyError, AttributeError) as err:
-        raise ValueError(f"--reuse {path}: not a runs.json of this command ({err})") from None
+        if not isinstance(runs, list):
+            raise ValueError(f"runs is {type(runs).__name__}, not a list")
+    except (OSError, ValueError, KeyError, AttributeError, UnicodeDecodeError, RecursionError) as err:
+        raise ValueError(f"--reuse {path}: not a runs.json of this command ({' '.join(str(err).split())})") from None
     mine = json.loads(json.dumps(mine))  # as a JSON file holds them (tuples are lists)
     for key in sorted(set(theirs) | set(mine)):
         if key == "config" and key in theirs:
             try:
-                same = SoccerConfig.from_yaml(str(theirs[key])) == config
+                if not isinstance(theirs[key], str):
+                    raise ValueError(f"not a path: {theirs[key]!r}")
+                same = SoccerConfig.from_yaml(theirs[key]) == config
             except (OSError, ValueError) as err:
                 raise ValueError(f"--reuse {path}: its world config {theirs[key]!r} cannot be read ({err})") from None
         else:
@@ -190,9 +194,14 @@ def reusable_runs(path: Path, mine: dict, config: SoccerConfig) -> dict:
         if not same:
             raise ValueError(f"--reuse {path}: made with other settings: {key} is {theirs.get(key)!r} there, "
                              f"{mine.get(key)!r} here")
-    names = set(SoccerRunResult.__dataclass_fields__)
-    return {(r["reading"], r["demos"], r["rounds"], r["method"], r["seed"]):
-            SoccerRunResult(**{k: v for k, v in r.items() if k in names}) for r in runs}
+    out = {}
+    for i, record in enumerate(runs):
+        where = f"--reuse {path}: run {i}"
+        result = result_from_record(SoccerRunResult, record, where)
+        if not isinstance(record.get("demos"), int) or isinstance(record.get("demos"), bool):
+            raise ValueError(f"{where}: demos {record.get('demos')!r} is not a whole number")
+        out[(result.reading, record["demos"], result.rounds, result.method, result.seed)] = result
+    return out
 
 
 def outcome_line(runs, methods, n_starts) -> str:
@@ -282,7 +291,11 @@ def main(args: argparse.Namespace) -> int:
         return 2
     # build every count's demos and held-out baselines (and the model) once, before forking workers; each count's
     # held-out starts exclude that count's demonstration starts (heldout_baselines is keyed by the settings)
-    tasks = {d: cached_task(config, st) for d, st in per_count.items()}
+    try:
+        tasks = {d: cached_task(config, st) for d, st in per_count.items()}
+    except RuntimeError as err:  # the scripted expert cannot make the demonstrations in this world
+        print(f"error: {err} in the world of {args.config}", file=sys.stderr)
+        return 2
     bases = {d: heldout_baselines(config, st, args.eval_starts, args.eval_seed) if args.eval_starts else None
              for d, st in per_count.items()}
     settings = per_count[demos_list[0]]

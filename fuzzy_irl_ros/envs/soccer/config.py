@@ -84,36 +84,100 @@ class SoccerConfig:
         return (self.field_length / 2.0, 0.0)
 
     @classmethod
-    def from_dict(cls, d: dict) -> "SoccerConfig":
+    def from_dict(cls, d: dict, source: str = "soccer config") -> "SoccerConfig":
+        """A config from a mapping of field names (a YAML file's): every value checked against its field's kind and
+        range (:data:`LIMITS`); ValueError naming ``source``, the key and the value otherwise."""
+        if not isinstance(d, dict):
+            raise ValueError(f"{source}: must be a mapping of SoccerConfig keys, got {type(d).__name__}")
         names = {f.name for f in dataclasses.fields(cls)}
         unknown = set(d) - names
         if unknown:
-            raise ValueError(f"unknown SoccerConfig keys: {sorted(unknown)}")
-        d = dict(d)
+            raise ValueError(f"{source}: unknown SoccerConfig keys: {sorted(map(str, unknown))}")
+        d = {k: _checked(source, k, v) for k, v in d.items()}
+        config = cls(**d)
+        if not config.goal_width < config.field_width:
+            raise ValueError(f"{source}: goal_width {config.goal_width!r} must be smaller than field_width "
+                             f"{config.field_width!r}")
         for k in ("ball_start_x", "ball_start_y"):
-            if k in d and d[k] is not None:
-                d[k] = tuple(float(v) for v in d[k])
-        return cls(**d)
+            lo, hi = getattr(config, k)
+            if lo > hi:
+                raise ValueError(f"{source}: {k} {[lo, hi]!r} must be [low, high] with low <= high")
+        return config
 
     @classmethod
     def from_yaml(cls, path: Optional[str] = None) -> "SoccerConfig":
         """Load from a YAML file (default ``config/soccer.yaml``).
 
-        The file may hold the keys at top level or under a ``soccer:`` key.
+        The file may hold the keys at top level or under a ``soccer:`` key. An unreadable file is FileNotFoundError,
+        a file that is not such a mapping (or not YAML) ValueError, each naming the file (and the line of a YAML
+        error).
         """
         import yaml
 
         path = DEFAULT_CONFIG_PATH if path is None else path
         try:
             with open(path) as f:
-                data = yaml.safe_load(f) or {}
-        except OSError as e:
+                text = f.read()
+        except (OSError, UnicodeDecodeError) as e:
             raise FileNotFoundError(f"cannot read soccer config {path!r}: {e}") from e
-        if not isinstance(data, dict):
-            raise ValueError(f"soccer config {path!r} must be a mapping")
-        if "soccer" in data and isinstance(data["soccer"], dict):
+        try:
+            data = yaml.safe_load(text)
+        except yaml.YAMLError as e:
+            mark = getattr(e, "problem_mark", None)
+            where = f" line {mark.line + 1}" if mark is not None else ""
+            problem = getattr(e, "problem", None) or str(e).splitlines()[0]
+            raise ValueError(f"soccer config {path!r}{where}: not YAML ({problem})") from None
+        data = {} if data is None else data
+        if isinstance(data, dict) and "soccer" in data and isinstance(data["soccer"], dict):
             data = data["soccer"]
-        return cls.from_dict(data)
+        return cls.from_dict(data, source=f"soccer config {path!r}")
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
+
+
+#: The range of each numeric field read from a file: (low, high, low inclusive); None = unbounded. The world is
+#: built from these numbers (pymunk, the compiled traction step, the learner's grid), so a value outside them is
+#: refused where it is read, with its key, rather than failing later somewhere in the physics.
+LIMITS = {
+    **{k: (0.0, None, False) for k in ("field_length", "field_width", "goal_width", "goal_depth", "robot_size",
+                                       "robot_mass", "wheel_base", "max_wheel_speed", "max_accel", "max_ang_accel",
+                                       "ball_radius", "ball_mass", "dt", "distance_max")},
+    **{k: (0.0, None, True) for k in ("wall_friction", "drive_wheel_speed", "turn_wheel_speed", "lateral_friction",
+                                      "robot_friction", "ball_friction", "ball_damping", "ball_rolling_decel",
+                                      "collision_slop", "corner_margin", "start_margin", "min_start_separation")},
+    **{k: (0.0, 1.0, True) for k in ("wall_elasticity", "robot_elasticity", "ball_elasticity")},
+    **{k: (1, 100_000, True) for k in ("substeps", "solver_iterations", "max_steps", "n_angle_bins",
+                                       "n_distance_bins")},
+}
+_INTS = {"substeps", "solver_iterations", "max_steps", "n_angle_bins", "n_distance_bins"}
+_PAIRS = {"ball_start_x", "ball_start_y"}
+
+
+def _checked(source: str, key: str, value):
+    """``value`` of field ``key`` if it has the field's kind and range, else ValueError naming both."""
+    def bad(why: str):
+        return ValueError(f"{source}: {key} {value!r} {why}")
+
+    if key == "distance_max" and value is None:
+        return None
+    if key in _PAIRS:
+        if not isinstance(value, (list, tuple)) or len(value) != 2:
+            raise bad("must be a pair [low, high]")
+        pair = []
+        for v in value:
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise bad("must be two finite numbers")
+            pair.append(float(v))
+        return tuple(pair)
+    if key in _INTS:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise bad("must be a whole number")
+    elif isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise bad("must be a finite number")
+    low, high, low_inclusive = LIMITS[key]
+    if (value < low if low_inclusive else value <= low) or (high is not None and value > high):
+        lb = "[" if low_inclusive else "("
+        raise bad(f"must be in {lb}{low}, {'∞' if high is None else high}]")
+    return value
+
