@@ -12,7 +12,7 @@ NODES = tuple(NODE_EXECUTABLES)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .experiments import maze_cli
+    from .experiments import EXPERIMENTS
 
     parser = argparse.ArgumentParser(
         prog="fuzzy-irl",
@@ -22,13 +22,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     experiment = sub.add_parser("experiment", help="reproduce a paper experiment")
     envs = experiment.add_subparsers(dest="env", required=True)
-    maze_cli.add_parser(envs)
-    for name, module in (("mountain-car", "mountain_car_cli"), ("soccer", "soccer_cli")):
-        try:
-            importlib.import_module(f".experiments.{module}", __package__).add_parser(envs)
-        except ModuleNotFoundError as err:
-            if err.name != f"{__package__}.experiments.{module}":
-                raise
+    for module in EXPERIMENTS.values():
+        importlib.import_module(f".experiments.{module}", __package__).add_parser(envs)
     importlib.import_module(".experiments.render_cli", __package__).add_parser(sub)
     importlib.import_module(".bagio.bag_cli", __package__).add_parser(sub)
     _add_demo_parser(sub)
