@@ -8,6 +8,9 @@ ROS_ENV   := ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \
              ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-$$(( $$$$ % 101 + 1 ))} \
              AMENT_PREFIX_PATH=$(VENV)$${AMENT_PREFIX_PATH:+:$$AMENT_PREFIX_PATH}
 PYTEST_ARGS ?=
+# independent tests run side by side (pytest-xdist); each worker reserves its own ROS_DOMAIN_ID and ROS_HOME
+# (test/conftest.py). More workers than cores: most ROS tests wait on the graph, not on the CPU.
+TEST_WORKERS ?= 4
 DEMO_ARGS   ?= --out out/demo
 
 .PHONY: help venv test test-quick demo bench clean-venv
@@ -23,10 +26,10 @@ venv:
 	@bash scripts/setup_env.sh
 
 test: venv
-	@$(ROS_ENV) $(PY) -m pytest -q test $(PYTEST_ARGS)
+	@$(ROS_ENV) $(PY) -m pytest -q test -n $(TEST_WORKERS) --dist worksteal $(PYTEST_ARGS)
 
 test-quick: venv
-	@$(ROS_ENV) $(PY) -m pytest -q test -m "not slow" $(PYTEST_ARGS)
+	@$(ROS_ENV) $(PY) -m pytest -q test -m "not slow" -n $(TEST_WORKERS) --dist worksteal $(PYTEST_ARGS)
 
 demo: venv
 	@$(ROS_ENV) $(VENV)/bin/fuzzy-irl demo $(DEMO_ARGS)
