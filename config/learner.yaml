@@ -1,7 +1,8 @@
 # fuzzy-irl learner --ros-args --params-file config/learner.yaml
 # Soccer IRL learner (fuzzy_irl_ros/nodes/learner.py): answers the coordinator's iteration requests with
-# Q-learning against the simulator's batched lockstep. The task (γ, feature map, grid, match test, demo
-# starts) comes from the coordinator on /irl/task: the learner has no parameters for it.
+# Q-learning against the simulator's batched lockstep. The task (γ, feature map, warm start — the coordinator's
+# reading —, grid, match test, demo starts) comes from the coordinator on /irl/task: the learner has no
+# parameters for it.
 # Every parameter the node declares is here, with its default (test/nodes/test_config_files.py checks it).
 learner:
   ros__parameters:
@@ -9,7 +10,6 @@ learner:
     max_steps: 60              # lockstep steps per training round (cap; a round ends at the first touch)
     alpha: 0.7                 # Q-learning rate [0, 1]
     epsilon: 0.05              # exploration rate [0, 1]
-    warm_start: true           # keep Q across IRL iterations
     seed: 0                    # exploration and tie-breaking (takes effect at the next run)
     worlds: 8                  # batched-lockstep worlds asked of the simulator at each session start
     step_timeout_s: 5.0        # the simulator must answer one lockstep request within this

@@ -1,5 +1,5 @@
-"""The package's layers: imports only go down the stack (DEVELOPERS: engine ← envs ← tasks ← teleop, liveview ←
-experiments, nodes ← graph, cli). Read from the source with ``ast``, so an import inside a function counts too."""
+"""The package's layers: imports only go down the stack (DEVELOPERS: engine ← envs ← tasks ← teleop, liveview,
+coordination ← experiments, nodes ← graph, cli). Read from the source with ``ast``, so an import inside a function counts too."""
 
 from __future__ import annotations
 
@@ -18,11 +18,13 @@ LAYERS = {
     "envs": 2, "bagio": 2,
     "tasks": 3,
     "teleop": 3.5, "liveview": 3.5,  # drivers and the live view: ROS-free logic the nodes adapt
+    "coordination": 3.5,  # the node graph's run logic without ROS (test/coordination checks: no rclpy, no messages)
     "experiments": 4, "nodes": 4,
     "graph": 5,
     "cli": 6, "__init__": 6, "__main__": 6,
 }
-SIDE_BY_SIDE = {("experiments", "nodes"), ("nodes", "experiments"), ("envs", "bagio"), ("bagio", "envs")}
+SIDE_BY_SIDE = {("experiments", "nodes"), ("nodes", "experiments"), ("envs", "bagio"), ("bagio", "envs"),
+                *{pair for other in ("teleop", "liveview") for pair in (("coordination", other), (other, "coordination"))}}
 
 
 def _unit(path: Path) -> str:

@@ -24,8 +24,8 @@ coordinator reports ``matched`` / ``failed`` or at ``--timeout``, then SIGINTs e
 last, so its bag is closed) and writes plots: ``delta_mu.png`` (‖Δμ‖ per iteration), ``omega.png`` (ω
 over angle × distance; bearing bin 0 for the goal task), ``paths.png`` (the robot's and the ball's paths of
 the learner's greedy rollout and of the first demonstration, with the goal), plus
-``summary.json`` (with ``learner_steps_per_s``: the learner's lockstep steps/s per iteration, from its
-log) and ``logs/<node>.log``.
+``summary.json`` (with ``learner_steps_per_s``: the learner's lockstep steps/s per iteration, from the field
+``lockstep_steps_per_s`` of its answers on /irl/learner_feature_expectations) and ``logs/<node>.log``.
 """
 
 from __future__ import annotations
@@ -234,13 +234,13 @@ class RunMonitor:
         self.status = None
         self.history: list[dict] = []
         self.omega = self.learner = self.expert = self.task = None
+        self.steps_per_s: dict = {}  # (run id, iteration, learner) -> its answer's lockstep steps/s
         self.node = rclpy.create_node("demo_monitor")
         self.node.create_subscription(IrlStatus, ifc.STATUS, self._on_status, ifc.LATCHED)
         self.node.create_subscription(IrlTask, ifc.IRL_TASK, self._on_task, ifc.LATCHED)
         self.node.create_subscription(RewardWeights, ifc.REWARD_WEIGHTS_FULL, lambda m: setattr(self, "omega", m),
                                       ifc.LATCHED)
-        self.node.create_subscription(FeatureExpectation, ifc.LEARNER_MU, lambda m: setattr(self, "learner", m),
-                                      ifc.LATCHED)
+        self.node.create_subscription(FeatureExpectation, ifc.LEARNER_MU, self._on_answer, ifc.LATCHED_STREAM)
         self.node.create_subscription(FeatureExpectation, ifc.EXPERT_MU, lambda m: setattr(self, "expert", m),
                                       ifc.LATCHED)
 
@@ -255,6 +255,16 @@ class RunMonitor:
                                  "t_s": round(time.monotonic() - self.t0, 2)})
             self.say(f"{self._elapsed()} iteration {m.iteration:3d}  ‖Δμ‖={m.delta_mu_norm:.4f}  "
                      f"S={m.dissimilarity:.4f}  matched={m.matched}  phase={m.phase}")
+
+    def _on_answer(self, m) -> None:
+        self.learner = m
+        if m.lockstep_steps_per_s > 0:  # a re-sent answer has the same key: counted once
+            self.steps_per_s[(m.run_id, int(m.iteration), m.learner)] = float(m.lockstep_steps_per_s)
+
+    def learner_steps_per_s(self) -> list[float]:
+        """The lockstep steps/s of each answer of the run the status names, in iteration order."""
+        run = self.status.run_id if self.status is not None else None
+        return [v for (r, _i, _n), v in sorted(self.steps_per_s.items()) if r == run]
 
     def _on_task(self, m) -> None:
         if self.task is None or self.task.run_id != m.run_id:
@@ -296,7 +306,7 @@ def write_summary(args, out: Path, bag: Path, domain: int, code: int, monitor, w
         "task": args.task, "method": args.method, "fuzzy": not args.crisp, "rounds": args.rounds,
         "max_steps": args.max_steps,
         "physics": args.physics, "worlds": args.worlds, "bag": str(bag), "domain_id": domain,
-        "learner_steps_per_s": learner_steps_per_s(out / "logs" / "learner.log"),
+        "learner_steps_per_s": monitor.learner_steps_per_s() if monitor is not None else [],
         "expert_steps": list(task.expert_steps) if task is not None else None,
         "history": monitor.history if monitor is not None else [],
         "omega": list(monitor.omega.weights) if monitor is not None and monitor.omega is not None else None,
@@ -312,18 +322,6 @@ def write_summary(args, out: Path, bag: Path, domain: int, code: int, monitor, w
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
     return summary
-
-
-def learner_steps_per_s(log: Path) -> list:
-    """The learner's lockstep steps/s of each IRL iteration, from its log lines
-    ("iteration i: ... lockstep N steps/s ...")."""
-    import re
-
-    try:
-        text = log.read_text(errors="replace")
-    except OSError:
-        return []
-    return [float(m) for m in re.findall(r"lockstep (\d+(?:\.\d+)?) steps/s", text)]
 
 
 def main(argv=None) -> int:

@@ -28,6 +28,14 @@ simulator restarted, when the old session is unknown to it) starts a new session
 by another client ends this client's session: the simulator then rejects its requests
 without an answer (they time out) until it configures again. Every request is validated here
 before it is sent, so the simulator never ignores one of ours for being malformed.
+
+Retries: an answer can be lost when a reply writer has not matched this client's reader yet (DDS
+discovery is not symmetric: ``service_is_ready`` and a matched publisher say only that this side
+sees the other). Both kinds of call are safe to repeat, and are repeated every ``resend_s`` until
+an answer comes or the timeout passes: a configure carries a random ``request_id``, and the
+simulator answers a repeat of the configure that made its current session with that session
+(nothing re-created); a batch request is resent with its number, and the simulator answers a
+repeat of the request it answered last again without stepping.
 The returned rows are a fresh numpy array (N, K); columns ``interfaces.B_*``.
 """
 
@@ -35,6 +43,7 @@ from __future__ import annotations
 
 import array
 import math
+import secrets
 import threading
 import time
 from typing import Mapping, Sequence
@@ -66,13 +75,13 @@ class BatchClient:
     number granted (the simulator grants exactly what is asked, or refuses); ``session`` is None until
     configure succeeds."""
 
-    def __init__(self, node, worlds: int, timeout: float = 10.0, callback_group=None):
+    def __init__(self, node, worlds: int, timeout: float = 10.0, callback_group=None, resend_s: float = 1.0):
         from fuzzy_irl_ros_msgs.msg import BatchAction, BatchReset, BatchState
         from fuzzy_irl_ros_msgs.srv import ConfigureBatch
 
         if isinstance(worlds, bool) or not 1 <= int(worlds) <= ifc.BATCH_MAX_WORLDS:
             raise ValueError(f"worlds must be in 1..{ifc.BATCH_MAX_WORLDS}, got {worlds!r}")
-        self.node, self.n, self.timeout = node, int(worlds), float(timeout)
+        self.node, self.n, self.timeout, self.resend_s = node, int(worlds), float(timeout), float(resend_s)
         self._worlds = int(worlds)  # asked for at the next configure
         self._BatchAction, self._BatchReset, self._ConfigureBatch = BatchAction, BatchReset, ConfigureBatch
         self.pub_action = node.create_publisher(BatchAction, ifc.BATCH_ACTION, ifc.RELIABLE_STREAM)
@@ -139,15 +148,25 @@ class BatchClient:
                 if time.monotonic() >= deadline:
                     raise BatchTimeout(f"{ifc.BATCH_CONFIGURE} not available within {timeout:.1f} s")
                 time.sleep(0.02)
+            request = self._ConfigureBatch.Request(worlds=self._worlds, request_id=secrets.randbits(64) | 1)
             done = threading.Event()
-            future = cli.call_async(self._ConfigureBatch.Request(worlds=self._worlds))
-            future.add_done_callback(lambda _f: done.set())
-            while not future.done():  # (polled too: a done-callback may run as an executor task)
-                left = deadline - time.monotonic()
-                if left <= 0:
-                    cli.remove_pending_request(future)
-                    raise BatchTimeout(f"no answer from {ifc.BATCH_CONFIGURE} within {timeout:.1f} s")
-                done.wait(min(left, 0.05))
+            futures, sent = [], -math.inf
+            while not any(f.done() for f in futures):  # (polled too: a done-callback may run as an executor task)
+                now = time.monotonic()
+                if now >= deadline:
+                    for f in futures:
+                        cli.remove_pending_request(f)
+                    raise BatchTimeout(f"no answer from {ifc.BATCH_CONFIGURE} within {timeout:.1f} s "
+                                       f"({len(futures)} requests)")
+                if now - sent >= self.resend_s:  # the same request again: the simulator answers it with one session
+                    futures.append(cli.call_async(request))
+                    futures[-1].add_done_callback(lambda _f: done.set())
+                    sent = now
+                done.wait(min(deadline - now, self.resend_s, 0.05))
+            future = next(f for f in futures if f.done())
+            for f in futures:
+                if f is not future:
+                    cli.remove_pending_request(f)
             res = future.result()
             if res is None:  # cancelled (e.g. the node is being destroyed)
                 raise BatchTimeout(f"{ifc.BATCH_CONFIGURE} call cancelled")
@@ -175,16 +194,21 @@ class BatchClient:
             try:
                 send(session, k)
                 deadline = time.monotonic() + self.timeout
+                resend_at = time.monotonic() + self.resend_s
                 with self._cond:
                     while self._answer is None:
-                        left = deadline - time.monotonic()
+                        now = time.monotonic()
+                        left = deadline - now
+                        if now >= resend_at and left > 0:  # no answer yet: the same request again (answered once)
+                            send(session, k)
+                            resend_at = now + self.resend_s
                         if left <= 0:
                             why = f" ({self._bad_answer})" if self._bad_answer else (
                                 " (a later configure, by another client or a restarted simulator, ends a session: "
                                 "call configure() again)")
                             raise BatchTimeout(f"no batch state answering request {k} of session {session:#018x} "
                                                f"within {self.timeout:.1f} s{why}")
-                        self._cond.wait(left)
+                        self._cond.wait(min(left, max(resend_at - now, 0.0)))
                     rows = self._answer
             finally:
                 with self._cond:

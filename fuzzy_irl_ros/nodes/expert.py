@@ -27,6 +27,7 @@ from ..envs.soccer.expert import SoccerExpert, SoccerVelocityExpert
 from . import interfaces as ifc
 from ._node_main import FinishMixin, NodeStartupError, run_node, wall_timer
 from .params import Param, declare_params
+from .services import RetryingCall, new_request_id
 
 PARAMS = (
     Param("mode", "lockstep", "lockstep: discrete actions on /soccer/action; realtime: /cmd_vel Twist",
@@ -38,8 +39,8 @@ PARAMS = (
     Param("config", "", "soccer world YAML (SoccerConfig); empty = packaged config/soccer.yaml", read_only=True),
     Param("start_delay_s", 1.0, "wait this long after the simulator is found (lets recorders subscribe)",
           low=0.0, high=600.0, read_only=True),
-    Param("wait_timeout_s", 30.0, "give up (exit 1) if the simulator's reset service is not found within this time",
-          low=0.1, high=3600.0, read_only=True),
+    Param("wait_timeout_s", 30.0, "give up (exit 1) if the simulator's reset service is not found, or does not "
+          "answer a reset (sent again every second), within this time", low=0.1, high=3600.0, read_only=True),
 )
 
 
@@ -105,6 +106,8 @@ class ExpertNode(FinishMixin, Node):
                 self.finish(1)
         elif self.state == "delay" and now - self.found_at >= self.start_delay_s:
             self._next_episode()
+        elif self.state == "resetting" and self._reset_call.poll():
+            self._on_reset_done(self._reset_call.response)
         elif self.state == "ending":
             # terminal seen: wait (briefly) for the /soccer/event reason, then next episode
             if self.events or now - self.end_wait_since > 1.0:
@@ -124,13 +127,17 @@ class ExpertNode(FinishMixin, Node):
         req = self._ResetWorld.Request()
         req.randomize = True
         req.seed = int(self.seed + self.index)
+        req.request_id = new_request_id()  # a repeat of this reset (its answer lost) is not a second reset
         self.state = "resetting"
-        self.reset_client.call_async(req).add_done_callback(self._on_reset_done)
+        self._reset_call = RetryingCall(self.reset_client, req, retry_s=1.0, timeout_s=self.wait_timeout_s)
+        self._reset_call.poll()
 
-    def _on_reset_done(self, future) -> None:
-        res = future.result()
+    def _on_reset_done(self, res) -> None:
         if res is None or not res.success:
-            self.get_logger().error(f"reset failed: {getattr(res, 'message', 'no response')}")
+            why = res.message if res is not None else (f"no answer from {self.resolve_service_name(ifc.RESET_SERVICE)}"
+                                                       f" to {self._reset_call.attempts} requests within "
+                                                       f"{self.wait_timeout_s:g} s")
+            self.get_logger().error(f"reset failed: {why}")
             self.finish(1)
             return
         if self.state == "resetting":

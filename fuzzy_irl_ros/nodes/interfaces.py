@@ -128,14 +128,6 @@ def reward_weights_array(msg_cls, dim_cls, weights, dims: tuple[tuple[str, int],
     return msg
 
 
-def vector_problem(values, n: int) -> str | None:
-    """None if ``values`` is n finite numbers, else the reason (for a rejection warning)."""
-    if len(values) != n:
-        return f"{len(values)} values, expected {n}"
-    bad = sum(1 for v in values if not math.isfinite(v))
-    return f"{bad} NaN/inf value(s)" if bad else None
-
-
 def time_msg(msg_cls, ns: int):
     """builtin_interfaces/Time from integer nanoseconds."""
     t = msg_cls()

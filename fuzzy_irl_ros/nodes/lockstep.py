@@ -3,8 +3,9 @@
 :class:`LockstepWorlds` wraps a :class:`~fuzzy_irl_ros.nodes.batch_client.BatchClient` session: a
 reset or a step of any subset of the worlds is one request/answer round trip over DDS. The
 engine's ``train_rounds`` and ``greedy_rollouts`` then run exactly as on in-process pymunk worlds
-(``tasks.soccer.PymunkWorlds``): same starts, same touch test (``envs.soccer.ball_touched``), same
-end of an episode (the simulator's terminal flag = ``SoccerWorld.terminal_reason``).
+(``tasks.soccer.PymunkWorlds``): same starts, same touch test (the simulator's ``touched`` column,
+``envs.soccer.ball_touched`` since the world's reset), same end of an episode (the simulator's terminal
+flag = ``SoccerWorld.terminal_reason``).
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 from ..engine.episodes import Step
-from ..envs.soccer import TERMINAL_REASONS, ball_touched, relative_ball_from
+from ..envs.soccer import TERMINAL_REASONS, relative_ball_from
 from ..tasks.soccer import Frame, StateSpace
 from . import interfaces as ifc
 
@@ -32,7 +33,6 @@ class LockstepWorlds:
         self.client = client
         self.space = space
         self.n_worlds = int(client.n)
-        self.ball0 = [None] * self.n_worlds
         self.steps = 0  # world steps taken
         self.round_trips = 0
 
@@ -45,7 +45,6 @@ class LockstepWorlds:
         out = {}
         for i in starts:
             f = _frame(rows[i])
-            self.ball0[i] = f.ball
             out[i] = Step(self._state(f), ended=bool(rows[i][ifc.B_TERMINAL]), info=f)
         return out
 
@@ -59,6 +58,6 @@ class LockstepWorlds:
         out = {}
         for i in actions:
             f = _frame(rows[i])
-            out[i] = Step(self._state(f), absorbed=ball_touched(self.ball0[i], f.ball),
-                          ended=bool(rows[i][ifc.B_TERMINAL]), info=f)
+            out[i] = Step(self._state(f), absorbed=bool(rows[i][ifc.B_TOUCHED]), ended=bool(rows[i][ifc.B_TERMINAL]),
+                          info=f)
         return out

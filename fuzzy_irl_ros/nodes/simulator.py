@@ -74,8 +74,12 @@ after it) and the thread is joined before the node is destroyed.
 Batched lockstep (N independent worlds, one session at a time, both modes)
 -------------------------------------------------------------------------
 Vectorised environments: the node also hosts N independent SoccerWorld instances (world
-0..N-1, separate from the single world above, which they never touch: no /clock, pose,
-terminal or episode messages for them). One round trip advances all N. Types in
+0..N-1, separate from the single world above, which they never touch: no pose, terminal or
+episode messages for them). One round trip advances all N. In lockstep mode sim time follows
+them too: a batch action that steps any world advances it by one control period and ``/clock``
+is published (at most every ``BATCH_CLOCK_S`` of wall time), so the nodes of a graph on
+``use_sim_time`` stamp their messages with a time that moves while the learner trains (in
+realtime mode the ticker keeps sim time). Types in
 fuzzy_irl_ros_msgs, names and field constants in :mod:`~fuzzy_irl_ros.nodes.interfaces`,
 client in :mod:`~fuzzy_irl_ros.nodes.batch_client`.
 
@@ -87,9 +91,12 @@ client in :mod:`~fuzzy_irl_ros.nodes.batch_client`.
   ``secrets``) and answers ``success`` true, ``worlds`` N, ``session``. From then on only
   requests carrying that session are served: the previous session, if any, is over. N outside
   1..256: ``success`` false with the reason in ``message``, and nothing changes (the current
-  session, if any, stays). Nothing is published.
+  session, if any, stays). Nothing is published. A retry is safe: a request with a nonzero
+  ``request_id`` equal to that of the configure that made the current session gets that
+  session's answer again, and nothing is re-created (a client whose answer was lost resends
+  its request unchanged).
 ``/soccer/batch/action``  fuzzy_irl_ros_msgs/msg/BatchAction (subscribed, RELIABLE_STREAM)
-  ``session``, ``request`` (the client's number, echoed in the answer, not checked),
+  ``session``, ``request`` (the client's number, echoed in the answer; see "Retries" below),
   ``codes`` = exactly N codes, ``codes[i]`` for world i: 0..3 step world i one control period
   with that action (0 forward, 1 backward, 2 rotate cw, 3 rotate ccw); 254 (BATCH_HOLD) leave
   it as it is; 255 (BATCH_RESET_CODE) reset it to a random start drawn from world i's own RNG
@@ -122,6 +129,11 @@ Rejection (no world changes, nothing is published, seq is not used up):
   0..3/254/255, a bad reset row: world index out of range or repeated, non-integer or
   out-of-range seed, non-finite pose with seed -1): a warning (throttled, 1 s per kind).
 
+Retries: a request of the current session numbered like the last one it answered is a retry (its
+answer was lost): that answer is published again and nothing is stepped; one numbered lower is a
+late copy of an old request and is dropped (a warning, throttled). So a client numbering its
+requests upwards may resend a request it got no answer to.
+
 Pairing (what :class:`~fuzzy_irl_ros.nodes.batch_client.BatchClient` does): configure, then
 number the requests 1, 2, ... and take as the answer to request k the BatchState whose session
 and request are (session, k); drop anything else (answers of an older session, or of a request
@@ -148,6 +160,10 @@ message info ``source_timestamp``, ``received_timestamp``, ``publication_sequenc
 independently, so a foreign action can carry exactly the number the client's next one will
 (chain-following would accept it and disown the client). Clients that need protection use
 the batched protocol, whose session ties every answer to its configure (N = 1 is fine).
+
+``/soccer/reset`` (ResetWorld) is safe to retry the same way: a request with a nonzero
+``request_id`` equal to the last reset's gets that reset's answer again, and the world is not
+reset twice.
 
 Parameters: ``PARAMS`` below (each with its range and when a run-time change takes effect;
 ``ros2 param describe /simulator <name>``); ``config/simulator.yaml`` lists the defaults.
@@ -206,6 +222,8 @@ PARAMS = (
 )
 #: foreign batch sessions remembered (warned about once each); beyond that, new ones are warned about throttled
 FOREIGN_SESSIONS_MAX = 1024
+#: lockstep mode: /clock follows the batch worlds' steps, published at most this often (wall-clock seconds)
+BATCH_CLOCK_S = 0.05
 
 
 _N_FIELDS = len(ifc.BATCH_STATE_FIELDS)
@@ -348,6 +366,10 @@ class SimulatorNode(FinishMixin, Node):
         n0 = int(self.params.worlds)
         self.batch = _BatchWorlds(self.config, n0, int(self.params.batch_seed)) if n0 else None
         self.session = 0  # current batch session (0: none configured yet)
+        self._configured = None  # (request_id, (worlds, session, message)) of the configure that made the session
+        self._answered = None  # (request, rows) of the session's last answer (a retry of it is answered again)
+        self._last_reset = None  # (request_id, (success, message)) of the last /soccer/reset
+        self._batch_clock_at = 0.0  # when a batch step last published /clock
         self._foreign_sessions = set()  # foreign session values already warned about
 
         from geometry_msgs.msg import PoseStamped, Twist
@@ -560,6 +582,15 @@ class SimulatorNode(FinishMixin, Node):
             return self._reset(request, response)
 
     def _reset(self, request, response):
+        rid = int(request.request_id)
+        if rid and self._last_reset is not None and self._last_reset[0] == rid:  # a retry: the same answer
+            response.success, response.message = self._last_reset[1]
+            return response
+        response = self._reset_world(request, response)
+        self._last_reset = (rid, (response.success, response.message)) if rid else None
+        return response
+
+    def _reset_world(self, request, response):
         try:
             if request.randomize:
                 rng = np.random.default_rng(int(request.seed))
@@ -585,6 +616,12 @@ class SimulatorNode(FinishMixin, Node):
 
     # ------------------------------------------------------------ batched lockstep
     def _on_configure(self, request, response):
+        rid = int(request.request_id)
+        done = self._configured
+        if rid and done is not None and done[0] == rid and done[1][1] == self.session:  # a retry: the same session
+            response.success = True
+            response.worlds, response.session, response.message = done[1]
+            return response
         n = int(request.worlds)
         if not 1 <= n <= ifc.BATCH_MAX_WORLDS:
             response.success = False
@@ -596,10 +633,11 @@ class SimulatorNode(FinishMixin, Node):
         session = self.session
         while session in (0, self.session):
             session = secrets.randbits(64)
-        self.session = session
+        self.session, self._answered = session, None
         self._foreign_sessions.discard(session)
         response.success, response.worlds, response.session = True, n, session
         response.message = f"session {session:#018x}: {n} batch worlds"
+        self._configured = (rid, (n, session, response.message)) if rid else None
         self.get_logger().info(f"batch {response.message}")
         return response
 
@@ -622,11 +660,24 @@ class SimulatorNode(FinishMixin, Node):
                                       "such warnings are throttled)", throttle_duration_sec=5.0)
         return False
 
-    def _publish_batch(self, request: int) -> None:
+    def _publish_batch(self, request: int, rows=None) -> None:
         msg = self._batch_msg
         msg.session, msg.request, msg.worlds = self.session, request, self.batch.n
-        msg.rows = self.batch.next_rows()
+        msg.rows = self.batch.next_rows() if rows is None else rows
+        self._answered = (request, msg.rows)
         self.pub_batch.publish(msg)
+
+    def _answered_already(self, request: int, kind: str) -> bool:
+        """A retry of the last answered request (answered again) or a late copy of an older one (dropped)."""
+        last = self._answered
+        if last is None or request > last[0]:
+            return False
+        if request == last[0]:
+            self._publish_batch(request, last[1])
+        else:
+            self.get_logger().warning(f"dropping batch {kind} request {request} of session {self.session:#018x}: "
+                                      f"request {last[0]} was answered already", throttle_duration_sec=5.0)
+        return True
 
     def _on_batch_action(self, msg) -> None:
         if not self._is_current(msg.session, "action"):
@@ -642,8 +693,22 @@ class SimulatorNode(FinishMixin, Node):
                 f"ignoring batch action: invalid code(s) {sorted(bad)} (expected 0..3, "
                 f"{ifc.BATCH_HOLD} hold, {ifc.BATCH_RESET_CODE} reset)", throttle_duration_sec=1.0)
             return
+        if self._answered_already(msg.request, "action"):
+            return
         self.batch.step(codes)
         self._publish_batch(msg.request)
+        if self.mode == "lockstep" and any(c < 4 for c in codes):
+            self._batch_clock()
+
+    def _batch_clock(self) -> None:
+        """A batch step in lockstep mode: sim time advances one control period; /clock is published, throttled."""
+        self.sim_ns += int(round(self._period_s() * 1e9))
+        now = time.monotonic()
+        if now - self._batch_clock_at >= BATCH_CLOCK_S:
+            self._batch_clock_at = now
+            clock = self._Clock()
+            clock.clock = self._stamp()
+            self.pub_clock.publish(clock)
 
     def _on_batch_reset(self, msg) -> None:
         if not self._is_current(msg.session, "reset"):
@@ -652,6 +717,8 @@ class SimulatorNode(FinishMixin, Node):
             resets = self.batch.parse_resets(msg.rows)
         except ValueError as exc:
             self.get_logger().warning(f"ignoring batch reset: {exc}", throttle_duration_sec=1.0)
+            return
+        if self._answered_already(msg.request, "reset"):
             return
         self.batch.reset(resets)
         self._publish_batch(msg.request)

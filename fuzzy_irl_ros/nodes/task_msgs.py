@@ -1,6 +1,7 @@
 """The run's task and its evaluations on the wire: fuzzy_irl_ros_msgs/IrlTask ⇄
-:class:`~fuzzy_irl_ros.tasks.soccer.task.SoccerTask` and fuzzy_irl_ros_msgs/FeatureExpectation ⇄
-:class:`~fuzzy_irl_ros.tasks.soccer.evaluation.SoccerEvaluation`, each converted here and nowhere else.
+:class:`~fuzzy_irl_ros.coordination.run.RunTask` and fuzzy_irl_ros_msgs/FeatureExpectation ⇄
+:class:`~fuzzy_irl_ros.tasks.soccer.evaluation.SoccerEvaluation`, each converted here and nowhere else; and an
+irl/run goal's fields over the coordinator's parameters (:func:`goal_settings`).
 
 The coordinator owns the task (γ, the feature map, the grid, the match test, the demonstration
 starts) and publishes it on ``/irl/task``; a learner builds its task from that message only, so
@@ -11,10 +12,12 @@ evaluation, the coordinator publishes the expert's the same way.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping
 
 import numpy as np
 
+from ..coordination.run import RunTask
+from ..coordination.vectors import vector_problem
 from ..tasks.soccer.evaluation import SoccerEvaluation
 from ..tasks.soccer.match import MATCH_TESTS
 from ..tasks.soccer.settings import SoccerSettings
@@ -22,20 +25,8 @@ from ..tasks.soccer.state_space import StateSpace
 from ..tasks.soccer.task import SoccerTask
 from . import interfaces as ifc
 
-
-@dataclass(frozen=True)
-class RunTask:
-    """A run as a learner sees it: its identity, the update rule's name, γ, the feature map and the task."""
-
-    run_id: str
-    method: str
-    gamma: float
-    fuzzy: bool
-    task: SoccerTask
-
-    @property
-    def n_features(self) -> int:
-        return self.task.grid.n_features
+__all__ = ["RunTask", "evaluation_from_message", "evaluation_message", "goal_settings", "task_from_message",
+           "task_message"]
 
 
 def task_message(msg_cls, pose_cls, point_cls, run: RunTask, stamp=None):
@@ -45,6 +36,7 @@ def task_message(msg_cls, pose_cls, point_cls, run: RunTask, stamp=None):
     if stamp is not None:
         msg.header.stamp = stamp
     msg.run_id, msg.method, msg.gamma, msg.fuzzy_features = run.run_id, run.method, float(run.gamma), bool(run.fuzzy)
+    msg.warm_start = bool(run.warm_start)
     msg.fuzzy_width = float(task.settings.fuzzy_width)
     msg.absorbing = bool(task.settings.absorbing)
     space = task.space
@@ -105,14 +97,16 @@ def task_from_message(msg) -> RunTask:
                               score_factor=float(msg.score_factor), exploring_starts=int(msg.exploring_starts))
     task = SoccerTask(space.config, settings, starts, [], [int(t) for t in msg.expert_steps],
                       space.grid(settings.fuzzy_width), goal_steps=goal_steps)
-    return RunTask(str(msg.run_id), str(msg.method), float(msg.gamma), bool(msg.fuzzy_features), task)
+    return RunTask(str(msg.run_id), str(msg.method), float(msg.gamma), bool(msg.fuzzy_features), task,
+                   warm_start=bool(msg.warm_start))
 
 
 def evaluation_message(msg_cls, evaluation: SoccerEvaluation, *, source: str, run_id: str, iteration: int = 0,
-                       matched: bool = False, learner: str = "", stamp=None):
-    """The FeatureExpectation message of an evaluation (a learner's answer with its own verdict ``matched``, or the
-    expert's, ``iteration`` 0): μ, per start the rollout's steps, touch and last cell, the steps to the goal where
-    it was played on (else empty), and the first start's path shown (cells, robot and ball positions)."""
+                       matched: bool = False, learner: str = "", stamp=None, steps_per_s: float = 0.0):
+    """The FeatureExpectation message of an evaluation (a learner's answer with its own verdict ``matched`` and its
+    lockstep speed ``steps_per_s``, or the expert's, ``iteration`` 0): μ, per start the rollout's steps, touch and
+    last cell, the steps to the goal where it was played on (else empty), and the first start's path shown (cells,
+    robot and ball positions)."""
     ev = evaluation
     msg = msg_cls()
     if stamp is not None:
@@ -122,6 +116,7 @@ def evaluation_message(msg_cls, evaluation: SoccerEvaluation, *, source: str, ru
     msg.mu = [float(v) for v in ev.mu]
     msg.episodes = len(ev.touched)
     msg.matched = bool(matched)
+    msg.lockstep_steps_per_s = float(steps_per_s)
     msg.rollout_steps = [int(s) for s in ev.touch_steps]
     msg.rollout_touched = [bool(t) for t in ev.touched]
     msg.rollout_final_cells = [int(c) for c in ev.touch_cells]
@@ -137,7 +132,7 @@ def evaluation_message(msg_cls, evaluation: SoccerEvaluation, *, source: str, ru
 def evaluation_from_message(msg, task: SoccerTask) -> SoccerEvaluation:
     """A learner's answer as an evaluation of ``task``'s policy; ValueError naming what does not fit the task (μ's
     length or values, the number of rollout outcomes, the steps to the goal its match test needs)."""
-    problem = ifc.vector_problem(list(msg.mu), task.grid.n_features)
+    problem = vector_problem(list(msg.mu), task.grid.n_features)
     if problem is not None:
         raise ValueError(problem)
     k = len(task.starts)
@@ -155,3 +150,39 @@ def evaluation_from_message(msg, task: SoccerTask) -> SoccerEvaluation:
         goal_steps=[None if int(g) < 0 else int(g) for g in msg.rollout_goal_steps] if len(msg.rollout_goal_steps)
         else None, shown=(list(zip(xy[0::2], xy[1::2])), list(zip(ball[0::2], ball[1::2]))),
         learner_matched=bool(msg.matched), learner=str(msg.learner))
+
+
+#: the irl/run goal's fields (fuzzy_irl_ros_msgs/action/RunIrl), each a run setting of the same name
+GOAL_FIELDS = ("method", "reading", "fuzzy_features", "gamma", "max_iterations", "seed")
+
+
+def goal_settings(goal, settings: Mapping, check: Callable[[str, object], str | None]) -> dict:
+    """The run settings of an irl/run goal: its fields where set, ``settings`` (the parameters') where left at
+    their defaults ("" for a name, -1 for fuzzy_features, a negative γ or seed, 0 iterations). ValueError naming
+    the first invalid field: a value no default stands for (NaN γ, negative iterations, fuzzy_features other than
+    -1, 0, 1), or one ``check(name, value)`` refuses (the parameter's range or choices)."""
+    st = dict(settings)
+    if goal.method:
+        st["method"] = str(goal.method)
+    if goal.reading:
+        st["reading"] = str(goal.reading)
+    if goal.fuzzy_features not in (-1, 0, 1):
+        raise ValueError(f"fuzzy_features must be 1 (fuzzy), 0 (one-hot) or -1 (the parameter), got "
+                         f"{goal.fuzzy_features}")
+    if goal.fuzzy_features >= 0:
+        st["fuzzy_features"] = bool(goal.fuzzy_features)
+    if math.isnan(goal.gamma):
+        raise ValueError("gamma must be a finite number, got nan")
+    if goal.gamma >= 0:
+        st["gamma"] = float(goal.gamma)
+    if goal.max_iterations < 0:
+        raise ValueError(f"max_iterations must be > 0 (0: the parameter), got {goal.max_iterations}")
+    if goal.max_iterations > 0:
+        st["max_iterations"] = int(goal.max_iterations)
+    if goal.seed >= 0:
+        st["seed"] = int(goal.seed)
+    for name in GOAL_FIELDS:
+        problem = check(name, st[name])
+        if problem is not None:
+            raise ValueError(problem)
+    return st

@@ -31,7 +31,6 @@ import os
 import queue
 import secrets
 import sys
-import time
 
 from fuzzy_irl_ros_msgs.srv import ResetWorld
 from geometry_msgs.msg import Twist
@@ -46,6 +45,7 @@ from ..teleop.terminal import KeyReader, RawTerminal
 from . import interfaces as ifc
 from ._node_main import FinishMixin, NodeStartupError, run_node, wall_timer
 from .params import Param, declare_params
+from .services import RetryingCall, new_request_id
 
 #: robot at (-0.5, 0) facing +x, the ball at the centre spot: the simulator's world at start-up
 DEFAULT_START = (-0.5, 0.0, 0.0, 0.0, 0.0)
@@ -98,9 +98,7 @@ class TeleopNode(FinishMixin, Node):
         self.reset_cli = self.create_client(ResetWorld, ifc.RESET_SERVICE)
         self._keys: queue.SimpleQueue = queue.SimpleQueue()
         self._key_gc = self.create_guard_condition(self._on_key_event)
-        self._pending_reset = None  # a ResetWorld request waiting for the service
-        self._reset_future = None  # the request in flight
-        self._reset_asked_at = None
+        self._reset_call = None  # the ResetWorld call in progress (services.RetryingCall)
         self._was_driving = False
         wall_timer(self, 1.0 / p.publish_rate_hz, self._on_publish)
         wall_timer(self, 0.1, self._check_reset)
@@ -151,47 +149,33 @@ class TeleopNode(FinishMixin, Node):
 
     # ------------------------------------------------------------------ episodes
     def _reset(self, e: Reset) -> None:
-        """Ask for the reset once the service is there (a reset sent before it is discovered would be lost)."""
-        req = ResetWorld.Request()
+        """Ask for the reset once the service is there, again every second until it answers (a repeat carries the
+        same request id, so the simulator answers it without a second reset), or give up after reset_timeout_s."""
+        req = ResetWorld.Request(request_id=new_request_id())
         if e.start is None:
             req.randomize, req.seed = True, int(e.seed)
         else:
             (req.robot.x, req.robot.y, req.robot.theta), (req.ball.x, req.ball.y) = e.start
-        self._reset_asked_at = time.monotonic()
-        self._pending_reset = req
-        self._send_pending_reset()
-
-    def _send_pending_reset(self) -> None:
-        if self._pending_reset is None or not self.reset_cli.service_is_ready():
-            return
-        if self.pub_cmd.get_subscription_count() == 0:
-            self.get_logger().warning(f"nobody subscribes to {self.resolve_topic_name(ifc.CMD_VEL)}: start the "
-                                      "simulator with -p mode:=realtime to drive it")
-        req, self._pending_reset = self._pending_reset, None
-        self._reset_future = self.reset_cli.call_async(req)
-        self._reset_future.add_done_callback(self._on_reset_done)
-
-    def _on_reset_done(self, future) -> None:
-        if future is not self._reset_future:
-            return  # timed out already
-        self._reset_future = self._reset_asked_at = None
-        try:
-            res = future.result()
-            ok, message = bool(res.success), res.message
-        except Exception as exc:
-            ok, message = False, f"reset failed: {exc}"
-        self._carry_out(self.session.reset_done(ok, message))
+        self._reset_call = RetryingCall(self.reset_cli, req, retry_s=1.0, timeout_s=self.params.reset_timeout_s)
+        self._check_reset()
 
     def _check_reset(self) -> None:
-        """Send a reset waiting for the service; give up on one without an answer after ``reset_timeout_s``."""
-        self._send_pending_reset()
-        t = self._reset_asked_at
-        if t is None or time.monotonic() - t <= self.params.reset_timeout_s:
+        call = self._reset_call
+        if call is None:
+            return
+        first = call.attempts == 0
+        if not call.poll():
+            if first and call.attempts and self.pub_cmd.get_subscription_count() == 0:
+                self.get_logger().warning(f"nobody subscribes to {self.resolve_topic_name(ifc.CMD_VEL)}: start the "
+                                          "simulator with -p mode:=realtime to drive it")
+            return
+        self._reset_call = None
+        if call.response is not None:
+            self._carry_out(self.session.reset_done(bool(call.response.success), call.response.message))
             return
         service = self.resolve_service_name(ifc.RESET_SERVICE)
-        why = (f"service {service} not found (is the simulator running?)" if self._pending_reset is not None
+        why = (f"service {service} not found (is the simulator running?)" if call.attempts == 0
                else f"no answer from {service}")
-        self._pending_reset = self._reset_future = self._reset_asked_at = None
         self._carry_out(self.session.reset_done(False, f"{why} within {self.params.reset_timeout_s:g} s"))
 
     # ------------------------------------------------------------------ commands

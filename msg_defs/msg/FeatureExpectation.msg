@@ -17,3 +17,4 @@ uint32[] trajectory_cells # grid cell index per step of the first rollout
 int32[] rollout_goal_steps # per start: steps from the start to the goal when the policy played on (scoring match), -1: no goal; empty: not played on
 float64[] ball_xy         # flattened (x, y) of the ball along the first rollout (played on, when rollout_goal_steps is set)
 string learner          # the answering learner node's fully qualified name (several learners can answer one request)
+float64 lockstep_steps_per_s # learner: its world steps per second on the simulator's lockstep in this iteration (0: expert)

@@ -1,12 +1,13 @@
 # The IRL task of one run, owned by the coordinator and sent to its learners (LATCHED).
 # Everything the coordinator and a learner must agree on is here, so they cannot disagree:
-# a learner takes gamma, the feature map, the grid, the match test and the starts from this
-# message, never from parameters of its own.
+# a learner takes gamma, the feature map, warm start, the grid, the match test and the starts
+# from this message, never from parameters of its own.
 std_msgs/Header header
 string run_id                  # random per run; every RewardWeights / FeatureExpectation of the run carries it
 string method                  # IRL update rule (informative for the learner)
 float64 gamma                  # discount of mu (eq. 3) and of Q-learning
 bool fuzzy_features            # phi = triangular memberships (true) or one-hot cells (false); Q is the same view
+bool warm_start                # Q-learning keeps Q across IRL iterations (the run's reading: ours true, paper false)
 float64 fuzzy_width            # triangle half-width in cells (1 = the paper's Fig. 4)
 bool absorbing                 # the touch state is absorbing in mu and in the Q target
 string[] dimension_names       # feature dimensions: ["angle", "distance"] (the paper's state) or ["angle", "distance", "bearing"] (goal-aware)

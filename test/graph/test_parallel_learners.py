@@ -1,5 +1,6 @@
 """Several learners over DDS, each with its own simulator (namespaced), answer one coordinator's iterations:
-the coordinator combines their answers (``nodes.coordinator.combined_evaluation``), drops a learner that stops
+the coordinator combines their answers (``coordination.mixture.combined_evaluation``, unit-tested in
+test/coordination/test_mixture.py), drops a learner that stops
 answering after ``learner_timeout_s`` and goes on, and counts one that joins late from the next iteration."""
 
 from __future__ import annotations
@@ -12,7 +13,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from fuzzy_irl_ros.resources import data_path
@@ -25,27 +25,6 @@ BIN = Path(sys.prefix) / "bin"
 #: a learner in namespace /x talks to its own /x simulator and to the one coordinator's /irl topics
 SHARED_IRL = [arg for topic in ("irl/task", "irl/reward_weights_full", "irl/status", "irl/learner_feature_expectations")
               for arg in ("-r", f"{topic}:=/{topic}")]
-
-
-def test_combined_evaluation_means_mu_and_matches_when_one_learner_does():
-    pytest.importorskip("rclpy")
-    from fuzzy_irl_ros.nodes.coordinator import combined_evaluation
-    from fuzzy_irl_ros.tasks.soccer.evaluation import SoccerEvaluation
-
-    def ev(name, mu, ok):
-        return SoccerEvaluation(np.array(mu), [], True, 1, learner_matched=ok, learner=name)
-
-    def passes(e):
-        return e.learner_matched
-
-    answers = {"/b/learner": ev("/b/learner", [1.0, 0.0], True), "/a/learner": ev("/a/learner", [0.0, 2.0], False)}
-    got = combined_evaluation(answers, passes)
-    assert np.array_equal(got.mu, [0.5, 1.0]) and got.learner == "/b/learner" and got.learner_matched
-    got = combined_evaluation({"/b/learner": ev("/b/learner", [1.0, 0.0], False),
-                               "/a/learner": ev("/a/learner", [0.0, 2.0], False)}, passes)
-    assert got.learner == "/a/learner" and not got.learner_matched  # none passes: the first by name
-    one = combined_evaluation({"/a/learner": ev("/a/learner", [3.0, 4.0], False)}, lambda e: False)
-    assert np.array_equal(one.mu, [3.0, 4.0])
 
 
 class Procs:

@@ -25,13 +25,15 @@ SCRIPT = textwrap.dedent("""
     from rclpy.parameter import Parameter
     from fuzzy_irl_ros_msgs.action import RunIrl
     from fuzzy_irl_ros.nodes.coordinator import PARAMS, CoordinatorNode
+    from fuzzy_irl_ros.nodes.task_msgs import goal_settings
 
     rclpy.init(args=["coordinator", "--ros-args", "-p", "autostart:=false"])
     node = CoordinatorNode()
     out = {"choices": list(next(p for p in PARAMS if p.name == "method").choices), "goal": {}, "param": {}}
     for name in json.loads(sys.argv[1]):
         try:
-            out["goal"][name] = [True, node._goal_settings_of(RunIrl.Goal(method=name))["method"]]
+            settings = goal_settings(RunIrl.Goal(method=name), node._run_settings(), node._check_setting)
+            out["goal"][name] = [True, settings["method"]]
         except ValueError as exc:
             out["goal"][name] = [False, str(exc)]
         result = node.set_parameters([Parameter("method", value=name)])[0]

@@ -163,3 +163,64 @@ def test_a_malformed_answer_names_its_field(field, value, words):
     setattr(msg, field, value)
     with pytest.raises(ValueError, match=words):
         evaluation_from_message(msg, task)
+
+
+@pytest.mark.parametrize("warm", [True, False])
+def test_the_runs_warm_start_reaches_the_learner(warm):
+    task = recorded_task()
+    msg = task_message(IrlTask, Pose2D, Point, RunTask("abc", "fuzzy", 0.9, True, task, warm_start=warm))
+    assert msg.warm_start is warm and task_from_message(msg).warm_start is warm
+
+
+def test_the_learners_lockstep_speed_travels_in_its_answer():
+    task = recorded_task()
+    ev = expert_evaluation(task, task.expert_mu(0.9, True))
+    msg = evaluation_message(FeatureExpectation, ev, source="learner", run_id="abc", iteration=3, steps_per_s=1234.5)
+    assert msg.lockstep_steps_per_s == 1234.5
+
+
+def test_the_run_logics_phases_are_the_status_messages():
+    from fuzzy_irl_ros_msgs.msg import IrlStatus
+
+    from fuzzy_irl_ros.coordination import run
+
+    assert {run.PHASE_WAITING, run.PHASE_LEARNING, run.PHASE_MATCHED, run.PHASE_FAILED, run.PHASE_CANCELED} == {
+        getattr(IrlStatus, name) for name in dir(IrlStatus) if name.startswith("PHASE_")}
+
+
+GOAL_CASES = {  # goal fields -> the settings they give, or the reason they are refused
+    (): {},
+    (("method", "projection"), ("gamma", 0.5), ("max_iterations", 7), ("seed", 3), ("fuzzy_features", 0)):
+        {"method": "projection", "gamma": 0.5, "max_iterations": 7, "seed": 3, "fuzzy_features": False},
+    (("gamma", -1.0), ("seed", -1), ("max_iterations", 0), ("fuzzy_features", -1)): {},  # the defaults: parameters
+    (("gamma", 1.5),): "gamma must be in [0.0, 1.0), got 1.5",
+    (("gamma", float("nan")),): "gamma must be a finite number, got nan",
+    (("gamma", float("inf")),): "gamma must be a finite number, got inf",
+    (("max_iterations", -5),): "max_iterations must be > 0 (0: the parameter), got -5",
+    (("fuzzy_features", 5),): "fuzzy_features must be 1 (fuzzy), 0 (one-hot) or -1 (the parameter), got 5",
+    (("method", "maxent"),): "method must be one of projection, ensemble, dissimilarity, fuzzy, got 'maxent'",
+    (("reading", "nope"),): "reading must be one of paper, ours, extended, got 'nope'",
+    (("seed", 2**40),): "seed must be in [0, 2147483647], got 1099511627776",
+}
+
+
+@pytest.mark.parametrize("fields", list(GOAL_CASES), ids=lambda f: ",".join(f"{k}={v}" for k, v in f) or "none")
+def test_a_goals_fields_over_the_parameters(fields):
+    from fuzzy_irl_ros_msgs.action import RunIrl
+
+    from fuzzy_irl_ros.coordination.run import RUN_SETTINGS
+    from fuzzy_irl_ros.nodes.coordinator import PARAMS
+    from fuzzy_irl_ros.nodes.params import check_value
+    from fuzzy_irl_ros.nodes.task_msgs import goal_settings
+
+    specs = {p.name: p for p in PARAMS}
+    params = {name: specs[name].default for name in RUN_SETTINGS}
+    expected = GOAL_CASES[fields]
+    goal = RunIrl.Goal(**dict(fields))
+    check = lambda name, value: check_value(specs[name], value)  # noqa: E731
+    if isinstance(expected, str):
+        with pytest.raises(ValueError) as exc:
+            goal_settings(goal, params, check)
+        assert str(exc.value) == expected
+    else:
+        assert goal_settings(goal, params, check) == {**params, **expected}
