@@ -158,8 +158,8 @@ PARAMS = (
 class CoordinatorNode(FinishMixin, Node):
     NODE_NAME = "coordinator"
 
-    def __init__(self):
-        super().__init__(self.NODE_NAME)
+    def __init__(self, **node_options):  # node_options: rclpy Node keywords (e.g. context, in tests)
+        super().__init__(self.NODE_NAME, **node_options)
         self._writing_omega = True  # the declaration of reward_weights itself
         self.params = declare_params(self, PARAMS, self._refuse_outside_writes)
         self._writing_omega = False
@@ -314,6 +314,7 @@ class CoordinatorNode(FinishMixin, Node):
         self.get_logger().info(run.describe())
         self._save()
         self._publish_run()
+        self._goal_feedback()
 
     def _stop_run(self, why: str) -> None:
         """Stop the run in progress (canceled or preempted): its learners idle, it is not resumed."""
@@ -556,12 +557,12 @@ class CoordinatorNode(FinishMixin, Node):
         done = Future()
         self._goal = (goal_handle, done)
         if task is not None:
-            self._start_run(Run.start(task, settings, "goal"))
+            self._start_run(Run.start(task, settings, "goal"))  # (its first feedback)
         else:
             self._goal_settings = settings  # starts when the demonstrations are complete
             self.get_logger().info(f"{self._name(ifc.RUN_ACTION)} goal accepted; it starts once the demonstrations "
                                    "are complete")
-        self._goal_feedback()
+            self._goal_feedback()
         result = await done
         if result.phase == "canceled" and goal_handle.is_cancel_requested:
             goal_handle.canceled()

@@ -110,8 +110,8 @@ PARAMS = (
 class LearnerNode(FinishMixin, Node):
     NODE_NAME = "learner"
 
-    def __init__(self):
-        super().__init__(self.NODE_NAME)
+    def __init__(self, **node_options):  # node_options: rclpy Node keywords (e.g. context, in tests)
+        super().__init__(self.NODE_NAME, **node_options)
         self.params = declare_params(self, PARAMS)
         try:
             self.world_config = SoccerConfig.from_yaml(self.params.config or None)

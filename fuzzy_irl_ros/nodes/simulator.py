@@ -338,8 +338,8 @@ def _next_deadline(deadline: int, period: int, now: int) -> int:
 class SimulatorNode(FinishMixin, Node):
     NODE_NAME = "simulator"
 
-    def __init__(self):
-        super().__init__(self.NODE_NAME)
+    def __init__(self, **node_options):  # node_options: rclpy Node keywords (e.g. context, in tests)
+        super().__init__(self.NODE_NAME, **node_options)
         self.params = declare_params(self, PARAMS)
         self.mode = self.params.mode
         path = self.params.config or None

@@ -94,8 +94,9 @@ def _feed_demos(node, spin_until, episodes=2, steps=15):
     q = ifc.RELIABLE_STREAM
     pr = node.create_publisher(PoseStamped, "/demo/soccer/robot_pose", q)
     pb = node.create_publisher(PoseStamped, "/demo/soccer/ball_pose", q)
-    pe = node.create_publisher(UInt32, "/demo/soccer/episode", ifc.LATCHED)
-    ps = node.create_publisher(Header, "/demo/soccer/episode_start", ifc.LATCHED)
+    # keep every marker until acknowledged (depth 1 drops the first of two markers a slow reader has not acked)
+    pe = node.create_publisher(UInt32, "/demo/soccer/episode", ifc.LATCHED_STREAM)
+    ps = node.create_publisher(Header, "/demo/soccer/episode_start", ifc.LATCHED_STREAM)
     assert spin_until(lambda: all(p.get_subscription_count() > 0 for p in (pr, pb, pe, ps)), 20)
     ns = 0
     for e in range(episodes):
@@ -188,22 +189,16 @@ def test_invalid_parameters_rejected_with_reason(graph):
              ("coordinator", "reading", "paper"): True,
              ("learner", "alpha", 1.5): False, ("learner", "gamma", 0.5): False, ("learner", "fuzzy", False): False,
              ("learner", "worlds", 0): False, ("learner", "epsilon", 0.2): True}
+    from fuzzy_irl_ros.nodes.services import call_service
+
     clients = {}
     for (target, name, value), ok in cases.items():
         if target not in clients:
             clients[target] = node.create_client(SetParameters, f"/{target}/set_parameters")
-            assert spin_until(lambda: clients[target].service_is_ready(), 20)
         param = Parameter(name, value=list(value) if isinstance(value, tuple) else value)
         request = SetParameters.Request(parameters=[param.to_parameter_msg()])
-        # service_is_ready can come before the server's reply writer has matched our reply reader, and DDS then
-        # drops that first reply (the client/service discovery race of every rmw): setting a parameter is
-        # idempotent, so a request with no reply is sent again
-        for _ in range(3):
-            fut = clients[target].call_async(request)
-            if spin_until(fut.done, 5):
-                break
-        assert fut.done(), (target, name, "no reply to 3 requests")
-        r = fut.result().results[0]
+        r = call_service(clients[target], request, timeout_s=30.0, spin=lambda t: spin_until(lambda: False, t))
+        r = r.results[0]
         assert r.successful is ok and (ok or r.reason), (target, name, r.reason)
         if name == "reward_weights":
             assert "cannot be set" in r.reason
@@ -380,8 +375,10 @@ def test_coordinator_counts_only_its_runs_answers_and_resumes(graph):
 
 
 def test_run_action_starts_follows_cancels_and_preempts_runs(graph):
-    """irl/run: a goal starts a run with its options (the rest from the parameters), feedback per iteration,
-    a result at the end; cancel ends the run (phase canceled, the learner idles); a new goal preempts a run."""
+    """irl/run: a goal with a bad option is accepted and aborted at once with phase rejected and the reason (and
+    changes nothing); a goal starts a run with its options (the rest from the parameters), feedback per iteration
+    (NaN before the first), a result at the end; cancel ends the run (phase canceled, the learner idles); a new goal
+    preempts a run, and the preempted goal's result names its own run and iteration count."""
     from action_msgs.msg import GoalStatus
     from fuzzy_irl_ros_msgs.action import RunIrl
     from fuzzy_irl_ros_msgs.msg import FeatureExpectation, IrlTask
@@ -395,15 +392,24 @@ def test_run_action_starts_follows_cancels_and_preempts_runs(graph):
     status, tasks = _status_sub(node), _sub(node, IrlTask, ifc.IRL_TASK)
     client = ActionClient(node, RunIrl, ifc.RUN_ACTION)
     assert spin_until(client.server_is_ready, 20)
-    bad = client.send_goal_async(RunIrl.Goal(method="nope"))
-    assert spin_until(bad.done, 10) and not bad.result().accepted
-    assert spin_until(lambda: "rejected an /irl/run goal: method must be one of" in c.text(), 5)
+    for goal, reason in ((RunIrl.Goal(method="nope"), "method must be one of"),
+                         (RunIrl.Goal(gamma=float("nan")), "gamma must be a finite number, got nan"),
+                         (RunIrl.Goal(max_iterations=-5), "max_iterations must be > 0")):
+        bad = client.send_goal_async(goal)
+        assert spin_until(bad.done, 10) and bad.result().accepted
+        refused = bad.result().get_result_async()
+        assert spin_until(refused.done, 10)
+        r = refused.result()
+        assert r.status == GoalStatus.STATUS_ABORTED and r.result.phase == "rejected", r
+        assert reason in r.result.message and r.result.run_id == "" and not r.result.matched
+    assert spin_until(lambda: "refused an /irl/run goal: method must be one of" in c.text(), 5)
 
     feedback = []
     first = client.send_goal_async(RunIrl.Goal(method="projection", max_iterations=2, fuzzy_features=0),
                                    feedback_callback=lambda m: feedback.append(m.feedback))
     assert spin_until(first.done, 10) and first.result().accepted
     assert spin_until(lambda: feedback and feedback[-1].phase == "waiting_for_demonstrations", 10)
+    assert math.isnan(feedback[-1].delta_mu_norm) and math.isnan(feedback[-1].dissimilarity)
     assert not tasks  # autostart false: nothing ran before the goal
     _feed_demos(node, spin_until)
     assert spin_until(lambda: tasks and status and status[-1].phase == "learning", 30), c.text()
@@ -434,11 +440,18 @@ def test_run_action_starts_follows_cancels_and_preempts_runs(graph):
     third = client.send_goal_async(RunIrl.Goal(method="ensemble"))
     assert spin_until(third.done, 10) and third.result().accepted
     assert spin_until(lambda: status[-1].run_id not in ("", run, run_2) and status[-1].phase == "learning", 10)
+    run_3 = status[-1].run_id
+    pub.publish(_mu(run_3, 1, [0.05] * 180, steps=(20, 10)))  # one iteration of the third run
+    assert spin_until(lambda: status[-1].run_id == run_3 and status[-1].iteration == 1, 10), c.text()
     fourth = client.send_goal_async(RunIrl.Goal(method="fuzzy"))  # preempts the third
     assert spin_until(fourth.done, 10) and fourth.result().accepted
     result_3 = third.result().get_result_async()
-    assert spin_until(result_3.done, 10) and result_3.result().result.phase == "preempted"
+    assert spin_until(result_3.done, 10)
+    r3 = result_3.result().result
+    assert (r3.phase, r3.run_id, r3.iterations) == ("preempted", run_3, 1), r3  # its own run, not the new one
+    assert "preempted" in r3.message
     assert spin_until(lambda: status[-1].method == "fuzzy" and status[-1].phase == "learning", 10)
+    assert status[-1].run_id != run_3
 
 
 def test_learner_answers_requests_and_a_parameter_change_applies_at_the_next_iteration(graph):
@@ -465,10 +478,39 @@ def test_learner_answers_requests_and_a_parameter_change_applies_at_the_next_ite
     req.publish(_request("r1", 1, [0.01] * 180))  # re-sent: the same answer again
     assert spin_until(lambda: len(answers) >= 2, 10) and list(answers[-1].mu) == list(a.mu)
     assert _count(lrn, "iteration 1: 4 rounds") == 1
+    from fuzzy_irl_ros.nodes.services import call_service
+
     cli = node.create_client(SetParameters, "/learner/set_parameters")
-    assert spin_until(cli.service_is_ready, 10)
-    fut = cli.call_async(SetParameters.Request(parameters=[Parameter("rounds_per_iteration", value=2).to_parameter_msg()]))
-    assert spin_until(fut.done, 10) and fut.result().results[0].successful
+    res = call_service(cli, SetParameters.Request(parameters=[Parameter("rounds_per_iteration", value=2).to_parameter_msg()]),
+                       timeout_s=20.0, spin=lambda t: spin_until(lambda: False, t))
+    assert res.results[0].successful
     req.publish(_request("r1", 2, [0.02] * 180))
     assert spin_until(lambda: answers[-1].iteration == 2, 60), lrn.text()
     assert "iteration 2: 2 rounds" in lrn.text()
+
+
+def test_ctrl_c_in_fuzzy_irl_run_cancels_the_run(graph):
+    """Ctrl-C (SIGINT) in ``fuzzy-irl run`` cancels its goal on the coordinator, waits for the cancel, prints one
+    line and exits 130 (before: a traceback ending in ExternalShutdownException, exit 1, and the run went on)."""
+    start, node, spin_until, tmp = graph
+    c = start("coordinator", "-p", "demo_episodes:=2", "-p", "demo_idle_s:=0.5", "-p", "status_period_s:=0.3",
+              "-p", "autostart:=false")
+    status = _status_sub(node)
+    _feed_demos(node, spin_until)
+    client = subprocess.Popen([EXE, "run", "--method", "projection", "--reading", "paper", "--max-iterations", "40"],
+                              env=dict(os.environ), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert spin_until(lambda: status and status[-1].phase == "learning", 60), c.text()
+        run_id = status[-1].run_id
+        spin_until(lambda: False, 1.0)  # the client follows the run
+        client.send_signal(signal.SIGINT)
+        out, err = client.communicate(timeout=30)
+    finally:
+        if client.poll() is None:
+            client.kill()
+    assert client.returncode == 130, (out, err)
+    assert "Traceback" not in err and err.strip().splitlines() == [
+        f"interrupted: run {run_id} canceled at iteration 0"], err
+    assert f"run {run_id} iteration   0  ‖Δμ‖=-  S=-  phase=learning" in out  # it had followed the run
+    assert spin_until(lambda: status[-1].run_id == run_id and status[-1].phase == "canceled", 10), status[-1]
+    assert f"run {run_id} canceled at iteration 0" in c.text()

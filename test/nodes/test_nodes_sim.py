@@ -27,6 +27,7 @@ from std_msgs.msg import Bool, UInt8, UInt32  # noqa: E402
 from visualization_msgs.msg import MarkerArray  # noqa: E402
 
 from fuzzy_irl_ros.nodes import interfaces as ifc  # noqa: E402
+from fuzzy_irl_ros.nodes.services import call_service, new_request_id  # noqa: E402
 from fuzzy_irl_ros_msgs.srv import ResetWorld  # noqa: E402
 
 pytestmark = pytest.mark.ros  # starts ROS 2 nodes or processes (DDS on loopback)
@@ -100,15 +101,13 @@ class Client:
         self.spin_until(lambda: False, 0.5)  # let both sides finish matching
 
     def reset(self, robot=None, ball=None, seed=None):
-        req = ResetWorld.Request()
+        req = ResetWorld.Request(request_id=new_request_id())  # a repeat (its answer lost) is not a second reset
         if seed is not None:
             req.randomize, req.seed = True, seed
         else:
             req.robot.x, req.robot.y, req.robot.theta = robot
             req.ball.x, req.ball.y = ball
-        fut = self.reset_cli.call_async(req)
-        assert self.spin_until(fut.done, 10.0)
-        return fut.result()
+        return call_service(self.reset_cli, req, timeout_s=20.0, spin=lambda t: self.spin_until(lambda: False, t))
 
     def counts(self):
         return len(self.robot), len(self.ball), len(self.term)
@@ -221,19 +220,12 @@ def test_runtime_invalid_parameter_rejected(lockstep_sim, rclpy_context):
     ex = SingleThreadedExecutor(context=rclpy_context)
     ex.add_node(node)
     cli = node.create_client(SetParameters, "/simulator/set_parameters")
+    spin = lambda t: ex.spin_once(timeout_sec=t)  # noqa: E731
     try:
-        deadline = time.monotonic() + 10
-        while time.monotonic() < deadline and not cli.service_is_ready():
-            ex.spin_once(timeout_sec=0.05)
-
         def set_(name, ptype, **value):
             req = SetParameters.Request()
             req.parameters = [ParameterMsg(name=name, value=ParameterValue(type=ptype, **value))]
-            fut = cli.call_async(req)
-            deadline = time.monotonic() + 10
-            while time.monotonic() < deadline and not fut.done():
-                ex.spin_once(timeout_sec=0.05)
-            return fut.result().results[0]
+            return call_service(cli, req, timeout_s=20.0, spin=spin).results[0]
 
         bad = set_("rate_hz", ParameterType.PARAMETER_DOUBLE, double_value=-5.0)
         assert not bad.successful and "rate_hz" in bad.reason
@@ -249,11 +241,9 @@ def test_runtime_invalid_parameter_rejected(lockstep_sim, rclpy_context):
         from rcl_interfaces.srv import DescribeParameters
 
         dcli = node.create_client(DescribeParameters, "/simulator/describe_parameters")
-        fut = dcli.call_async(DescribeParameters.Request(names=["rate_hz", "worlds", "batch_seed"]))
-        deadline = time.monotonic() + 10
-        while time.monotonic() < deadline and not fut.done():
-            ex.spin_once(timeout_sec=0.05)
-        rate, worlds, seed = fut.result().descriptors
+        described = call_service(dcli, DescribeParameters.Request(names=["rate_hz", "worlds", "batch_seed"]),
+                                 timeout_s=20.0, spin=spin)
+        rate, worlds, seed = described.descriptors
         assert rate.floating_point_range[0].from_value == 1.0 and not rate.read_only
         assert "take effect at once" in rate.additional_constraints
         assert worlds.read_only and worlds.integer_range[0].to_value == ifc.BATCH_MAX_WORLDS
@@ -440,9 +430,9 @@ def test_realtime_ticker_period_resets_rate_change_and_sigint(own_domain):
         return pred()
 
     def call(cli, req):
-        fut = cli.call_async(req)
-        assert spin_until(fut.done), "no response"
-        return fut.result()
+        if hasattr(req, "request_id"):
+            req.request_id = new_request_id()
+        return call_service(cli, req, timeout_s=20.0, spin=lambda t: ex.spin_once(timeout_sec=t))
 
     def wait(seconds):
         spin_until(lambda: False, seconds)
@@ -866,11 +856,8 @@ def test_batch_configure_refuses_bad_world_counts(batch):
     before = client.hold()
     cli = node.create_client(ConfigureBatch, ifc.BATCH_CONFIGURE)
     try:
-        assert _wait(cli.service_is_ready, 10.0)
         for n in (0, ifc.BATCH_MAX_WORLDS + 1):
-            fut = cli.call_async(ConfigureBatch.Request(worlds=n))
-            assert _wait(fut.done, 10.0)
-            res = fut.result()
+            res = call_service(cli, ConfigureBatch.Request(worlds=n), timeout_s=20.0)
             assert not res.success and res.session == 0 and "worlds must be in 1..256" in res.message, res
     finally:
         node.destroy_client(cli)
