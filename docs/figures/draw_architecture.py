@@ -25,9 +25,11 @@ LAYERS = [
     (1, [("envs/", "maze, mountain car, pymunk soccer,\nscripted experts"),
          ("bagio/", "rosbag2 MCAP writer/reader")]),
     (2, [("tasks/", "each experiment's definitions: state,\nfeatures, μ_E, match test, worlds")]),
-    (3, [("experiments/", "batch runs, tables,\nCSV/JSON, plots"),
+    (3, [("coordination/", "the node graph's run logic without ROS:\nrun, answers, learners, checkpoint"),
+         ("teleop/, liveview/", "drivers and the live view:\nROS-free logic the nodes adapt")]),
+    (4, [("experiments/", "batch runs, tables,\nCSV/JSON, plots"),
          ("nodes/", "ROS 2 nodes: parameters,\ntopics, services, action")]),
-    (4, [("graph/", "the demo: the node graph\nas processes, its plots"),
+    (5, [("graph/", "the demo: the node graph\nas processes, its plots"),
          ("cli.py", "fuzzy-irl: experiment,\nrender, demo, run, nodes")]),
 ]
 
@@ -60,9 +62,9 @@ def _box(ax, x, y, w, h, title, body, color):
 
 
 def draw_layers(path: Path) -> None:
-    fig, ax = plt.subplots(figsize=(8.0, 6.6))
+    fig, ax = plt.subplots(figsize=(8.0, 7.8))
     w, h, gap = 3.3, 0.95, 0.35
-    colors = ["#d9e8f5", "#dcefd9", "#f5ecd2", "#f3dcdc", "#e6dcf3"]
+    colors = ["#d9e8f5", "#dcefd9", "#f5ecd2", "#e3f0ee", "#f3dcdc", "#e6dcf3"]
     centers = {}
     for row, units in LAYERS:
         xs = [4.0] if len(units) == 1 else [2.1, 5.9]
@@ -80,7 +82,7 @@ def draw_layers(path: Path) -> None:
     ax.text(4.0, -h / 2 - 0.35, "arrows: \"imports from\" (only downwards; test/test_layers.py)", ha="center",
             fontsize=8.5, style="italic")
     ax.set_xlim(0, 8)
-    ax.set_ylim(-h / 2 - 0.6, 4 * (h + gap) + h / 2 + 0.1)
+    ax.set_ylim(-h / 2 - 0.6, (len(LAYERS) - 1) * (h + gap) + h / 2 + 0.1)
     ax.axis("off")
     fig.tight_layout()
     fig.savefig(path, dpi=110)

@@ -36,9 +36,9 @@ carries no text). The result names the run the goal had and its iterations, also
 Flow
 ----
 1. Phase ``waiting_for_demonstrations``: demonstration episodes are collected
-   (``tasks.soccer.recordings.EpisodeCollector``); the stream is complete when no demo message came for
-   ``demo_idle_s``. The task is ``coordination.run.task_of`` the first ``demo_episodes`` episodes in which
-   the expert touched the ball; μ_E = ``SoccerTask.expert_mu`` (eq. 3 up to the first touch, absorbing
+   (``coordination.demonstrations``); the stream is complete when no demo message came for
+   ``demo_idle_s``. The task is that of the first ``demo_episodes`` episodes in which the expert touched the
+   ball; μ_E = ``SoccerTask.expert_mu`` (eq. 3 up to the first touch, absorbing
    tail). A new run gets a random run_id; the task and the request for iteration 1 (ω₀) are published.
    While it waits (for demonstrations, a goal, a learner's answer) the node says so every
    ``WAIT_NOTICE_S`` seconds.
@@ -77,6 +77,7 @@ from std_msgs.msg import Float64MultiArray, Header, MultiArrayDimension, UInt32
 from ..coordination.answers import AnswerLedger, Verdict
 from ..coordination.checkpoint import (CheckpointError, read_checkpoint, resume_refusal, run_of_checkpoint,
                                        write_checkpoint)
+from ..coordination.demonstrations import Demonstrations, Waiting
 from ..coordination.run import PHASE_WAITING, RUN_SETTINGS, Run, task_of
 from ..coordination.waiting import WaitNotice
 from ..engine.methods import GRAPH_METHODS
@@ -84,7 +85,6 @@ from ..engine.readings import READINGS
 from ..envs.soccer.config import SoccerConfig
 from ..tasks.soccer.evaluation import expert_evaluation
 from ..tasks.soccer.match import MATCH_TESTS
-from ..tasks.soccer.recordings import EpisodeCollector, control_step_episodes
 from ..tasks.soccer.settings import SoccerSettings
 from ..tasks.soccer.state_space import STATE_SPACES
 from . import interfaces as ifc
@@ -185,9 +185,7 @@ class CoordinatorNode(FinishMixin, Node):
         self.create_subscription(RewardWeights, ifc.REWARD_WEIGHTS_FULL, self._watch_requests, ifc.LATCHED_STREAM)
         self.create_subscription(IrlTask, ifc.IRL_TASK, self._watch_tasks, ifc.LATCHED_STREAM)
 
-        self.demos = EpisodeCollector()
-        self.demo_poses = 0  # demonstration robot poses received
-        self._last_demo = None
+        self.demos = Demonstrations(self.soccer)
         self.waits = WaitNotice(WAIT_NOTICE_S)
         self._warned: set = set()
         self.run: Run | None = None
@@ -236,76 +234,45 @@ class CoordinatorNode(FinishMixin, Node):
         return self.get_clock().now().to_msg()
 
     # ------------------------------------------------------------------ demonstrations
-    def _collecting(self) -> bool:
-        if self.run is not None:
-            return False
-        self._last_demo = time.monotonic()
-        return True
-
     def _on_demo_robot(self, msg) -> None:
-        if self._collecting():
-            self.demos.add_robot(ifc.stamp_ns(msg.header.stamp), ifc.pose_xy_yaw(msg))
-            self.demo_poses += 1
+        if self.run is None:
+            self.demos.add_robot(ifc.stamp_ns(msg.header.stamp), ifc.pose_xy_yaw(msg), time.monotonic())
 
     def _on_demo_ball(self, msg) -> None:
-        if self._collecting():
-            self.demos.add_ball(ifc.stamp_ns(msg.header.stamp), (msg.pose.position.x, msg.pose.position.y))
+        if self.run is None:
+            self.demos.add_ball(ifc.stamp_ns(msg.header.stamp), (msg.pose.position.x, msg.pose.position.y),
+                                time.monotonic())
 
     def _on_demo_episode(self, _msg) -> None:
-        if self._collecting():
+        if self.run is None:
             self.demos.mark_episode(time.monotonic())
 
     def _on_demo_episode_start(self, msg) -> None:
-        if self._collecting():
+        if self.run is None:
             self.demos.mark_episode_start(ifc.stamp_ns(msg.stamp), time.monotonic())
 
     def _try_start(self) -> None:
-        """A run starts once ``demo_episodes`` episodes with a touch are complete: followed by the next episode's
-        start for ``demo_idle_s`` (a recording still playing), or the stream quiet for that long."""
-        p = self.params
-        now = time.monotonic()
-        if self._last_demo is None:
-            return self._say_waiting("none", "nothing received yet")
-        if self._goal_settings is None and not p.autostart:
-            return self._say_waiting("goal", f"{self.demo_poses} poses received; autostart is false: a run starts "
-                                     f"with an {self._name(ifc.RUN_ACTION)} goal")
-        wait = float(p.demo_idle_s)
-        idle = now - self._last_demo >= wait
-        period_ns = int(round(self.soccer.control_period * 1e9))
-        recorded, episodes = control_step_episodes(self.demos, period_ns, int(p.min_episode_poses),
-                                                   int(float(p.episode_gap_s) * 1e9), complete_last=idle,
-                                                   settled_at=None if idle else now - wait)
-        settings = self._goal_settings or self._run_settings()
-        if not episodes:
-            return self._say_waiting("receiving", f"{self.demo_poses} poses received, no episode complete yet")
-        try:
-            task = task_of(self.soccer, episodes, settings)
-        except ValueError as exc:
-            return self._say_waiting(str(exc), str(exc))
+        """A run starts once the demonstrations make a task (``coordination.demonstrations``) and the parameters
+        (``autostart``) or a waiting goal say so."""
+        p, now = self.params, time.monotonic()
+        if self.demos.heard_at is not None and self._goal_settings is None and not p.autostart:
+            got = Waiting("goal", f"{self.demos.poses} poses received; autostart is false: a run starts with an "
+                          f"{self._name(ifc.RUN_ACTION)} goal")
+        else:
+            settings = self._goal_settings or self._run_settings()
+            got = self.demos.task(settings, now, float(p.demo_idle_s), int(p.min_episode_poses),
+                                  float(p.episode_gap_s))
+        if isinstance(got, Waiting):
+            if self.waits.due(("demonstrations", got.key), now):
+                topics = ", ".join(self._name(ifc.demo_topic(t)) for t in (ifc.ROBOT_POSE, ifc.BALL_POSE))
+                self.get_logger().info(f"waiting for demonstrations on {topics}: {got.what}")
+            return
         self.waits.clear()
-        self._log_recording_rate(recorded, period_ns)
-        self.episodes = episodes
-        self._start_run(Run.start(task, settings, "parameters" if self._goal_settings is None else "goal"))
+        if got.rate is not None:
+            (self.get_logger().warning if got.rate[0] == "warning" else self.get_logger().info)(got.rate[1])
+        self.episodes = got.episodes
+        self._start_run(Run.start(got.task, settings, "parameters" if self._goal_settings is None else "goal"))
         self._goal_settings = None
-
-    def _say_waiting(self, key, what: str) -> None:
-        if self.waits.due(("demonstrations", key), time.monotonic()):
-            topics = ", ".join(self._name(ifc.demo_topic(t)) for t in (ifc.ROBOT_POSE, ifc.BALL_POSE))
-            self.get_logger().info(f"waiting for demonstrations on {topics}: {what}")
-
-    def _log_recording_rate(self, recorded, period_ns: int) -> None:
-        periods = [e.period_ns for e in recorded if e.period_ns]
-        if not periods:
-            return
-        period = sorted(periods)[len(periods) // 2]
-        hz, control_hz = 1e9 / period, 1e9 / period_ns
-        if abs(period - period_ns) <= 1e-6 * period_ns:
-            self.get_logger().info(f"demonstrations recorded at the control rate ({control_hz:g} Hz): used as recorded")
-            return
-        how = "every step interpolated between recorded poses" if period > period_ns else "resampled by stamp"
-        log = self.get_logger().warning if period > period_ns else self.get_logger().info
-        log(f"demonstrations recorded at {hz:.3g} Hz (median pose period over {len(periods)} episodes), the learner "
-            f"steps at {control_hz:g} Hz: {how}; T_E and μ_E are counted in control steps")
 
     # ------------------------------------------------------------------ runs
     def _start_run(self, run: Run) -> None:
