@@ -325,13 +325,18 @@ def test_two_graphs_share_a_domain_under_namespaces(graph, undisturbed):
 
 @pytest.mark.slow
 def test_use_sim_time_on_every_node(fresh_ros_env, tmp_path, undisturbed):
-    """Every node with `-p use_sim_time:=true` (the lockstep simulator publishes /clock only when its single world
-    steps, so sim time stands still here): the timers run on the wall clock and the run matches as usual."""
+    """Every node with `-p use_sim_time:=true`: the timers run on the wall clock (sim time moves only while the
+    simulator steps) and the run matches as usual; the batch steps move sim time, so the run's messages carry a
+    moving stamp (before, every stamp was 0 in batched mode)."""
+    from fuzzy_irl_ros.nodes import interfaces as ifc
+
     g = Graph(fresh_ros_env, tmp_path, extra=("-p", "use_sim_time:=true"))
     try:
         _start_all(g)
         assert _run_to_match(g) == undisturbed
         assert "use_sim_time" not in g.text("coordinator")  # no complaint about the parameter
+        stamps = [ifc.stamp_ns(m.header.stamp) for m in g.status if m.iteration > 0]
+        assert stamps and stamps[-1] > 0 and stamps == sorted(stamps), stamps[-5:]
     finally:
         g.close()
 
