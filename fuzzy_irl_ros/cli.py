@@ -28,7 +28,17 @@ def build_parser() -> argparse.ArgumentParser:
     importlib.import_module(".bagio.bag_cli", __package__).add_parser(sub)
     _add_demo_parser(sub)
     _add_run_parser(sub)
+    _add_chaos_parser(sub)
     return parser
+
+
+def _add_chaos_parser(sub) -> None:
+    from .graph import chaos
+
+    p = sub.add_parser("chaos", help="the node graph under faults at random moments (kill, freeze, late restart); "
+                                     "exit 0 only if every run matched as undisturbed")
+    chaos.add_arguments(p)
+    p.set_defaults(run=chaos.run)
 
 
 def _add_run_parser(sub) -> None:

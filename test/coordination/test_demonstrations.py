@@ -59,3 +59,36 @@ def test_the_recording_rate_is_named():
     assert level == "info" and line.startswith("demonstrations recorded at 50 Hz") and "resampled by stamp" in line
     level, line = recording_rate([Rec(200_000_000)], PERIOD)
     assert level == "warning" and "interpolated" in line
+
+
+def _feed_partial(demos, n_poses, now, steps=15, period_ns=PERIOD):
+    """The first ``n_poses`` poses of what ``_feed(demos, 2, …)`` sends: a player killed mid-replay."""
+    ns, sent = 0, 0
+    for e in episodes(2, steps):
+        ns += period_ns
+        demos.mark_episode_start(ns, now)
+        demos.mark_episode(now)
+        for t, (r, b) in enumerate(zip(e.robots, e.balls)):
+            if sent == n_poses:
+                return
+            if t:
+                ns += period_ns
+            demos.add_robot(ns, r, now)
+            demos.add_ball(ns, b, now)
+            sent += 1
+
+
+def test_a_replay_restarted_after_a_kill_counts_each_episode_once(config, settings):
+    """The player killed partway through the bag and started again replays it from the start with the same stamps:
+    the task is the one a single replay gives (episodes are keyed by stamp, not by arrival)."""
+    once = Demonstrations(config)
+    _feed(once, 2, now=0.0)
+    want = _task(once, settings, 5.0)
+    for cut in (1, 7, 15, 16, 22):
+        demos = Demonstrations(config)
+        _feed_partial(demos, cut, now=0.0)
+        _feed(demos, 2, now=0.5)
+        got = _task(demos, settings, 5.0)
+        assert isinstance(got, Ready) and len(got.episodes) == 2, (cut, got)
+        assert got.task.expert_touch_steps == want.task.expert_touch_steps
+        assert [list(map(tuple, s)) for s in got.task.expert_states] == [list(map(tuple, s)) for s in want.task.expert_states]
