@@ -60,9 +60,9 @@ absolute deadlines on the monotonic clock (``k / rate_hz`` after the start or th
 then steps and publishes. It also publishes ``/soccer/markers`` at their own deadlines
 (``marker_rate_hz``; a marker deadline falling on a tick: after the tick's pose pair). The
 executor's spin is thus off the tick's path and an idle executor does not wake at all: rclpy
-rebuilds its wait set in Python on every spin (~0.6 ms here for the node's 4 subscriptions, 9
-services and 28 QoS-event waitables), and with the tick on an executor timer the process used
-~2.3 ms of CPU per tick (~0.9 ms with the ticker); a marker timer on the executor would wake it
+rebuilds its wait set in Python on every spin (for the node's subscriptions, services and QoS-event
+waitables), which would put that cost on every tick (docs/performance.md, the real-time row of
+``bench/bench_ros_graph.py --only-realtime``); a marker timer on the executor would wake it
 at the ticks' own instants (both grids start together) and hold the GIL the tick needs. A lock
 serialises the ticker with the executor's callbacks that touch the world, the episode or the
 deadlines (``/soccer/reset``, ``rate_hz`` / ``marker_rate_hz`` changes), so a reset's messages
@@ -190,7 +190,7 @@ from .params import Param, declare_params
 
 MODES = ("lockstep", "realtime")
 #: physics presets: overrides of SoccerConfig (same 0.1 s control period).
-#: ``fast`` halves the physics cost (bench/bench_soccer.py: same per-action motion, expert 100%).
+#: ``fast`` is the cheaper physics with the same per-action motion (bench/bench_soccer.py, "cheaper control periods").
 PHYSICS_PRESETS = {
     "config": {},
     "fast": {"dt": 0.02, "substeps": 5},

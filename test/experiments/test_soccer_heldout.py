@@ -5,9 +5,6 @@ task's pieces themselves: test/tasks/soccer/)."""
 from __future__ import annotations
 
 import json
-import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -115,34 +112,24 @@ def test_cli_match_score_stops_on_the_scoring_match(tmp_path):
 
 
 # ------------------------------------------------------------------ defaults unchanged
-@pytest.mark.slow
-def test_default_iterations_are_those_of_the_committed_code(tmp_path):
-    """One seed of projection and fuzzy (both readings) gives the same iterations, matches and task outcome as
-    the committed code (HEAD, extracted with ``git archive``) run with the same command: the held-out
-    evaluation, the cloning baseline and the match options leave the default tables as they were."""
-    if shutil.which("git") is None or not (ROOT / ".git").exists():
-        pytest.skip("not a git checkout")
-    head = tmp_path / "head"
-    head.mkdir()
-    archive = subprocess.run(["git", "archive", "HEAD", "fuzzy_irl_ros", "config"], cwd=ROOT, capture_output=True,
-                             check=True).stdout
-    subprocess.run(["tar", "-x", "-C", str(head)], input=archive, check=True)
-    args = ["experiment", "soccer", "--seeds", "1", "--jobs", "1", "--readings", "paper,ours", "--no-progress"]
-    head_args = list(args)
-    if "--eval-starts" in (head / "fuzzy_irl_ros" / "experiments" / "soccer_cli.py").read_text():
-        head_args += ["--eval-starts", "0"]  # the committed code already has it: keep the reference run short
-    code = ("import sys; sys.path.insert(0, sys.argv[1]); import fuzzy_irl_ros; "
-            "assert fuzzy_irl_ros.__file__.startswith(sys.argv[1]), fuzzy_irl_ros.__file__; "
-            "from fuzzy_irl_ros.cli import main; sys.exit(main(sys.argv[2:]))")
-    before = tmp_path / "before.json"
-    subprocess.run([sys.executable, "-c", code, str(head), *head_args, "--json", str(before)], cwd=head, check=True,
-                   capture_output=True)
+def test_held_out_evaluation_leaves_the_committed_table_4_runs_as_they_were(tmp_path):
+    """Seed 0 of projection and fuzzy (both readings) with the held-out evaluation switched on gives the
+    iterations, matches and task outcome of the committed Table 4 (``runs/soccer-table4/runs.json``, made with
+    ``--eval-starts 0``): the held-out evaluation, the cloning baseline and the match options run after the IRL
+    run and leave it as it was."""
+    committed = json.loads((ROOT / "runs" / "soccer-table4" / "runs.json").read_text())
     after = tmp_path / "after.json"
-    assert cli_main([*args, "--eval-starts", "5", "--json", str(after)]) == 0
+    assert cli_main(["experiment", "soccer", "--seeds", "1", "--jobs", "1", "--readings", "paper,ours",
+                     "--methods", "projection,fuzzy", "--no-progress", "--eval-starts", "5",
+                     "--json", str(after)]) == 0
     keys = ("reading", "method", "seed", "iterations", "matched", "epsilon_iteration", "touched", "goals", "steps")
-    runs_before = [{k: r[k] for k in keys} for r in json.loads(before.read_text())["runs"]]
-    runs_after = [{k: r[k] for k in keys} for r in json.loads(after.read_text())["runs"]]
-    assert len(runs_before) == 4 and runs_after == runs_before
+    got = json.loads(after.read_text())
+    runs_after = [{k: r[k] for k in keys} for r in got["runs"]]
+    runs_before = [{k: r[k] for k in keys} for r in committed["runs"]
+                   if r["seed"] == 0 and r["reading"] in ("paper", "ours") and r["method"] in ("projection", "fuzzy")]
+    assert len(runs_before) == 4 and sorted(runs_after, key=str) == sorted(runs_before, key=str)
+    assert all(r["heldout_touched"] is not None for r in got["runs"])  # the evaluation did run
+    assert got["settings"] == committed["settings"] and got["q_learning"] == committed["q_learning"]
 
 
 # ------------------------------------------------------------------ demonstrations vs performance (--demos list)
