@@ -20,6 +20,7 @@ from pathlib import Path
 import pytest
 
 from fuzzy_irl_ros.resources import data_path
+from ros_support import interrupt
 
 ROOT = Path(__file__).resolve().parents[2]
 BAG = data_path("bags", "soccer_expert_demo")
@@ -125,15 +126,7 @@ class Graph:
         return self.status[-1].iteration if self.status else 0
 
     def close(self) -> None:
-        for p in self.procs.values():
-            if p.poll() is None:
-                p.send_signal(signal.SIGINT)
-        for p in self.procs.values():
-            try:
-                p.wait(10)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait(5)
+        interrupt(self.procs.values())
         if self.owns_node:
             self.ex.shutdown()
             self.node.destroy_node()

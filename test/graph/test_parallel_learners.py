@@ -16,6 +16,7 @@ from pathlib import Path
 import pytest
 
 from fuzzy_irl_ros.resources import data_path
+from ros_support import interrupt
 
 pytestmark = pytest.mark.ros  # starts ROS 2 nodes or processes (DDS on loopback)
 
@@ -49,14 +50,7 @@ class Procs:
         return None
 
     def close(self) -> None:
-        for p in self.procs.values():
-            if p.poll() is None:
-                p.send_signal(signal.SIGINT)
-        for p in self.procs.values():
-            try:
-                p.wait(10)
-            except subprocess.TimeoutExpired:
-                p.kill()
+        interrupt(self.procs.values())
 
 
 @pytest.mark.slow

@@ -9,13 +9,9 @@ expert_player) run to its match.
 from __future__ import annotations
 
 import math
-import os
-import signal
 import socket
 import subprocess
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -32,59 +28,16 @@ from fuzzy_irl_ros.liveview import channels as ch  # noqa: E402
 from fuzzy_irl_ros.liveview.wire import FoxgloveClient  # noqa: E402
 from fuzzy_irl_ros.nodes import interfaces as ifc  # noqa: E402
 from fuzzy_irl_ros.resources import data_path  # noqa: E402
+from ros_support import FUZZY_IRL, Procs, spin_until  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
-FUZZY_IRL = os.path.join(os.path.dirname(sys.executable), "fuzzy-irl")
-ROOT = Path(__file__).resolve().parents[2]
 
 
 def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
-
-
-class Procs:
-    """Node processes of one test, each logging to a file; SIGINT at the end."""
-
-    def __init__(self, env: dict, folder: Path):
-        self.env, self.folder = env, folder
-        self.procs: dict[str, subprocess.Popen] = {}
-
-    def start(self, name: str, node: str, *ros_args: str) -> subprocess.Popen:
-        log = open(self.folder / f"{name}.log", "w")
-        p = subprocess.Popen([FUZZY_IRL, node, "--ros-args", *ros_args], env=self.env, cwd=ROOT,
-                             stdout=log, stderr=subprocess.STDOUT)
-        self.procs[name] = p
-        return p
-
-    def text(self, name: str) -> str:
-        return (self.folder / f"{name}.log").read_text()
-
-    def wait_log(self, name: str, needle: str, timeout: float = 30.0) -> None:
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            if needle in self.text(name):
-                return
-            assert self.procs[name].poll() is None, f"{name} exited: {self.text(name)[-2000:]}"
-            time.sleep(0.1)
-        raise AssertionError(f"{name}: no {needle!r} within {timeout} s: {self.text(name)[-2000:]}")
-
-    def stop(self, name: str, timeout: float = 15.0) -> int:
-        p = self.procs[name]
-        if p.poll() is None:
-            p.send_signal(signal.SIGINT)
-            try:
-                p.wait(timeout)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait(5)
-        return p.returncode
-
-    def close(self) -> None:
-        for name in list(self.procs):
-            self.stop(name)
 
 
 class Observer:
@@ -105,12 +58,7 @@ class Observer:
         self.pub_status = self.node.create_publisher(IrlStatus, ifc.STATUS, ifc.LATCHED)
 
     def spin(self, seconds: float, until=None) -> bool:
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.ex.spin_once(timeout_sec=0.02)
-            if until is not None and until():
-                return True
-        return until() if until is not None else True
+        return spin_until(self.ex, seconds, until)
 
     def publish_iteration(self, it: int, run: str = "feedfacecafebeef") -> None:
         w = np.sin(np.arange(180) * 0.1 + it)
@@ -136,8 +84,8 @@ def small_graph(fresh_ros_env, tmp_path):
     obs = client = None
     try:
         port = free_port()
-        procs.start("simulator", "simulator", "-p", "mode:=realtime")
-        procs.start("live_view", "live_view", "-p", f"port:={port}")
+        procs.start("simulator", "-p", "mode:=realtime")
+        procs.start("live_view", "-p", f"port:={port}")
         procs.wait_log("simulator", "control period")
         procs.wait_log("live_view", f"serving ws://127.0.0.1:{port}")
         obs = Observer(fresh_ros_env)
@@ -268,8 +216,8 @@ def test_follows_a_namespaced_graph(fresh_ros_env, tmp_path):
     obs = client = None
     try:
         port = free_port()
-        procs.start("simulator", "simulator", "-p", "mode:=realtime", "-r", "__ns:=/robot1")
-        procs.start("live_view", "live_view", "-p", f"port:={port}", "-r", "__ns:=/robot1")
+        procs.start("simulator", "-p", "mode:=realtime", "-r", "__ns:=/robot1")
+        procs.start("live_view", "-p", f"port:={port}", "-r", "__ns:=/robot1")
         procs.wait_log("live_view", "namespace /robot1")
         obs = Observer(fresh_ros_env, "/robot1")
         assert obs.spin(20.0, lambda: len(obs.robot) > 10)
@@ -319,13 +267,13 @@ def test_watching_the_lockstep_graph_run_to_its_match(fresh_ros_env, tmp_path):
     client = None
     try:
         port = free_port()
-        procs.start("live_view", "live_view", "-p", f"port:={port}")
+        procs.start("live_view", "-p", f"port:={port}")
         procs.wait_log("live_view", "serving ws://")
         client = FoxgloveClient(f"ws://127.0.0.1:{port}")
         client.subscribe([ch.SCENE, ch.TF, ch.OMEGA_IMAGE, ch.ITERATIONS, ch.RUN, ch.ROLLOUTS])
         for name in ("simulator", "learner", "coordinator"):
-            procs.start(name, name)
-        procs.start("expert_player", "expert_player", "-p", f"bag:={BAG}")
+            procs.start(name)
+        procs.start("expert_player", "-p", f"bag:={BAG}")
         t0 = time.monotonic()
 
         def phase():

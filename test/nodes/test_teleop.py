@@ -13,7 +13,6 @@ import re
 import select
 import signal
 import subprocess
-import sys
 import termios
 import time
 from pathlib import Path
@@ -31,11 +30,10 @@ from std_msgs.msg import UInt32  # noqa: E402
 
 from fuzzy_irl_ros.bagio import BagReader  # noqa: E402
 from fuzzy_irl_ros.nodes import interfaces as ifc  # noqa: E402
+from ros_support import FUZZY_IRL, ROOT, Procs, spin_until  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
-FUZZY_IRL = os.path.join(os.path.dirname(sys.executable), "fuzzy-irl")
-ROOT = Path(__file__).resolve().parents[2]
 #: three chosen starts, each with the ball straight ahead of the robot
 STARTS = [-0.5, 0.0, 0.0, 0.0, 0.0,
           -0.4, 0.35, 0.0, 0.05, 0.35,
@@ -104,45 +102,6 @@ class Teleop:
                 pass
 
 
-class Procs:
-    def __init__(self, env: dict, folder: Path):
-        self.env, self.folder, self.procs = env, folder, {}
-
-    def start(self, name: str, *ros_args: str, node: str | None = None) -> subprocess.Popen:
-        log = open(self.folder / f"{name}.log", "w")
-        p = subprocess.Popen([FUZZY_IRL, node or name, "--ros-args", *ros_args], env=self.env, cwd=ROOT,
-                             stdout=log, stderr=subprocess.STDOUT)
-        self.procs[name] = p
-        return p
-
-    def text(self, name: str) -> str:
-        return (self.folder / f"{name}.log").read_text()
-
-    def wait_log(self, name: str, needle: str, timeout: float = 30.0, count: int = 1) -> None:
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            if self.text(name).count(needle) >= count:
-                return
-            assert self.procs[name].poll() is None, f"{name} exited: {self.text(name)[-2000:]}"
-            time.sleep(0.1)
-        raise AssertionError(f"{name}: no {needle!r} (x{count}) within {timeout} s: {self.text(name)[-2000:]}")
-
-    def stop(self, name: str, timeout: float = 20.0) -> int:
-        p = self.procs[name]
-        if p.poll() is None:
-            p.send_signal(signal.SIGINT)
-            try:
-                p.wait(timeout)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait(5)
-        return p.returncode
-
-    def close(self) -> None:
-        for name in list(self.procs):
-            self.stop(name)
-
-
 class Listener:
     """This test's node: robot poses, the episode, and (later) the coordinator's μ_E and status."""
 
@@ -161,12 +120,7 @@ class Listener:
         n.create_subscription(IrlStatus, ifc.STATUS, self.status.append, ifc.LATCHED)
 
     def spin(self, seconds: float, until=None) -> bool:
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.ex.spin_once(timeout_sec=0.02)
-            if until is not None and until():
-                return True
-        return until() if until is not None else True
+        return spin_until(self.ex, seconds, until)
 
     def close(self) -> None:
         self.ex.shutdown()
