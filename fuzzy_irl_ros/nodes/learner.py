@@ -46,7 +46,7 @@ One iteration (per request of the current run)
    the absorbing tail) and the frontal-touch match.
 4. With the task's scoring match, the greedy policy also plays on from every start until the goal or the
    largest scoring cap (``tasks.soccer.policy.play_out``): the steps to the goal per start go into the answer.
-5. Publish μ_i; save Q and the RNG state to ``state_file``.
+5. Save Q, the RNG state and the answer to ``state_file`` (atomically), then publish μ_i.
 
 Faults. If the simulator stops answering (``step_timeout_s``), Q and the RNG are restored to the
 snapshot, the session is dropped, and the same iteration is retried every ``retry_s`` against a
@@ -212,12 +212,14 @@ class LearnerNode(FinishMixin, Node):
         self.get_logger().error(f"iteration failed: {type(exc).__name__}: {exc}")
 
     def _deliver(self, job, msg) -> None:
-        self.pub_mu.publish(msg)
+        # the state first: an answer the coordinator may count has its Q on disk, so a learner killed right after
+        # answering restarts from this iteration's Q, not the one before
         try:
             self.state_file.save(job.run.run_id, job.request.iteration, self.agent, serialize_message(msg))
         except OSError as exc:
             self.get_logger().warning(f"cannot save the learner state to {self.state_file.path}: {exc}",
                                       throttle_duration_sec=60.0)
+        self.pub_mu.publish(msg)
 
     # ------------------------------------------------------------------ lockstep session
     def _worlds(self, space) -> LockstepWorlds:
