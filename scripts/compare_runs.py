@@ -56,8 +56,10 @@ def compare(before: Path, after: Path, subset: bool = False) -> tuple[list[str],
         b_doc, a_doc = (json.loads(p.read_text()) for p in (before / rel, a_path))
         b_runs, a_runs = _runs_by_key(b_doc), _runs_by_key(a_doc)
         problems = []
-        if _settings(b_doc) != _settings(a_doc):
-            problems.append("settings differ")
+        b_set, a_set = _settings(b_doc), _settings(a_doc)
+        if b_set != a_set:
+            keys = sorted(k for k in set(b_set) | set(a_set) if b_set.get(k) != a_set.get(k))
+            problems.append("settings differ: " + ", ".join(f"{k} {b_set.get(k)!r} → {a_set.get(k)!r}" for k in keys))
         if (not set(b_runs) <= set(a_runs)) if subset else set(b_runs) != set(a_runs):
             problems.append(f"run sets differ ({len(b_runs)} before, {len(a_runs)} after)")
         differing = [k for k in b_runs if k in a_runs and b_runs[k] != a_runs[k]]

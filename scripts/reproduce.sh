@@ -40,18 +40,21 @@ record_time() {  # record_time NAME SECONDS: one line per entry in runs/reproduc
     } | sort > "$file.new" && mv "$file.new" "$file"
   ) 9> runs/.reproduce-times.lock
 }
-LANE_PIDS=()
+LANE_STATUS=$(mktemp -d)  # one file per finished entry: its exit status (a lane's pid may be reaped by `jobs`)
+trap 'rm -rf "$LANE_STATUS"' EXIT
 lane() {  # lane run NAME ARGS...: that run in the background once fewer than LANES lanes are busy
   local name=$2
   while [ "$(jobs -rp | wc -l)" -ge "$LANES" ]; do sleep 0.2; done
-  "$@" &
-  LANE_PIDS+=($!)
+  { if "$@"; then s=0; else s=$?; fi; echo "$s" > "$LANE_STATUS/${name//\//_}"; } &
   ENTRY_PID[$name]=$!
 }
 lanes_done() {  # wait for every lane; fail if one failed
-  local pid failed=0
-  for pid in "${LANE_PIDS[@]}"; do wait "$pid" || failed=1; done
-  LANE_PIDS=()
+  wait
+  local f failed=0
+  for f in "$LANE_STATUS"/*; do
+    [ -e "$f" ] || continue
+    [ "$(cat "$f")" = 0 ] || { echo "!! ${f##*/} exited $(cat "$f")"; failed=1; }
+  done
   return $failed
 }
 want() { [ $# -eq 0 ] || [[ " $* " == *" $NAME "* ]]; }
