@@ -206,4 +206,17 @@ for exe in $EXES; do
   fi
 done
 
+# ------------------------------------------------ 6. numba's kernel cache ---
+# Each compiled kernel is cached beside its source on first call; without a cache every process (the test
+# suite's workers, started together) compiles the same kernels itself. One process fills the cache here, again
+# whenever the package's sources change (a few seconds when it is already warm). WARM_JIT=0 skips it.
+JIT_KEY="$(hash_files fuzzy_irl_ros)-$PKG_KEY"
+if [ "${WARM_JIT:-1}" = "1" ] && ! stamp_ok jit "$JIT_KEY"; then
+  t=$(date +%s)
+  say "compiling the numba kernels into their cache (fuzzy_irl_ros.experiments.warm)"
+  run_logged jit-warm "$VPY" -m fuzzy_irl_ros.experiments.warm
+  stamp_set jit "$JIT_KEY"
+  say "numba kernels cached ($(elapsed "$t"))"
+fi
+
 say "ready: .venv (python $PYVER), executables in .venv/lib/$PKG: $EXES ($(elapsed "$T0"))"
