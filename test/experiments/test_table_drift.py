@@ -54,7 +54,10 @@ def table_commands() -> dict[str, list[str]]:
 
 
 COMMANDS = table_commands()
-TABLES = sorted(str(p.parent.relative_to(ROOT / "runs")) for p in (ROOT / "runs").glob("**/runs.json"))
+#: folders of runs.json files that are no table of reproduce.sh (runs/refactor-check: a before/after comparison)
+NOT_TABLES = ("refactor-check",)
+TABLES = sorted(str(p.parent.relative_to(ROOT / "runs")) for p in (ROOT / "runs").glob("**/runs.json")
+                if p.relative_to(ROOT / "runs").parts[0] not in NOT_TABLES)
 
 
 def _settings(doc: dict) -> dict:

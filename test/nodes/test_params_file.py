@@ -7,6 +7,8 @@ from __future__ import annotations
 import signal
 import subprocess
 import sys
+import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -50,16 +52,25 @@ def test_a_node_starts_or_refuses_a_damaged_params_file_in_one_line(tmp_path_fac
         params = doc["coordinator"]["ros__parameters"]
         params[data.draw(st.sampled_from(sorted(params)))] = data.draw(odd_values)
         path.write_text(yaml.safe_dump(doc))
-    # a node that starts is stopped after a moment with SIGINT: the property is about start-up, not the run
+    # a node that starts is stopped with SIGINT once it is built (its first line after construction says what it
+    # waits for; a fixed delay could land in its imports or construction on a loaded machine): the property is
+    # about start-up, not about a signal during it
     proc = subprocess.Popen([COORDINATOR, "--ros-args", "--params-file", str(path)], env=fresh_ros_env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             cwd=tmp_path_factory.getbasetemp())
-    try:
-        out, _ = proc.communicate(timeout=2.5)
-    except subprocess.TimeoutExpired:
+    lines = []
+    reader = threading.Thread(target=lambda: lines.extend(proc.stdout), daemon=True)
+    reader.start()
+    end = time.monotonic() + 60
+    while proc.poll() is None and time.monotonic() < end and not any("[coordinator]: method=" in ln for ln in lines):
+        time.sleep(0.05)
+    if proc.poll() is None:
         proc.send_signal(signal.SIGINT)
-        out, _ = proc.communicate(timeout=30)
-        assert proc.returncode == 0, out[-2000:]
+        proc.wait(30)
+        reader.join(10)
+        assert proc.returncode == 0, "".join(lines)[-2000:]
+    reader.join(10)
+    out = "".join(lines)
     assert "Traceback" not in out, out[-2000:]
     if proc.returncode != 0:
         errors = [ln for ln in out.splitlines() if "[ERROR]" in ln or ln.startswith("error:")]

@@ -106,7 +106,7 @@ def test_recorder_started_before_the_simulator_records_latched_topics_latched(tm
     rec = start(env, "recorder", "-p", f"output:={bag}", "-p", f"topics:=[{','.join(SOCCER_TOPICS)}]")
     rec_log = LogWatcher(rec)
     expert = start(env, "expert", "-p", "mode:=lockstep", "-p", "episodes:=2", "-p", "seed:=0",
-                   "-p", "start_delay_s:=1.0")
+                   "-p", "start_delay_s:=3.0")  # the recorder subscribes to the latched /soccer/episode first (depth 1)
     sim = None
     try:
         # the expert subscribes to /soccer/episode_start: the recorder learns its type and subscribes at once

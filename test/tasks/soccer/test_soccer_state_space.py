@@ -217,7 +217,7 @@ def test_the_state_space_is_the_only_module_that_cuts_states_into_cells():
             owners | {"tasks/soccer/features.py", "tasks/soccer/rollouts.py", "tasks/soccer/learner.py"},
         r"\._numbers\b|\bstate_cell\b|\bangle_bin\(|\bdistance_bin\(": set(),
         r"\bbearing_bins\b": owners | {"tasks/soccer/settings.py", "nodes/task_msgs.py", "nodes/coordinator.py",
-                                       "experiments/soccer_cli.py"},
+                                       "coordination/run.py", "experiments/soccer_cli.py"},
     }
     for path, text in _sources().items():
         code = _code(text)
