@@ -66,7 +66,7 @@ def test_the_temporary_file_is_fsynced_before_the_rename(run, tmp_path, monkeypa
     real_replace = os.replace
     monkeypatch.setattr(files.os, "replace", lambda a, b: (order.append("replace"), real_replace(a, b)))
     ck.write_checkpoint(tmp_path / "checkpoint.json", run)
-    assert order == ["fsync", "replace"]
+    assert order == ["fsync", "replace", "fsync"]  # the file, then the rename, then the folder holding it
 
 
 def test_other_versions_and_bad_files_are_refused(run, config, tmp_path):
