@@ -13,7 +13,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "fuzzy_irl_ros"
 #: layer of each subpackage / top-level module; a module may import its own layer and those below it.
 #: experiments and nodes are side by side (neither may import the other).
 LAYERS = {
-    "rosenv": 0, "resources": 0, "executables": 0,
+    "rosenv": 0, "resources": 0, "executables": 0, "ratelimit": 0,
     "engine": 1,
     "envs": 2, "bagio": 2,
     "tasks": 3,

@@ -6,8 +6,8 @@ a learner the iteration waits for (:class:`~.membership.Membership`). Anything e
 
 * ignored silently: no run, or the run finished; an earlier iteration (a re-sent answer, already counted);
   a second answer of the same learner to this iteration (re-sent);
-* rejected with a reason (the node warns; ``once_key`` set: once per key): another source, another run's id,
-  iteration 0, an iteration never requested, an answer that does not fit the task.
+* rejected with a reason and its ``kind`` (the node warns once per kind and period): another source, another
+  run's id, iteration 0, an iteration never requested, an answer that does not fit the task.
 
 The iteration is complete when every member has answered (iteration 1: ``learners`` answers), or
 ``timeout_s`` after its first answer, without the missing ones.
@@ -34,7 +34,7 @@ class Verdict(enum.Enum):
 class Check:
     verdict: Verdict
     reason: str = ""
-    once_key: tuple | None = None  # REJECT: warn once per key (None: every time)
+    kind: str = ""  # REJECT: what kind of rejection (the node's warnings are rate-limited per kind)
 
 
 COUNT, IGNORE = Check(Verdict.COUNT), Check(Verdict.IGNORE)
@@ -64,17 +64,18 @@ class AnswerLedger:
         ``learner_source``: the source a learner's answer names."""
         run = self.run
         if source != learner_source:
-            return Check(Verdict.REJECT, f"source {source!r}, expected {learner_source!r}")
+            return Check(Verdict.REJECT, f"source {source!r}, expected {learner_source!r}", "source")
         if run is None or run.stopped is not None:
             return IGNORE  # no run (yet, or any more): a latched answer of an earlier run
         if run_id != run.run_id:
-            return Check(Verdict.REJECT, f"it belongs to run {run_id!r}, not this run {run.run_id}", ("run", run_id))
+            return Check(Verdict.REJECT, f"it belongs to run {run_id!r}, not this run {run.run_id}", "run")
         if iteration == 0:
-            return Check(Verdict.REJECT, "iteration 0 (iterations count from 1)")
+            return Check(Verdict.REJECT, "iteration 0 (iterations count from 1)", "iteration 0")
         if run.finished or iteration < run.expected:
             return IGNORE  # the run ended, or an iteration already counted (a re-sent answer)
         if iteration > run.expected:
-            return Check(Verdict.REJECT, f"iteration {iteration} was never requested (expecting {run.expected})")
+            return Check(Verdict.REJECT, f"iteration {iteration} was never requested (expecting {run.expected})",
+                         "iteration ahead")
         return COUNT
 
     def admit(self, learner: str, evaluation, now: float) -> Check:

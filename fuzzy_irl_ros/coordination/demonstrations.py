@@ -9,6 +9,7 @@ missing (:class:`Waiting`, one line and a key that changes only when the wait do
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -16,6 +17,7 @@ from ..envs.soccer.config import SoccerConfig
 from ..tasks.soccer.recordings import EpisodeCollector, control_step_episodes
 from ..tasks.soccer.task import SoccerTask
 from .run import task_of
+from .vectors import Problem
 
 
 @dataclass(frozen=True)
@@ -31,33 +33,65 @@ class Ready:
     rate: tuple[str, str] | None  # ("info" | "warning", the line on the recording's rate), or None
 
 
+def sample_problem(stamp_ns: int, values) -> Problem | None:
+    """None if a demonstration sample can be taken: a stamp that is a time (sec >= 0, nanosec < 1e9, given as
+    ``stamp_ns`` or None for a stamp whose nanosec is out of range) and finite values; else what is wrong."""
+    if stamp_ns is None or stamp_ns < 0:
+        return Problem("stamp", "its stamp is not a time (negative sec or nanosec >= 1e9)")
+    if not all(math.isfinite(v) for v in values):
+        return Problem("non-finite", f"non-finite values {tuple(values)}")
+    return None
+
+
 class Demonstrations:
+    """The samples taken so far. ``add_robot``/``add_ball`` return None when a sample is taken, else why not (a
+    stamp that is no time, a NaN/inf value, a second sample with a stamp already taken: the first one counts, so a
+    re-sent message changes nothing)."""
+
     def __init__(self, config: SoccerConfig):
         self.config = config
         self.collector = EpisodeCollector()
         self.poses = 0  # robot poses received
         self.heard_at: float | None = None  # when the last demonstration message came
+        self._stamps: tuple[set, set] = (set(), set())  # robot, ball stamps taken
 
     @property
     def period_ns(self) -> int:
         return int(round(self.config.control_period * 1e9))
 
-    def add_robot(self, stamp_ns: int, pose, now: float) -> None:
-        self.collector.add_robot(stamp_ns, pose)
-        self.poses += 1
-        self.heard_at = now
+    def _take(self, which: int, stamp_ns, values) -> Problem | None:
+        problem = sample_problem(stamp_ns, values)
+        if problem is None and stamp_ns in self._stamps[which]:
+            problem = Problem("duplicate", f"a second sample stamped {stamp_ns} ns (the first one counts)")
+        if problem is None:
+            self._stamps[which].add(stamp_ns)
+        return problem
 
-    def add_ball(self, stamp_ns: int, xy, now: float) -> None:
-        self.collector.add_ball(stamp_ns, xy)
-        self.heard_at = now
+    def add_robot(self, stamp_ns: int | None, pose, now: float) -> Problem | None:
+        problem = self._take(0, stamp_ns, pose)
+        if problem is None:
+            self.collector.add_robot(stamp_ns, pose)
+            self.poses += 1
+            self.heard_at = now
+        return problem
+
+    def add_ball(self, stamp_ns: int | None, xy, now: float) -> Problem | None:
+        problem = self._take(1, stamp_ns, xy)
+        if problem is None:
+            self.collector.add_ball(stamp_ns, xy)
+            self.heard_at = now
+        return problem
 
     def mark_episode(self, now: float) -> None:
         self.collector.mark_episode(now)
         self.heard_at = now
 
-    def mark_episode_start(self, stamp_ns: int, now: float) -> None:
-        self.collector.mark_episode_start(stamp_ns, now)
-        self.heard_at = now
+    def mark_episode_start(self, stamp_ns: int | None, now: float) -> Problem | None:
+        problem = sample_problem(stamp_ns, ())
+        if problem is None:
+            self.collector.mark_episode_start(stamp_ns, now)
+            self.heard_at = now
+        return problem
 
     def task(self, settings: Mapping, now: float, idle_s: float, min_poses: int, gap_s: float) -> Ready | Waiting:
         """The task of the demonstrations so far under the run ``settings``, or what a run still waits for."""

@@ -7,7 +7,8 @@ rules:
 
 * a task with a new run id makes that run the current one; the same run's task again changes nothing;
 * a request counts if it is of the current run (or no run is known yet), its iteration is not 0 and ω has
-  the run's length and finite values (:class:`Offer` says why not); a request for the iteration being
+  the run's length and finite values (before the task: finite values; the task then drops it if its length
+  is not the run's) (:class:`Offer` says why not); a request for the iteration being
   worked on changes nothing (the coordinator re-sends until answered), one for the iteration answered last
   is answered again (perhaps after a restart: the answer comes from the state file), any other replaces
   the latest request;
@@ -25,7 +26,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from .run import RunTask
-from .vectors import vector_problem
+from .vectors import vector_check
+
+
+#: ended runs remembered besides the current one (a stream of statuses of made-up runs cannot grow memory)
+DONE_RUNS_KEPT = 256
 
 
 class Superseded(Exception):
@@ -62,6 +67,7 @@ class Offer(enum.Enum):
 class OfferResult:
     offer: Offer
     problem: str = ""  # BAD_WEIGHTS: what is wrong with ω
+    kind: str = ""  # BAD_WEIGHTS: the kind of problem (length, non-finite)
 
     @property
     def taken(self) -> bool:
@@ -73,7 +79,7 @@ class RequestBook:
         self._cv = threading.Condition()
         self.run: RunTask | None = None  # the current run (from the task)
         self.request: Request | None = None  # the latest valid request
-        self.done_runs: set[str] = set()
+        self.done_runs: dict[str, None] = {}  # the runs whose status said they ended (the newest DONE_RUNS_KEPT)
         self.answer: tuple[str, int, object] | None = None  # (run id, iteration, answer) of the last answered request
         self._resend = False
         self.closing = False
@@ -84,6 +90,9 @@ class RequestBook:
         with self._cv:
             if self.run is not None and self.run.run_id == run.run_id:
                 return False
+            req = self.request
+            if req is not None and req.run_id == run.run_id and len(req.omega) != run.n_features:
+                self.request = None  # came before the task, with another length: never a job
             self.run = run
             self._cv.notify_all()
             return True
@@ -96,9 +105,9 @@ class RequestBook:
                 return OfferResult(Offer.FOREIGN_RUN)
             if int(iteration) == 0:
                 return OfferResult(Offer.ITERATION_0)
-            problem = vector_problem(list(weights), run.n_features if run is not None else len(weights))
+            problem = vector_check(list(weights), run.n_features if run is not None else len(weights))
             if problem is not None:
-                return OfferResult(Offer.BAD_WEIGHTS, problem)
+                return OfferResult(Offer.BAD_WEIGHTS, problem.text, problem.kind)
             key = (str(run_id), int(iteration))
             if self.answer is not None and self.answer[:2] == key:
                 self._resend = True
@@ -116,7 +125,10 @@ class RequestBook:
         with self._cv:
             if not run_id or run_id in self.done_runs:
                 return False
-            self.done_runs.add(run_id)
+            self.done_runs[run_id] = None
+            if len(self.done_runs) > DONE_RUNS_KEPT:  # a stream of statuses of made-up runs cannot grow memory
+                current = self.run.run_id if self.run is not None else None
+                del self.done_runs[next(r for r in self.done_runs if r != current)]
             self._cv.notify_all()
             return True
 

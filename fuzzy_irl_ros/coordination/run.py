@@ -37,6 +37,8 @@ PHASE_FAILED = "failed"
 PHASE_CANCELED = "canceled"
 #: the phases a run ends in (a learner idles once its run's status says one of them)
 DONE_PHASES = (PHASE_MATCHED, PHASE_FAILED, PHASE_CANCELED)
+#: every phase an IrlStatus can say (fuzzy_irl_ros_msgs/IrlStatus PHASE_*)
+STATUS_PHASES = (PHASE_WAITING, PHASE_LEARNING, *DONE_PHASES)
 #: how a run is stopped from outside (:meth:`Run.stop`): its goal canceled, or a new goal preempting it
 STOPS = ("canceled", "preempted")
 #: what started a run: the coordinator's parameters (autostart) or an irl/run goal

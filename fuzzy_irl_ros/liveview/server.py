@@ -17,7 +17,7 @@ clamped) and handed to the **forwarder** thread (``live_view_cmd``), which calls
 angular)`` at most ``cmd_rate_hz`` times a second, always with the newest command. When the channel that
 sent the last command goes away (the client unadvertises it or disconnects), the robot is told to stop;
 nothing else changes (the episode goes on). Every kind of bad input is reported through one
-:class:`~fuzzy_irl_ros.teleop.guard.WarningGate`: one warning per kind per period.
+:class:`~fuzzy_irl_ros.ratelimit.WarningGate`: one warning per kind per period.
 
 The server's SDK callbacks and the node's ROS callbacks never wait for the socket; the sender and the
 forwarder never touch ROS (they call the ``log`` and ``on_command`` callbacks they were given).

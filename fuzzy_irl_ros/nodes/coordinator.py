@@ -77,10 +77,11 @@ from std_msgs.msg import Float64MultiArray, Header, MultiArrayDimension, UInt32
 from ..coordination.answers import AnswerLedger, Verdict
 from ..coordination.checkpoint import (CheckpointError, read_checkpoint, resume_refusal, run_of_checkpoint,
                                        write_checkpoint)
-from ..coordination.demonstrations import Demonstrations, Waiting
+from ..coordination.demonstrations import Demonstrations, Waiting, sample_problem
 from ..coordination.run import PHASE_WAITING, RUN_SETTINGS, Run, task_of
 from ..coordination.waiting import WaitNotice
 from ..engine.methods import GRAPH_METHODS
+from ..ratelimit import WarningGate
 from ..engine.readings import READINGS
 from ..envs.soccer.config import SoccerConfig
 from ..tasks.soccer.evaluation import expert_evaluation
@@ -91,10 +92,12 @@ from . import interfaces as ifc
 from ._node_main import FinishMixin, NodeStartupError, run_node, wall_timer
 from .params import Param, check_value, declare_params
 from .state_files import node_state_path
-from .task_msgs import evaluation_from_message, evaluation_message, goal_settings, task_message
+from .task_msgs import Malformed, evaluation_from_message, evaluation_message, goal_settings, task_message
 
 #: while waiting (for demonstrations, a goal, an answer), say so at most this often (s)
 WAIT_NOTICE_S = 10.0
+#: a rejected message is warned about once per kind (foreign answer, bad content, foreign task, ...) per this period (s)
+REJECTION_WARNING_S = 10.0
 _DEFAULTS = SoccerSettings()
 RUN = "at the next run"
 PARAMS = (
@@ -187,7 +190,7 @@ class CoordinatorNode(FinishMixin, Node):
 
         self.demos = Demonstrations(self.soccer)
         self.waits = WaitNotice(WAIT_NOTICE_S)
-        self._warned: set = set()
+        self.gate = WarningGate(REJECTION_WARNING_S)  # rejections: one warning per kind and period
         self.run: Run | None = None
         self.ledger = AnswerLedger()
         self.rejected_mu = 0
@@ -223,12 +226,8 @@ class CoordinatorNode(FinishMixin, Node):
     def _name(self, topic: str) -> str:
         return self.resolve_topic_name(topic)
 
-    def _warn_once(self, kind: str, value, text: str) -> None:
-        if (kind, value) not in self._warned:
-            if len(self._warned) > 1000:
-                self._warned.clear()
-            self._warned.add((kind, value))
-            self.get_logger().warning(text)
+    def _warn(self, kind: str, text: str) -> None:
+        self.gate.warn(self.get_logger().warning, kind, text)
 
     def _stamp(self):
         return self.get_clock().now().to_msg()
@@ -236,12 +235,20 @@ class CoordinatorNode(FinishMixin, Node):
     # ------------------------------------------------------------------ demonstrations
     def _on_demo_robot(self, msg) -> None:
         if self.run is None:
-            self.demos.add_robot(ifc.stamp_ns(msg.header.stamp), ifc.pose_xy_yaw(msg), time.monotonic())
+            o = msg.pose.orientation
+            values = (msg.pose.position.x, msg.pose.position.y, o.x, o.y, o.z, o.w)
+            problem = sample_problem(_stamp_ns(msg.header.stamp), values)
+            if problem is None:
+                problem = self.demos.add_robot(_stamp_ns(msg.header.stamp), ifc.pose_xy_yaw(msg), time.monotonic())
+            if problem is not None:
+                self._reject_demo(ifc.ROBOT_POSE, problem)
 
     def _on_demo_ball(self, msg) -> None:
         if self.run is None:
-            self.demos.add_ball(ifc.stamp_ns(msg.header.stamp), (msg.pose.position.x, msg.pose.position.y),
-                                time.monotonic())
+            problem = self.demos.add_ball(_stamp_ns(msg.header.stamp), (msg.pose.position.x, msg.pose.position.y),
+                                          time.monotonic())
+            if problem is not None:
+                self._reject_demo(ifc.BALL_POSE, problem)
 
     def _on_demo_episode(self, _msg) -> None:
         if self.run is None:
@@ -249,7 +256,13 @@ class CoordinatorNode(FinishMixin, Node):
 
     def _on_demo_episode_start(self, msg) -> None:
         if self.run is None:
-            self.demos.mark_episode_start(ifc.stamp_ns(msg.stamp), time.monotonic())
+            problem = self.demos.mark_episode_start(_stamp_ns(msg.stamp), time.monotonic())
+            if problem is not None:
+                self._reject_demo(ifc.EPISODE_START, problem)
+
+    def _reject_demo(self, topic: str, problem) -> None:
+        self._warn(f"demonstration {topic} {problem.kind}", f"rejected a demonstration message on "
+                   f"{self._name(ifc.demo_topic(topic))}: {problem.text}; not taken")
 
     def _try_start(self) -> None:
         """A run starts once the demonstrations make a task (``coordination.demonstrations``) and the parameters
@@ -323,9 +336,9 @@ class CoordinatorNode(FinishMixin, Node):
                                   learner_source=FeatureExpectation.SOURCE_LEARNER)
         if check.verdict is Verdict.COUNT:
             try:
-                ev = evaluation_from_message(msg, self.run.task)
-            except ValueError as exc:
-                return self._reject(msg, str(exc))
+                ev = evaluation_from_message(msg, self.run.task, self.run.run_task.gamma)
+            except Malformed as exc:
+                return self._reject(msg, str(exc), exc.kind)
             name = msg.learner or "learner"
             check = self.ledger.admit(name, ev, time.monotonic())
             if check.verdict is Verdict.JOIN:
@@ -334,16 +347,12 @@ class CoordinatorNode(FinishMixin, Node):
             elif check.verdict is Verdict.COUNT:
                 self._complete_iteration()
         elif check.verdict is Verdict.REJECT:
-            self._reject(msg, check.reason, check.once_key)
+            self._reject(msg, check.reason, check.kind)
 
-    def _reject(self, msg, reason: str, once_key=None) -> None:
+    def _reject(self, msg, reason: str, kind: str) -> None:
         self.rejected_mu += 1
-        text = (f"rejected learner feature expectations (run {msg.run_id!r}, iteration {msg.iteration}) on "
-                f"{self._name(ifc.LEARNER_MU)}: {reason}; not counted")
-        if once_key is None:
-            self.get_logger().warning(text)
-        else:
-            self._warn_once(*once_key, text)
+        self._warn(f"answer {kind}", f"rejected learner feature expectations (run {msg.run_id!r}, iteration "
+                   f"{msg.iteration}) on {self._name(ifc.LEARNER_MU)}: {reason}; not counted")
 
     def _complete_iteration(self) -> None:
         """Count the expected iteration once it is complete (``AnswerLedger.complete``)."""
@@ -383,23 +392,23 @@ class CoordinatorNode(FinishMixin, Node):
     def _watch_plain_omega(self, msg) -> None:
         run = self.run
         if run is not None and list(msg.data) != [float(w) for w in run.loop.omega]:
-            self._warn_once("omega", tuple(msg.data[:4]),
-                            f"a foreign ω on {self._name(ifc.REWARD_WEIGHTS)} (not this run's): ignored — learners "
-                            f"train only on {self._name(ifc.REWARD_WEIGHTS_FULL)} requests of run {run.run_id}; "
-                            "re-publishing this run's ω")
+            self._warn("foreign omega",
+                       f"a foreign ω on {self._name(ifc.REWARD_WEIGHTS)} (not this run's): ignored — learners "
+                       f"train only on {self._name(ifc.REWARD_WEIGHTS_FULL)} requests of run {run.run_id}; "
+                       "re-publishing this run's ω")
             self.pub_omega.publish(ifc.reward_weights_array(Float64MultiArray, MultiArrayDimension, run.loop.omega,
                                                             self._dims()))
 
     def _watch_requests(self, msg) -> None:
         if self.run is not None and msg.run_id != self.run.run_id:
-            self._warn_once("request", msg.run_id, f"another publisher sends requests for run {msg.run_id!r} on "
-                            f"{self._name(ifc.REWARD_WEIGHTS_FULL)}; this coordinator's run is {self.run.run_id}")
+            self._warn("foreign request", f"another publisher sends requests for run {msg.run_id!r} on "
+                       f"{self._name(ifc.REWARD_WEIGHTS_FULL)}; this coordinator's run is {self.run.run_id}")
 
     def _watch_tasks(self, msg) -> None:
         if self.run is not None and msg.run_id != self.run.run_id:
-            self._warn_once("task", msg.run_id, f"another publisher sends a task for run {msg.run_id!r} on "
-                            f"{self._name(ifc.IRL_TASK)}; this coordinator's run is {self.run.run_id} (two "
-                            "coordinators?)")
+            self._warn("foreign task", f"another publisher sends a task for run {msg.run_id!r} on "
+                       f"{self._name(ifc.IRL_TASK)}; this coordinator's run is {self.run.run_id} (two "
+                       "coordinators?)")
 
     # ------------------------------------------------------------------ publishing
     def _dims(self):
@@ -569,6 +578,11 @@ class CoordinatorNode(FinishMixin, Node):
             run_id=run.run_id if run else "", phase=self._phase(), iteration=run.iteration if run else 0,
             delta_mu_norm=float(last.delta_mu_norm) if last else math.nan,
             dissimilarity=float(last.dissimilarity) if last else math.nan))
+
+
+def _stamp_ns(stamp) -> int | None:
+    """A stamp in nanoseconds; None if its nanosec is not below 1e9 (no time)."""
+    return ifc.stamp_ns(stamp) if stamp.nanosec < 1_000_000_000 else None
 
 
 def goal_message(phase: str, iterations: int, max_iterations: int) -> str:

@@ -68,11 +68,12 @@ from rclpy.serialization import deserialize_message, serialize_message
 
 from ..coordination.learner_state import LearnerStateFile
 from ..coordination.requests import Offer, RequestBook
-from ..coordination.run import DONE_PHASES, RunTask
+from ..coordination.run import DONE_PHASES, STATUS_PHASES, RunTask
 from ..coordination.worker import IterationWorker, SimulatorUnavailable
 from ..engine.qlearning import QLearningConfig
 from ..envs.soccer.config import SoccerConfig
 from ..envs.soccer.model import load_or_build_model
+from ..ratelimit import WarningGate
 from ..tasks.soccer.learner import learn_policy_on_model
 from ..tasks.soccer.policy import evaluate_policy, learn_policy, soccer_agent
 from . import interfaces as ifc
@@ -82,6 +83,9 @@ from .lockstep import LockstepWorlds
 from .params import Param, declare_params
 from .state_files import node_state_path
 from .task_msgs import evaluation_message, task_from_message
+
+#: a rejected message is warned about once per kind (task, foreign run, iteration 0, bad ω, ...) per this period (s)
+REJECTION_WARNING_S = 10.0
 
 PARAMS = (
     Param("rounds_per_iteration", 30, "ε-greedy training rounds per IRL iteration (round r from demo start r mod k)",
@@ -125,7 +129,7 @@ class LearnerNode(FinishMixin, Node):
         self.create_subscription(IrlStatus, ifc.STATUS, self._on_status, ifc.LATCHED_STREAM)
 
         self.book = RequestBook()
-        self._warned: set = set()  # (kind, value) already warned about
+        self.gate = WarningGate(REJECTION_WARNING_S)  # rejections: one warning per kind and period
         self.rejected = 0
         self.agent = None
         self._agent_run = None
@@ -148,21 +152,17 @@ class LearnerNode(FinishMixin, Node):
     def _name(self, topic: str) -> str:
         return self.resolve_topic_name(topic)
 
-    def _warn_once(self, kind: str, value, text: str) -> None:
+    def _reject(self, kind: str, text: str) -> None:
         self.rejected += 1
-        if (kind, value) not in self._warned:
-            if len(self._warned) > 1000:
-                self._warned.clear()
-            self._warned.add((kind, value))
-            self.get_logger().warning(text)
+        self.gate.warn(self.get_logger().warning, kind, text)
 
     # ------------------------------------------------------------------ messages
     def _on_task(self, msg) -> None:
         try:
             run = task_from_message(msg)
         except ValueError as exc:
-            self._warn_once("task", msg.run_id, f"rejected the task on {self._name(ifc.IRL_TASK)} (run "
-                            f"{msg.run_id!r}): {exc}")
+            self._reject("task", f"rejected the task on {self._name(ifc.IRL_TASK)} (run "
+                         f"{msg.run_id!r}): {exc}")
             return
         if not self.book.set_task(run):
             return  # the coordinator re-publishes its task
@@ -176,17 +176,19 @@ class LearnerNode(FinishMixin, Node):
         got = self.book.offer(msg.run_id, msg.iteration, msg.weights)
         where = self._name(ifc.REWARD_WEIGHTS_FULL)
         if got.offer is Offer.FOREIGN_RUN:
-            self._warn_once("run", msg.run_id, f"rejected reward weights for run {msg.run_id!r} on {where}: this "
-                            f"learner serves run {self.book.run.run_id}; not learned from")
+            self._reject("request run", f"rejected reward weights for run {msg.run_id!r} on {where}: this "
+                         f"learner serves run {self.book.run.run_id}; not learned from")
         elif got.offer is Offer.ITERATION_0:
-            self._warn_once("iteration0", msg.run_id, f"rejected reward weights with iteration 0 on {where} "
-                            "(iterations count from 1); not learned from")
+            self._reject("request iteration 0", f"rejected reward weights with iteration 0 on {where} "
+                         "(iterations count from 1); not learned from")
         elif got.offer is Offer.BAD_WEIGHTS:
-            self._warn_once("weights", (msg.run_id, msg.iteration, got.problem),
-                            f"rejected reward weights (run {msg.run_id!r}, iteration {msg.iteration}) on {where}: "
-                            f"{got.problem}; not learned from")
+            self._reject(f"request weights {got.kind}", f"rejected reward weights (run {msg.run_id!r}, iteration {msg.iteration}) "
+                         f"on {where}: {got.problem}; not learned from")
 
     def _on_status(self, msg) -> None:
+        if msg.phase not in STATUS_PHASES:
+            return self._reject("status phase", f"ignored a status on {self._name(ifc.STATUS)} with phase "
+                                f"{msg.phase[:40]!r}, not one of {', '.join(STATUS_PHASES)}")
         if msg.phase in DONE_PHASES and self.book.end_run(msg.run_id):
             self.get_logger().info(f"run {msg.run_id} ended ({msg.phase} at iteration {msg.iteration}); idle")
 

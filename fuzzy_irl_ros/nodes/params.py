@@ -105,6 +105,15 @@ def check_value(spec: Param, value) -> str | None:
             return None
         if not isinstance(value, (list, tuple)) and not hasattr(value, "tolist"):
             return f"{name} must be a list of {spec.array_of.__name__}, got {value!r}"
+        items = value.tolist() if hasattr(value, "tolist") else list(value)
+        for i, v in enumerate(items):
+            if spec.array_of is float:
+                ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+            else:
+                ok = isinstance(v, spec.array_of) and not isinstance(v, bool)
+            if not ok:
+                what = "finite numbers" if spec.array_of is float else f"{spec.array_of.__name__} values"
+                return f"{name} must be a list of {what}, got {v!r} at index {i}"
         return None
     kind = type(spec.default)
     if kind is bool:

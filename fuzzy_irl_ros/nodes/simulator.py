@@ -119,19 +119,19 @@ client in :mod:`~fuzzy_irl_ros.nodes.batch_client`.
   the world's next reset; a terminal world keeps stepping if asked to (the client decides:
   hold it or reset it with code 255).
 
-Rejection (no world changes, nothing is published, seq is not used up):
+Rejection (no world changes, nothing is published, seq is not used up), each warned about once per kind
+per ``REJECTION_WARNING_S`` (``ratelimit.WarningGate``: the next line of a kind says how many were held
+back), however many messages and however many distinct values come:
 
-* a request whose ``session`` is not the current one (a stale client whose session a later
-  configure ended, a foreign publisher, a request before any configure): one warning per
-  distinct foreign session value (remembered in a bounded set of 1024; beyond that, further
-  new values are warned about at most every 5 s), then silence for that value;
+* a request whose ``session`` is not the current one: a stale client whose session a later
+  configure ended (a kind of its own), a foreign publisher, a request before any configure;
 * a malformed request of the current session (wrong number of codes, a code other than
   0..3/254/255, a bad reset row: world index out of range or repeated, non-integer or
-  out-of-range seed, non-finite pose with seed -1): a warning (throttled, 1 s per kind).
+  out-of-range seed, with seed -1 a pose that is not finite or off the field).
 
 Retries: a request of the current session numbered like the last one it answered is a retry (its
 answer was lost): that answer is published again and nothing is stepped; one numbered lower is a
-late copy of an old request and is dropped (a warning, throttled). So a client numbering its
+late copy of an old request and is dropped (a warning, rate-limited). So a client numbering its
 requests upwards may resend a request it got no answer to.
 
 Pairing (what :class:`~fuzzy_irl_ros.nodes.batch_client.BatchClient` does): configure, then
@@ -145,9 +145,9 @@ Parameter ``worlds`` only sets how many batch worlds exist at start-up (default 
 they serve nobody until a client configures, which replaces them with the count it asks for.
 
 Non-finite input is never applied: a /cmd_vel Twist with a NaN or infinite component is
-rejected with a warning (throttled, 5 s) and the previous command stays in force (with its
+rejected with a warning (rate-limited) and the previous command stays in force (with its
 age for ``cmd_timeout_s``); reset poses (ResetWorld, batch reset rows with seed -1) must be
-finite; parameters must be finite numbers.
+finite and on the field (the goal box included); parameters must be finite numbers.
 
 One publisher on /soccer/action
 -------------------------------
@@ -172,6 +172,7 @@ Parameters: ``PARAMS`` below (each with its range and when a run-time change tak
 from __future__ import annotations
 
 import array
+import collections
 import dataclasses
 import itertools
 import math
@@ -184,6 +185,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from ..envs.soccer import SoccerConfig, SoccerWorld, ball_touched
+from ..ratelimit import WarningGate
 from . import interfaces as ifc
 from ._node_main import FinishMixin, NodeStartupError, run_node, wall_timer
 from .params import Param, declare_params
@@ -220,8 +222,8 @@ PARAMS = (
           "from default_rng([batch_seed, i])", low=0, high=2**31 - 1,
           applies="at the next /soccer/batch/configure (the current worlds keep their RNG streams)"),
 )
-#: foreign batch sessions remembered (warned about once each); beyond that, new ones are warned about throttled
-FOREIGN_SESSIONS_MAX = 1024
+#: a rejected message is warned about once per kind (foreign session, bad codes, bad reset row, ...) per this period
+REJECTION_WARNING_S = 5.0
 #: lockstep mode: /clock follows the batch worlds' steps, published at most this often (wall-clock seconds)
 BATCH_CLOCK_S = 0.05
 
@@ -232,12 +234,25 @@ _EVENT_CODE = {r: i + 1 for i, r in enumerate(ifc.TERMINAL_REASONS)}
 _VALID_CODES = frozenset((0, 1, 2, 3, ifc.BATCH_HOLD, ifc.BATCH_RESET_CODE))
 
 
+def pose_problem(config: SoccerConfig, robot, ball) -> str | None:
+    """None if a reset's robot pose (x, y, θ) and ball position (x, y) are finite and on the field (the goal box
+    included), else what is wrong."""
+    values = (*robot, *ball)
+    if not all(math.isfinite(v) for v in values):
+        return "non-finite pose"
+    hx, hy = config.field_length / 2 + config.goal_depth, config.field_width / 2
+    for what, (x, y) in (("robot", robot[:2]), ("ball", ball[:2])):
+        if abs(x) > hx or abs(y) > hy:
+            return f"{what} at ({x:.6g}, {y:.6g}) is off the field (|x| <= {hx:g}, |y| <= {hy:g})"
+    return None
+
+
 class _BatchWorlds:
     """N independent SoccerWorlds and their state rows (bookkeeping only; physics is SoccerWorld's).
     Rows are plain Python lists (cheaper than numpy scalar indexing at ~10 values per world step)."""
 
     def __init__(self, config: SoccerConfig, n: int, seed: int):
-        self.n = n
+        self.n, self.config = n, config
         self.worlds = [SoccerWorld(config) for _ in range(n)]
         self.rngs = [np.random.default_rng([seed, i]) for i in range(n)]
         self.rows = [[0.0] * _N_FIELDS for _ in range(n)]
@@ -296,8 +311,9 @@ class _BatchWorlds:
                 raise ValueError(f"world {wi} listed twice")
             seen.add(wi)
             if seed == -1.0:
-                if not all(math.isfinite(v) for v in (rx, ry, rth, bx, by)):
-                    raise ValueError(f"world {wi}: non-finite pose with seed -1")
+                problem = pose_problem(self.config, (rx, ry, rth), (bx, by))
+                if problem is not None:
+                    raise ValueError(f"world {wi}: {problem} with seed -1")
                 out.append((wi, (rx, ry, rth), (bx, by), None))
             elif seed.is_integer() and 0 <= seed < 2.0 ** 63:
                 out.append((wi, None, None, int(seed)))
@@ -370,7 +386,8 @@ class SimulatorNode(FinishMixin, Node):
         self._answered = None  # (request, rows) of the session's last answer (a retry of it is answered again)
         self._last_reset = None  # (request_id, (success, message)) of the last /soccer/reset
         self._batch_clock_at = 0.0  # when a batch step last published /clock
-        self._foreign_sessions = set()  # foreign session values already warned about
+        self.gate = WarningGate(REJECTION_WARNING_S)  # rejections: one warning per kind and period
+        self._ended_sessions: collections.deque = collections.deque(maxlen=64)  # sessions a configure replaced
 
         from geometry_msgs.msg import PoseStamped, Twist
         from rosgraph_msgs.msg import Clock
@@ -491,7 +508,7 @@ class SimulatorNode(FinishMixin, Node):
     def _on_action(self, msg) -> None:
         a = int(msg.data)
         if not 0 <= a <= 3:
-            self.get_logger().warning(f"ignoring invalid action {a} (expected 0..3)", throttle_duration_sec=5.0)
+            self._reject("action", f"ignoring invalid action {a} on {ifc.ACTION} (expected 0..3)")
             return
         if self.mode == "lockstep":
             self.world.step_discrete(a)
@@ -503,9 +520,8 @@ class SimulatorNode(FinishMixin, Node):
         lin, ang = msg.linear, msg.angular
         vals = (lin.x, lin.y, lin.z, ang.x, ang.y, ang.z)
         if not all(math.isfinite(v) for v in vals):
-            self.get_logger().warning(
-                f"ignoring {ifc.CMD_VEL} with non-finite values (linear {lin.x}, {lin.y}, {lin.z}; angular "
-                f"{ang.x}, {ang.y}, {ang.z}): the previous command stays in force", throttle_duration_sec=5.0)
+            self._reject("cmd_vel", f"ignoring {ifc.CMD_VEL} with non-finite values (linear {lin.x}, {lin.y}, {lin.z}; "
+                         f"angular {ang.x}, {ang.y}, {ang.z}): the previous command stays in force")
             return
         self.last_cmd = ("vel", float(lin.x), float(ang.z), time.monotonic())
 
@@ -597,9 +613,9 @@ class SimulatorNode(FinishMixin, Node):
                 self.world.reset(rng=rng)
             else:
                 r, b = request.robot, request.ball
-                vals = (r.x, r.y, r.theta, b.x, b.y)
-                if not all(math.isfinite(v) for v in vals):
-                    raise ValueError("non-finite pose")
+                problem = pose_problem(self.config, (r.x, r.y, r.theta), (b.x, b.y))
+                if problem is not None:
+                    raise ValueError(problem)
                 self.world.reset((r.x, r.y, r.theta), (b.x, b.y))
         except (ValueError, TypeError) as exc:
             response.success = False
@@ -633,31 +649,28 @@ class SimulatorNode(FinishMixin, Node):
         session = self.session
         while session in (0, self.session):
             session = secrets.randbits(64)
+        if self.session:
+            self._ended_sessions.append(self.session)
         self.session, self._answered = session, None
-        self._foreign_sessions.discard(session)
         response.success, response.worlds, response.session = True, n, session
         response.message = f"session {session:#018x}: {n} batch worlds"
         self._configured = (rid, (n, session, response.message)) if rid else None
         self.get_logger().info(f"batch {response.message}")
         return response
 
+    def _reject(self, kind: str, text: str) -> None:
+        self.gate.warn(self.get_logger().warning, kind, text)
+
     def _is_current(self, session: int, kind: str) -> bool:
-        """True if ``session`` is the current batch session; else warn once for that value and return False."""
+        """True if ``session`` is the current batch session; else warn (once per period) and return False."""
         if session == self.session and session != 0:
             return True
-        seen = self._foreign_sessions
-        if session in seen:
-            return False
         why = ("no batch session configured yet" if self.session == 0
                else f"the current session is {self.session:#018x}")
-        text = (f"rejecting batch {kind} of session {session:#018x} ({why}; call {ifc.BATCH_CONFIGURE}); "
-                f"further requests of that session are rejected without a warning")
-        if len(seen) < FOREIGN_SESSIONS_MAX:
-            seen.add(session)
-            self.get_logger().warning(text)
-        else:
-            self.get_logger().warning(text + f" (more than {FOREIGN_SESSIONS_MAX} foreign sessions seen: "
-                                      "such warnings are throttled)", throttle_duration_sec=5.0)
+        ended = session in self._ended_sessions  # a stale client, not a stranger: a kind of its own
+        self._reject("ended session" if ended else "foreign session",
+                     f"rejecting batch {kind} of session {session:#018x} ({'a later configure ended it; ' if ended else ''}"
+                     f"{why}; call {ifc.BATCH_CONFIGURE})")
         return False
 
     def _publish_batch(self, request: int, rows=None) -> None:
@@ -675,8 +688,8 @@ class SimulatorNode(FinishMixin, Node):
         if request == last[0]:
             self._publish_batch(request, last[1])
         else:
-            self.get_logger().warning(f"dropping batch {kind} request {request} of session {self.session:#018x}: "
-                                      f"request {last[0]} was answered already", throttle_duration_sec=5.0)
+            self._reject("late request", f"dropping batch {kind} request {request} of session {self.session:#018x}: "
+                         f"request {last[0]} was answered already")
         return True
 
     def _on_batch_action(self, msg) -> None:
@@ -684,14 +697,12 @@ class SimulatorNode(FinishMixin, Node):
             return
         codes = bytes(msg.codes)
         if len(codes) != self.batch.n:
-            self.get_logger().warning(
-                f"ignoring batch action: {len(codes)} codes for {self.batch.n} worlds", throttle_duration_sec=1.0)
+            self._reject("batch action length", f"ignoring batch action: {len(codes)} codes for {self.batch.n} worlds")
             return
         bad = set(codes) - _VALID_CODES
         if bad:
-            self.get_logger().warning(
-                f"ignoring batch action: invalid code(s) {sorted(bad)} (expected 0..3, "
-                f"{ifc.BATCH_HOLD} hold, {ifc.BATCH_RESET_CODE} reset)", throttle_duration_sec=1.0)
+            self._reject("batch action code", f"ignoring batch action: invalid code(s) {sorted(bad)[:8]} (expected "
+                         f"0..3, {ifc.BATCH_HOLD} hold, {ifc.BATCH_RESET_CODE} reset)")
             return
         if self._answered_already(msg.request, "action"):
             return
@@ -716,7 +727,7 @@ class SimulatorNode(FinishMixin, Node):
         try:
             resets = self.batch.parse_resets(msg.rows)
         except ValueError as exc:
-            self.get_logger().warning(f"ignoring batch reset: {exc}", throttle_duration_sec=1.0)
+            self._reject("batch reset", f"ignoring batch reset: {exc}")
             return
         if self._answered_already(msg.request, "reset"):
             return

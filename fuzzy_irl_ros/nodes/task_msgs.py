@@ -17,7 +17,8 @@ from collections.abc import Callable, Mapping
 import numpy as np
 
 from ..coordination.run import RunTask
-from ..coordination.vectors import vector_problem
+from ..coordination.vectors import vector_check
+from ..engine.methods import GRAPH_METHODS
 from ..tasks.soccer.evaluation import SoccerEvaluation
 from ..tasks.soccer.match import MATCH_TESTS
 from ..tasks.soccer.settings import SoccerSettings
@@ -25,8 +26,24 @@ from ..tasks.soccer.state_space import StateSpace
 from ..tasks.soccer.task import SoccerTask
 from . import interfaces as ifc
 
-__all__ = ["RunTask", "evaluation_from_message", "evaluation_message", "goal_settings", "task_from_message",
+#: bounds of an IrlTask a learner accepts (a coordinator's parameters stay far inside them): a grid a learner can
+#: hold Q for, rollouts that end, caps that are finite integers
+MAX_TASK_CELLS = 10**6
+MAX_TASK_STEPS = 10**6  # T_E and T_G, control steps
+MAX_TASK_FACTOR = 1000.0  # tolerance and score_factor (the coordinator's parameter ranges)
+MAX_EXPLORING_STARTS = 10**6
+
+__all__ = ["Malformed", "RunTask", "evaluation_from_message", "evaluation_message", "goal_settings", "task_from_message",
            "task_message"]
+
+
+class Malformed(ValueError):
+    """A message that does not fit the run; ``kind``: which check it failed (rejections are warned about once per
+    kind and period)."""
+
+    def __init__(self, kind: str, text: str):
+        super().__init__(text)
+        self.kind = kind
 
 
 def task_message(msg_cls, pose_cls, point_cls, run: RunTask, stamp=None):
@@ -63,12 +80,23 @@ def task_from_message(msg) -> RunTask:
         raise ValueError("run_id is empty")
     if not (math.isfinite(msg.gamma) and 0.0 <= msg.gamma < 1.0):
         raise ValueError(f"gamma {msg.gamma!r} is not in [0, 1)")
+    if msg.method not in GRAPH_METHODS:
+        raise ValueError(f"method {msg.method!r} is not one of {', '.join(GRAPH_METHODS)}")
+    shape = [int(k) for k in msg.grid_shape]
+    if math.prod(shape) > MAX_TASK_CELLS:
+        raise ValueError(f"grid shape {shape[:8]} has more than {MAX_TASK_CELLS} cells")
+    if not all(math.isfinite(u) and u > 0 for u in msg.grid_upper):
+        raise ValueError(f"grid upper edges {list(msg.grid_upper)} are not all positive numbers")
+    if not (math.isfinite(msg.control_period_s) and msg.control_period_s > 0):
+        raise ValueError(f"control_period_s {msg.control_period_s!r} is not positive")
     space = StateSpace.from_grid(msg.dimension_names, list(msg.grid_shape), list(msg.grid_upper),
                                  (msg.goal.x, msg.goal.y), SoccerSettings.bearing_bins)
     if not (math.isfinite(msg.fuzzy_width) and msg.fuzzy_width > 0):
         raise ValueError(f"fuzzy_width {msg.fuzzy_width!r} is not positive")
-    if not (math.isfinite(msg.tolerance) and msg.tolerance >= 0):
-        raise ValueError(f"tolerance {msg.tolerance!r} is not >= 0")
+    if not (math.isfinite(msg.tolerance) and 0 <= msg.tolerance <= MAX_TASK_FACTOR):
+        raise ValueError(f"tolerance {msg.tolerance!r} is not in [0, {MAX_TASK_FACTOR:g}]")
+    if msg.exploring_starts > MAX_EXPLORING_STARTS:
+        raise ValueError(f"exploring_starts {msg.exploring_starts} is more than {MAX_EXPLORING_STARTS}")
     k = len(msg.expert_steps)
     if k == 0 or len(msg.robot_starts) != k or len(msg.ball_starts) != k:
         raise ValueError(f"{len(msg.robot_starts)} robot starts, {len(msg.ball_starts)} ball starts and {k} expert "
@@ -79,12 +107,15 @@ def task_from_message(msg) -> RunTask:
         if not all(math.isfinite(v) for v in values):
             raise ValueError("a start pose contains NaN or inf")
         starts.append(((float(r.x), float(r.y), float(r.theta)), (float(b.x), float(b.y))))
-    if any(int(t) < 1 for t in msg.expert_steps):
-        raise ValueError(f"expert steps {list(msg.expert_steps)} must all be >= 1")
+    if any(not 1 <= int(t) <= MAX_TASK_STEPS for t in msg.expert_steps):
+        raise ValueError(f"expert steps {list(msg.expert_steps)} must all be in 1..{MAX_TASK_STEPS}")
     if msg.match not in MATCH_TESTS:
         raise ValueError(f"match {msg.match!r} is not one of {', '.join(MATCH_TESTS)}")
-    if not (math.isfinite(msg.score_factor) and msg.score_factor > 0):
-        raise ValueError(f"score_factor {msg.score_factor!r} is not positive")
+    if not (math.isfinite(msg.score_factor) and 0 < msg.score_factor <= MAX_TASK_FACTOR):
+        raise ValueError(f"score_factor {msg.score_factor!r} is not in (0, {MAX_TASK_FACTOR:g}]")
+    if any(int(t) < -1 or int(t) == 0 or int(t) > MAX_TASK_STEPS for t in msg.expert_goal_steps):
+        raise ValueError(f"expert goal steps {list(msg.expert_goal_steps)} must each be -1 (no goal) or in "
+                         f"1..{MAX_TASK_STEPS}")
     goal_steps = [None if int(t) < 0 else int(t) for t in msg.expert_goal_steps]
     if goal_steps and len(goal_steps) != k:
         raise ValueError(f"{len(goal_steps)} expert goal step counts for {k} starts")
@@ -129,17 +160,36 @@ def evaluation_message(msg_cls, evaluation: SoccerEvaluation, *, source: str, ru
     return msg
 
 
-def evaluation_from_message(msg, task: SoccerTask) -> SoccerEvaluation:
-    """A learner's answer as an evaluation of ``task``'s policy; ValueError naming what does not fit the task (μ's
-    length or values, the number of rollout outcomes, the steps to the goal its match test needs)."""
-    problem = vector_problem(list(msg.mu), task.grid.n_features)
+def evaluation_from_message(msg, task: SoccerTask, gamma: float | None = None) -> SoccerEvaluation:
+    """A learner's answer as an evaluation of ``task``'s policy; :class:`Malformed` (a ValueError) naming what does not fit the task: μ's
+    length or values (finite; with the run's ``gamma``, each in [0, 1/(1 − γ)], as every φ is a membership in
+    [0, 1] that sums to 1 over the features), the number of rollout outcomes, a cell that is not one of the grid's,
+    the steps to the goal its match test needs, a path that is not finite (x, y) pairs."""
+    problem = vector_check(list(msg.mu), task.grid.n_features)
     if problem is not None:
-        raise ValueError(problem)
+        raise Malformed(f"mu {problem.kind}", problem.text)
+    if gamma is not None:
+        top = 1.0 / (1.0 - float(gamma)) * (1.0 + 1e-9)
+        if min(msg.mu) < -1e-12 or max(msg.mu) > top:
+            raise Malformed("mu range", f"μ values in [{min(msg.mu):.6g}, {max(msg.mu):.6g}], outside [0, 1/(1 − γ) = "
+                             f"{1.0 / (1.0 - float(gamma)):.6g}]")
     k = len(task.starts)
     if not len(msg.rollout_steps) == len(msg.rollout_touched) == len(msg.rollout_final_cells) == k:
-        raise ValueError(f"rollout outcomes for {len(msg.rollout_steps)} starts, expected {k}")
+        raise Malformed("rollout outcomes", f"rollout outcomes for {len(msg.rollout_steps)} starts, expected {k}")
+    n_cells = task.space.n_cells
+    for name in ("rollout_final_cells", "trajectory_cells"):
+        cells = getattr(msg, name)
+        if len(cells) and max(cells) >= n_cells:
+            raise Malformed("cells", f"{name} holds cell {max(cells)}, the grid has {n_cells} cells")
     if MATCH_TESTS[task.settings.match].plays_out and len(msg.rollout_goal_steps) != k:
-        raise ValueError(f"steps to the goal for {len(msg.rollout_goal_steps)} starts, expected {k} (scoring match)")
+        raise Malformed("goal steps", f"steps to the goal for {len(msg.rollout_goal_steps)} starts, expected {k} (scoring match)")
+    if len(msg.rollout_goal_steps) not in (0, k) or any(int(g) < -1 for g in msg.rollout_goal_steps):
+        raise Malformed("goal steps", f"steps to the goal {list(msg.rollout_goal_steps)[:8]} for {k} starts: each -1 (no goal) or "
+                         ">= 0")
+    for name in ("trajectory_xy", "ball_xy"):
+        xy = getattr(msg, name)
+        if len(xy) % 2 or not all(math.isfinite(v) for v in xy):
+            raise Malformed("path", f"{name} is not finite (x, y) pairs ({len(xy)} values)")
     touched = [bool(t) for t in msg.rollout_touched]
     cells = [int(c) for c in msg.trajectory_cells]
     xy, ball = list(msg.trajectory_xy), list(msg.ball_xy)

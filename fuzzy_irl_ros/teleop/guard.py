@@ -1,4 +1,4 @@
-"""The command guard both drivers share, and warnings that come once per kind, not once per message.
+"""The command guard both drivers share; their warnings come once per kind (:class:`~fuzzy_irl_ros.ratelimit.WarningGate`).
 
 A person's driver can send anything: a NaN from a broken joystick mapping, 1e300 from a typo in a panel
 setting, a flood of keys from a stuck key or a paste. The guard decides, per command:
@@ -15,10 +15,11 @@ Twist components are checked for finiteness and otherwise ignored, as the simula
 from __future__ import annotations
 
 import math
-import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
+
+from ..ratelimit import WarningGate  # (re-exported: the drivers' warnings go through the project's one gate)
 
 __all__ = ["CommandLimits", "Verdict", "CommandGuard", "WarningGate", "REJECTED", "CLAMPED"]
 
@@ -79,39 +80,3 @@ class CommandGuard:
                            f"(|linear| <= {_fmt(lim.max_linear)}, |angular| <= {_fmt(lim.max_angular)}): "
                            f"clamped to ({_fmt(cv)}, {_fmt(cw)})")
         return Verdict(v, w)
-
-
-class WarningGate:
-    """One warning per kind per ``period_s``; the next one of that kind says how many were held back.
-
-    ``gate(kind, text)`` returns the line to log, or None while the kind is quiet. Kinds are free strings
-    ("rejected", "clamped", "key_flood", ...); their number is bounded (``max_kinds``: beyond it, every new
-    kind shares one bucket) so a stream of distinct bad values cannot grow memory.
-    """
-
-    def __init__(self, period_s: float = 10.0, clock: Callable[[], float] = time.monotonic, max_kinds: int = 64):
-        if not period_s > 0:
-            raise ValueError(f"period_s must be > 0, got {period_s!r}")
-        self.period_s = float(period_s)
-        self.clock = clock
-        self.max_kinds = int(max_kinds)
-        self._last: dict[str, float] = {}
-        self._held: dict[str, int] = {}
-        self.counts: dict[str, int] = {}  # every event per kind, logged or not
-
-    def __call__(self, kind: str, text: str) -> str | None:
-        if kind not in self._last and len(self._last) >= self.max_kinds:
-            kind = "other"
-        self.counts[kind] = self.counts.get(kind, 0) + 1
-        now = self.clock()
-        last = self._last.get(kind)
-        if last is not None and now - last < self.period_s:
-            self._held[kind] = self._held.get(kind, 0) + 1
-            return None
-        self._last[kind] = now
-        held = self._held.pop(kind, 0)
-        if held:
-            text += f" ({held} more like it in the last {now - last:.0f} s)"
-        elif last is None:
-            text += f" (further ones within {self.period_s:g} s are not logged)"
-        return text

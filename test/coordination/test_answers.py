@@ -23,9 +23,9 @@ def test_the_header_checks(run):
     ledger = AnswerLedger(run)
     assert _check(ledger, run.run_id, 1).verdict is Verdict.COUNT
     c = _check(ledger, run.run_id, 1, source="expert")
-    assert c.verdict is Verdict.REJECT and c.reason == "source 'expert', expected 'learner'" and c.once_key is None
+    assert c.verdict is Verdict.REJECT and c.reason == "source 'expert', expected 'learner'" and c.kind == "source"
     c = _check(ledger, "other", 1)
-    assert c.verdict is Verdict.REJECT and "belongs to run 'other'" in c.reason and c.once_key == ("run", "other")
+    assert c.verdict is Verdict.REJECT and "belongs to run 'other'" in c.reason and c.kind == "run"
     assert "iteration 0" in _check(ledger, run.run_id, 0).reason
     c = _check(ledger, run.run_id, 3)
     assert c.verdict is Verdict.REJECT and c.reason == "iteration 3 was never requested (expecting 1)"
