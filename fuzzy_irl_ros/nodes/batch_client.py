@@ -112,7 +112,10 @@ class BatchClient:
                 return
             data = msg.rows
             rows = np.frombuffer(data, dtype=np.float64) if isinstance(data, array.array) else np.asarray(data, float)
-            self._answer = rows.reshape(n, _K).copy()
+            if not np.isfinite(rows).all():
+                self._bad_answer = f"the answer has {int((~np.isfinite(rows)).sum())} NaN/inf values"
+            else:
+                self._answer = rows.reshape(n, _K).copy()
             self._cond.notify_all()
 
     def wait_for_simulator(self, timeout: float = 20.0) -> None:

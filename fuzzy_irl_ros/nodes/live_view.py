@@ -27,6 +27,7 @@ Parameters: ``PARAMS`` below; ``config/live_view.yaml`` lists the defaults.
 
 from __future__ import annotations
 
+import math
 import time
 
 from fuzzy_irl_ros_msgs.msg import FeatureExpectation, IrlStatus, IrlTask
@@ -67,6 +68,28 @@ PARAMS = (
     Param("config", "", "soccer world YAML (the field's geometry); empty = the packaged config/soccer.yaml",
           read_only=True),
 )
+#: the largest ω or path the view draws (a learner's path is a few hundred steps; ω a few thousand cells)
+MAX_DRAWN_VALUES = 100_000
+#: poses farther than this from the field's centre (m) are not drawn (finite, but no field is that large)
+MAX_DRAWN_M = 1e4
+MIN_PERIOD_S, MAX_PERIOD_S = 1e-4, 60.0  # a control period the rollouts' replay can step by
+
+
+def drawable(values) -> bool:
+    """Finite values within ±MAX_DRAWN_M (positions in m; an angle that large is no heading either)."""
+    return all(math.isfinite(v) and abs(v) <= MAX_DRAWN_M for v in values)
+
+
+def path_problem(m) -> str | None:
+    """Why a FeatureExpectation's paths (trajectory_xy, ball_xy: flattened (x, y) pairs) cannot be drawn, or None."""
+    for name in ("trajectory_xy", "ball_xy"):
+        xy = getattr(m, name)
+        if len(xy) % 2 or len(xy) > MAX_DRAWN_VALUES or not drawable(xy):
+            return (f"{name} ({len(xy)} values) is not up to {MAX_DRAWN_VALUES // 2} (x, y) pairs, finite and on "
+                    "scale")
+    return None
+
+
 #: the newest pose is all the view needs: best effort, so the simulator never repairs a sample for it
 POSE_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT)
 
@@ -111,11 +134,23 @@ class LiveViewNode(FinishMixin, Node):
             f"{'on ' + p.teleop_topic + ' -> ' + self.resolve_topic_name(ifc.CMD_VEL) if p.client_publish else 'off'}")
 
     # ------------------------------------------------------------------ callbacks (constant time)
+    # A value the view cannot draw (NaN/inf or off-scale poses, a path that is not (x, y) pairs, a control period that
+    # is no time, ω without values) is not handed over: it would fail every frame until the next good one. Each kind
+    # is warned about once per warn_period_s (the view's gate).
+    def _refuse(self, kind: str, topic: str, why: str) -> None:
+        self.view._warn(kind, f"ignoring {self.resolve_topic_name(topic)}: {why}; the view keeps what it had")
+
     def _on_robot(self, msg) -> None:
-        self.view.set_robot(ifc.pose_xy_yaw(msg), ifc.stamp_ns(msg.header.stamp))
+        pose = ifc.pose_xy_yaw(msg)
+        if not drawable(pose):
+            return self._refuse("robot pose", ifc.ROBOT_POSE, f"pose {pose} is not finite and on scale")
+        self.view.set_robot(pose, ifc.stamp_ns(msg.header.stamp))
 
     def _on_ball(self, msg) -> None:
-        self.view.set_ball((msg.pose.position.x, msg.pose.position.y), ifc.stamp_ns(msg.header.stamp))
+        xy = (msg.pose.position.x, msg.pose.position.y)
+        if not drawable(xy):
+            return self._refuse("ball pose", ifc.BALL_POSE, f"position {xy} is not finite and on scale")
+        self.view.set_ball(xy, ifc.stamp_ns(msg.header.stamp))
 
     def _on_status(self, m) -> None:
         self.view.set_status({"run_id": m.run_id, "iteration": int(m.iteration), "method": m.method,
@@ -123,20 +158,34 @@ class LiveViewNode(FinishMixin, Node):
                               "matched": bool(m.matched), "phase": m.phase})
 
     def _on_omega(self, m) -> None:
+        if not len(m.data) or len(m.data) > MAX_DRAWN_VALUES:
+            return self._refuse("omega", ifc.REWARD_WEIGHTS, f"{len(m.data)} values (1..{MAX_DRAWN_VALUES} are shown)")
         self.view.set_omega([(d.label, int(d.size), int(d.stride)) for d in m.layout.dim], m.data)
 
     def _on_task(self, m) -> None:
+        starts = [(p.x, p.y, p.theta) for p in m.robot_starts], [(b.x, b.y) for b in m.ball_starts]
+        if not (math.isfinite(m.control_period_s) and MIN_PERIOD_S <= m.control_period_s <= MAX_PERIOD_S):
+            return self._refuse("task", ifc.IRL_TASK, f"control_period_s {m.control_period_s!r} is not in "
+                                f"[{MIN_PERIOD_S:g}, {MAX_PERIOD_S:g}] s")
+        if len(starts[0]) != len(starts[1]) or not all(drawable(v) for v in (*starts[0], *starts[1])):
+            return self._refuse("task", ifc.IRL_TASK, f"{len(starts[0])} robot and {len(starts[1])} ball starts, "
+                                "each finite and on scale, are needed")
         self.view.set_task({"run_id": m.run_id, "control_period_s": float(m.control_period_s),
-                            "robot_starts": [(p.x, p.y, p.theta) for p in m.robot_starts],
-                            "ball_starts": [(b.x, b.y) for b in m.ball_starts]})
+                            "robot_starts": starts[0], "ball_starts": starts[1]})
 
     def _on_learner(self, m) -> None:
+        why = path_problem(m)
+        if why is not None:
+            return self._refuse("learner path", ifc.LEARNER_MU, why)
         self.view.set_rollout(
             Rollout(m.learner or "learner", int(m.iteration), m.trajectory_xy, m.ball_xy), m.run_id,
             {"matched": bool(m.matched), "steps": list(m.rollout_steps), "touched": list(m.rollout_touched),
              "goal_steps": list(m.rollout_goal_steps)})
 
     def _on_expert(self, m) -> None:
+        why = path_problem(m)
+        if why is not None:
+            return self._refuse("expert path", ifc.EXPERT_MU, why)
         self.view.set_expert(Rollout("expert", 0, m.trajectory_xy, m.ball_xy))
 
     # ------------------------------------------------------------------ from the server's threads

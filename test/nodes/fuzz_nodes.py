@@ -60,7 +60,9 @@ def answer(msg_cls, run: Run, iteration: int):
 finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
 non_finite = st.sampled_from([math.nan, math.inf, -math.inf])
 huge = st.sampled_from([1e300, -1e300, 1.7976931348623157e308, -1e12, 1e12])
-odd_text = st.one_of(st.just(""), st.text(max_size=24), st.sampled_from(["matched ", "LEARNING", "fuzzy\x00", "é" * 30]))
+#: strings no field expects; without NUL, which the wire cuts a string at ("fuzzy\0x" arrives as "fuzzy")
+odd_text = st.one_of(st.just(""), st.text(st.characters(blacklist_characters="\x00"), max_size=24),
+                     st.sampled_from(["matched ", "LEARNING", "fuzzy\t", "é" * 30]))
 #: array lengths: 0, 1, a few hundred, and now and then 10**6
 bad_length = st.integers(0, 419).map(lambda i: BIG if i >= 400 else i)
 

@@ -160,8 +160,50 @@ def test_coordinator_over_dds(tmp_path):
         assert (run.iteration, run.expected, run.loop.omega.tobytes(),
                 (tmp_path / "checkpoint.json").read_bytes()) == before and node.run is run
         assert_logged_once_each(g, node.gate, "coordinator", sent)
+        goals = send_bad_goals(g)
+        assert node.run is run and run.iteration == before[0] and not run.finished
+        print(f"coordinator: {goals} generated invalid irl/run goals over DDS, each aborted with phase rejected "
+              "(handled by _on_goal_accepted and _execute_goal); the run went on")
     finally:
         g.close()
+
+
+def send_bad_goals(g, examples: int = 20) -> int:
+    """irl/run goals with an unknown method or reading, NaN or out-of-range γ, fuzzy_features outside -1..1 or
+    negative iterations: each is aborted with phase rejected and the reason in its message."""
+    from fuzzy_irl_ros_msgs.action import RunIrl
+    from rclpy.action import ActionClient
+
+    from fuzzy_irl_ros.nodes import interfaces as ifc
+
+    client = ActionClient(g.client, RunIrl, ifc.RUN_ACTION)
+    assert client.wait_for_server(timeout_sec=10.0)
+    sent = [0]
+
+    def wait(future, timeout=10.0):
+        deadline = time.monotonic() + timeout
+        while not future.done() and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert future.done()
+        return future.result()
+
+    @fuzz(examples)
+    @given(st.one_of(
+        st.builds(RunIrl.Goal, method=odd_text.filter(lambda m: m not in ("", "fuzzy", "projection", "ensemble",
+                                                                         "dissimilarity"))),
+        st.builds(RunIrl.Goal, gamma=non_finite.filter(lambda v: v != -float("inf")) | st.floats(1.0, 1e300)),
+        st.builds(RunIrl.Goal, fuzzy_features=st.integers(2, 127) | st.integers(-128, -2)),
+        st.builds(RunIrl.Goal, max_iterations=st.integers(-2**63, -1))))
+    def prop(goal):
+        handle = wait(client.send_goal_async(goal))
+        assert handle.accepted  # every goal is accepted; an invalid one is aborted at once with the reason
+        result = wait(handle.get_result_async()).result
+        assert result.phase == "rejected" and result.message, result
+        sent[0] += 1
+
+    prop()
+    client.destroy()
+    return sent[0]
 
 
 def test_learner_over_dds(tmp_path):

@@ -561,8 +561,137 @@ def test_no_handler_left_out():
         for handler in re.findall(r"create_(?:subscription|service)\([^)]*?, (self\.\w+|lambda [^,]*)", text) + \
                 re.findall(r"ActionServer\([^)]*execute_callback=(self\.\w+)", text):
             name = handler.replace("self.", "")
-            if name.startswith("lambda") or f in ("batch_client.py", "recorder.py"):
+            # (expert.py: the scripted expert, fed by the simulator alone; recorder.py: raw bytes of any topic,
+            # written as they are and read back by the bag tests)
+            if name.startswith("lambda") or f in ("expert.py", "recorder.py"):
                 continue
             if name not in tests:
                 missing.append(f"{f}: {name}")
     assert not missing, missing
+
+
+# ================================================================================================ live_view
+class _Sink:
+    """A Foxglove channel with a subscriber: every frame is built and logged (to nowhere)."""
+
+    def __init__(self):
+        self.logged = 0
+
+    def has_sinks(self) -> bool:
+        return True
+
+    def log(self, _msg, log_time=None) -> None:
+        self.logged += 1
+
+
+def test_live_view_topics():
+    """The live view's nine subscriptions (poses, episode, event, status, ω, task, learner and expert rollouts) with
+    NaN/inf, 0/1/10**6 values, odd (x, y) arrays, layouts that do not describe ω and unknown strings: the callbacks
+    return, and every frame, the static scene and the changes are then built without an exception (the send loop
+    would only catch it) — bad values are dropped or shown as null, ω that cannot be shown is warned about once."""
+    from types import MethodType, SimpleNamespace
+
+    from fuzzy_irl_ros_msgs.msg import FeatureExpectation, IrlStatus, IrlTask
+    from geometry_msgs.msg import Point, Pose2D, PoseStamped
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String, UInt32
+
+    from fuzzy_irl_ros.envs.soccer.config import SoccerConfig
+    from fuzzy_irl_ros.liveview.server import LiveView
+    from fuzzy_irl_ros.nodes.live_view import LiveViewNode
+
+    view = LiveView(SoccerConfig(), warn_period_s=3600.0)
+    for name in ("ch_scene", "ch_tf", "ch_image", "ch_omega", "ch_iterations", "ch_run", "ch_rollouts", "ch_sim"):
+        setattr(view, name, _Sink())
+    lines = []
+    view.log = lambda level, text: lines.append((level, text))
+    node = SimpleNamespace(view=view, resolve_topic_name=lambda topic: "/" + topic)  # the node's callbacks' self
+    node._refuse = MethodType(LiveViewNode._refuse, node)
+    pose = st.tuples(finite | non_finite | huge, finite | non_finite, finite | non_finite)
+    xy = st.one_of(st.lists(finite | non_finite, max_size=41), bad_length.map(doubles))
+    dims = st.lists(st.tuples(odd_text, st.integers(0, U32), st.integers(0, U32)), max_size=3)
+
+    def pose_msg(p, sec):
+        m = PoseStamped()
+        m.header.stamp.sec = sec
+        m.pose.position.x, m.pose.position.y, m.pose.orientation.z = p
+        return m
+
+    def omega_msg(d, data):
+        m = Float64MultiArray(data=data)
+        m.layout.dim = [MultiArrayDimension(label=lb, size=s, stride=t) for lb, s, t in d]
+        return m
+
+    cases = st.one_of(
+        st.builds(lambda p, s: (LiveViewNode._on_robot, pose_msg(p, s)), pose, st.integers(-2**31, 2**31 - 1)),
+        st.builds(lambda p: (LiveViewNode._on_ball, pose_msg(p, 0)), pose),
+        st.builds(lambda e: (lambda _n, m: view.set_episode(m.data), UInt32(data=e)), st.integers(0, U32)),
+        st.builds(lambda e: (lambda _n, m: view.set_event(m.data), String(data=e)), odd_text),
+        st.builds(lambda r, i, v, p: (LiveViewNode._on_status, IrlStatus(run_id=r, iteration=i, delta_mu_norm=v,
+                                                                          dissimilarity=v, phase=p)),
+                  odd_text, st.integers(0, U32), finite | non_finite, odd_text),
+        st.builds(lambda d, data: (LiveViewNode._on_omega, omega_msg(d, data)), dims,
+                  st.one_of(st.lists(finite | non_finite, max_size=200), bad_length.map(doubles))),
+        st.builds(lambda r, c, n, v: (LiveViewNode._on_task, IrlTask(
+            run_id=r, control_period_s=c, robot_starts=[Pose2D(x=v, y=v, theta=v)] * n,
+            ball_starts=[Point(x=v, y=v)] * (n % 3))), odd_text, finite | non_finite, st.integers(0, 5),
+            finite | non_finite),
+        st.builds(lambda r, i, t, b, name: (LiveViewNode._on_learner, FeatureExpectation(
+            run_id=r, iteration=i, trajectory_xy=t, ball_xy=b, learner=name, rollout_steps=[1, 2])),
+            st.sampled_from(["r1", "r2", ""]), st.integers(0, U32), xy, xy, st.sampled_from(["/a", "/b", ""])),
+        st.builds(lambda t, b: (LiveViewNode._on_expert, FeatureExpectation(trajectory_xy=t, ball_xy=b)), xy, xy),
+    )
+
+    @fuzz(800)
+    @given(cases)
+    def prop(case):
+        handler, msg = case
+        SEEN(f"live_view {type(msg).__name__}")
+        handler(node, msg)
+        view._send_static()
+        view._send_changes()
+        view._send_frame()
+
+    prop()
+    assert sum(v for k, v in SEEN.counts.items() if k.startswith("live_view") and "parameters" not in k) >= 800
+    assert "send" not in view.gate.counts  # no frame failed
+    assert view.gate.logged == {k: 1 for k in view.gate.counts}, view.gate.counts
+    print(f"\nlive_view: warnings by kind {dict(view.gate.counts)}, each logged once; frames built "
+          f"{view.frames_sent}")
+
+
+def test_learner_batch_states(ctx):
+    """The learner's /soccer/batch/state (nodes.batch_client): a state of another session or request is dropped; one
+    with the awaited (session, request) but the wrong number of worlds or values, or NaN/inf, is a bad answer, never
+    rows to learn from."""
+    import rclpy
+    from fuzzy_irl_ros_msgs.msg import BatchState
+
+    from fuzzy_irl_ros.nodes import interfaces as ifc
+    from fuzzy_irl_ros.nodes.batch_client import BatchClient
+
+    node = rclpy.create_node("batch_fuzz", context=ctx)
+    client = BatchClient(node, 3)
+    k = len(ifc.BATCH_STATE_FIELDS)
+    awaited = (0x1234, 7)
+    try:
+        @fuzz(1000)
+        @given(st.one_of(
+            st.builds(lambda s, r: BatchState(session=s, request=r, worlds=3, rows=doubles(3 * k)),
+                      st.integers(0, 2**64 - 1), st.integers(0, 2**64 - 1)).filter(
+                lambda m: (m.session, m.request) != awaited),
+            st.builds(lambda w, n: BatchState(session=awaited[0], request=awaited[1], worlds=w, rows=doubles(n)),
+                      st.integers(0, U32), bad_length).filter(lambda m: (m.worlds, len(m.rows)) != (3, 3 * k)),
+            st.builds(lambda i, v: BatchState(session=awaited[0], request=awaited[1], worlds=3,
+                                              rows=[v if j == i else 0.0 for j in range(3 * k)]),
+                      st.integers(0, 3 * k - 1), non_finite)))
+        def prop(msg):
+            SEEN("learner /soccer/batch/state")
+            client._waiting, client._answer, client._bad_answer = awaited, None, None
+            client._on_state(msg)
+            assert client._answer is None
+            assert (client._bad_answer is not None) == ((msg.session, msg.request) == awaited)
+
+        prop()
+        assert SEEN.counts["learner /soccer/batch/state"] >= MIN_CASES
+    finally:
+        node.destroy_node()
