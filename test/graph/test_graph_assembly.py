@@ -354,3 +354,41 @@ def test_real_time_recording_reaches_matched(graph):
     log = graph.text("coordinator")
     assert "demonstrations recorded at 50 Hz" in log and "steps [27, 17, 44]" in log, log[-2000:]
     print(f"real-time demonstration: matched at iteration {it}")
+
+
+#: coordinator SIGKILLs at seeded random moments inside iterations (test below)
+COORDINATOR_KILLS, KILL_SEED = 2, 22
+
+
+@pytest.mark.slow
+def test_the_coordinator_killed_inside_iterations_resumes_from_a_valid_checkpoint(graph, undisturbed):
+    """kill -9 of the coordinator a seeded random fraction of an iteration after a count (inside the next
+    iteration, not on its boundary), twice: each restart reads a whole checkpoint of this run — the last count, or
+    the one being made when it died — resumes from it, and the run matches at the undisturbed iteration, every
+    iteration counted once."""
+    from fuzzy_irl_ros.coordination.checkpoint import read_checkpoint
+
+    rng = random.Random(KILL_SEED)
+    checkpoint = Path(graph.env["ROS_HOME"]) / "fuzzy_irl_ros" / "coordinator" / "checkpoint.json"
+    kills = []
+    _start_all(graph)
+    for k in range(COORDINATOR_KILLS):
+        target = 2 + 3 * k  # spread over the run
+        assert graph.spin_until(lambda: graph.iteration >= target, 120), graph.text("coordinator")[-2000:]
+        at = graph.counted_at[graph.iteration]
+        per_iteration = (at - min(graph.counted_at.values())) / max(1, graph.iteration - 1) or 1.0
+        graph.spin_until(lambda: False, max(0.0, at + rng.uniform(0.0, per_iteration) - time.monotonic()))
+        reported = graph.iteration
+        graph.kill("coordinator")
+        state = read_checkpoint(checkpoint)  # what the restart reads: a whole file (json.load), this version
+        done = len(state["loop"]["history"])
+        assert done in (reported, reported + 1), (done, reported)
+        kills.append((round(time.monotonic() - at, 2), reported, done))
+        graph.start("coordinator")
+        assert graph.spin_until(lambda: graph.text("coordinator").count("resumed run") == k + 1, 30), (
+            graph.text("coordinator")[-2000:])
+        assert f"iteration {done} done" in graph.text("coordinator").split("resumed run")[-1]
+    it = _run_to_match(graph)
+    print(f"coordinator SIGKILLs (s after the last count, iterations reported, checkpointed): {kills}; matched at "
+          f"{it}, undisturbed {undisturbed}")
+    assert it == undisturbed, f"coordinator kills changed the run: matched at {it}, undisturbed at {undisturbed}"
