@@ -43,9 +43,12 @@ Flow
    While it waits (for demonstrations, a goal, a learner's answer) the node says so every
    ``WAIT_NOTICE_S`` seconds.
 2. An answer counts when ``coordination.answers.AnswerLedger`` says so (the run's id, the expected
-   iteration, a learner the iteration waits for) and it fits the task; the coordinator applies the task's
-   match test to the rollout outcomes in the answer (the learner's own verdict is only compared), then
-   ``IrlLoop.observe``, checkpoint, and the next request. Anything else is rejected with one warning.
+   iteration, a learner the iteration waits for) and it fits the task (``task_msgs.evaluation_from_message``:
+   μ of the task's length, finite and in [0, 1/(1 − γ)], an outcome per start, cells of the grid, finite paths);
+   the coordinator applies the task's match test to the rollout outcomes in the answer (the learner's own
+   verdict is only compared), then ``IrlLoop.observe``, checkpoint, and the next request. Anything else is
+   rejected, with one warning per kind of rejection every ``REJECTION_WARNING_S`` (``ratelimit.WarningGate``);
+   so are demonstration samples with NaN/inf values, a stamp that is no time or a stamp already taken.
 3. ``matched`` ends the run (phase matched); ``max_iterations`` without a match: phase failed.
 
 Checkpoint (``checkpoint``; empty = ``$ROS_HOME/fuzzy_irl_ros/<node>/checkpoint.json``), written
@@ -92,7 +95,7 @@ from . import interfaces as ifc
 from ._node_main import FinishMixin, NodeStartupError, run_node, wall_timer
 from .params import Param, check_value, declare_params
 from .state_files import node_state_path
-from .task_msgs import Malformed, evaluation_from_message, evaluation_message, goal_settings, task_message
+from .task_msgs import MAX_EXPLORING_STARTS, Malformed, evaluation_from_message, evaluation_message, goal_settings, task_message
 
 #: while waiting (for demonstrations, a goal, an answer), say so at most this often (s)
 WAIT_NOTICE_S = 10.0
@@ -123,8 +126,8 @@ PARAMS = (
     Param("bearing_bins", _DEFAULTS.bearing_bins, "goal-aware state: bins of the field goal's bearing", low=1, high=360,
           applies=RUN),
     Param("exploring_starts", -1, "Q-learning also starts every other round from this many seeded random starts "
-          f"(-1: the state's default, {({k: v.exploring_starts for k, v in STATE_SPACES.items()})})", low=-1,
-          high=1000000, applies=RUN),
+          f"(-1: the state's default, {({k: v.exploring_starts for k, v in STATE_SPACES.items()})}; drawing them takes "
+          "about 0.1 ms each)", low=-1, high=MAX_EXPLORING_STARTS, applies=RUN),
     Param("demo_episodes", 3, "demonstration episodes (each with a touch of the ball) for μ_E and the starts",
           low=1, high=100000, applies=RUN),
     Param("min_episode_poses", 2, "pose pairs an episode needs to count (drops the simulator's start-up episode 0)",
@@ -525,8 +528,8 @@ class CoordinatorNode(FinishMixin, Node):
 
     async def _execute_goal(self, goal_handle):
         start = self._goal_starts.pop(bytes(goal_handle.goal_id.uuid))
-        if isinstance(start, str):
-            self.get_logger().warning(f"refused an {self._name(ifc.RUN_ACTION)} goal: {start}")
+        if isinstance(start, str):  # (the reason is in the goal's result; the log says it once per field and period)
+            self._warn(f"goal {start.split()[0]}", f"refused an {self._name(ifc.RUN_ACTION)} goal: {start}")
             goal_handle.abort()
             return RunIrl.Result(phase="rejected", message=start)
         settings, task = start

@@ -15,10 +15,12 @@ subscribed
   ``/irl/task``                 fuzzy_irl_ros_msgs/IrlTask (LATCHED, from the coordinator): the run's
                                 identity, γ, feature map, warm start, grid, match test and demonstration
                                 starts. The learner takes all of these from here, never from its parameters.
-                                A malformed task is rejected with a warning. A task with a new run_id
+                                A malformed task (``task_msgs.task_from_message``: unknown method or match, a grid
+                                beyond MAX_TASK_CELLS, NaN or out-of-range numbers, T_E beyond MAX_TASK_STEPS, …) is
+                                rejected with a warning. A task with a new run_id
                                 starts a new run (Q from zero, or from ``state_file`` if it holds that run).
   ``/irl/reward_weights_full``  fuzzy_irl_ros_msgs/RewardWeights (LATCHED): the iteration request
-                                (run_id, iteration, ω). Rejected with one warning and never learned from:
+                                (run_id, iteration, ω). Rejected (one warning per kind and period) and never learned from:
                                 another run's id, iteration 0, a wrong length or NaN/inf. The coordinator
                                 re-sends a request until it is answered; a re-sent request that is being
                                 worked on changes nothing, one already answered is answered again.

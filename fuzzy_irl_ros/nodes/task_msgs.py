@@ -31,7 +31,7 @@ from . import interfaces as ifc
 MAX_TASK_CELLS = 10**6
 MAX_TASK_STEPS = 10**6  # T_E and T_G, control steps
 MAX_TASK_FACTOR = 1000.0  # tolerance and score_factor (the coordinator's parameter ranges)
-MAX_EXPLORING_STARTS = 10**6
+MAX_EXPLORING_STARTS = 100_000  # (the coordinator's parameter range; each is drawn when the task is built)
 
 __all__ = ["Malformed", "RunTask", "evaluation_from_message", "evaluation_message", "goal_settings", "task_from_message",
            "task_message"]

@@ -14,6 +14,7 @@ import numpy as np
 from hypothesis import strategies as st
 
 from fuzzy_irl_ros.coordination.run import Run, task_of
+from fuzzy_irl_ros.nodes.task_msgs import MAX_EXPLORING_STARTS
 from fuzzy_irl_ros.tasks.soccer.evaluation import SoccerEvaluation
 
 BIG = 10**6  # the longest array a generated message carries
@@ -164,7 +165,7 @@ def bad_tasks(base):
         "score_factor": non_finite | st.sampled_from([0.0, -1.0, 1e4, 1e300]),
         "expert_goal_steps": st.sampled_from([[5] * (k + 1), [0] * k, [-7] * k, [2**31 - 1] * k, [5]]),
         "control_period_s": non_finite | st.sampled_from([0.0, -0.1]),
-        "exploring_starts": st.integers(10**6 + 1, U32),
+        "exploring_starts": st.integers(MAX_EXPLORING_STARTS + 1, U32),
         "goal": st.sampled_from([Point(x=math.nan), Point(x=-1.1), Point(x=1.1, y=0.3), Point(x=math.inf)]),
         "robot_starts ": st.builds(lambda i, v: [Pose2D(x=v) if j == i else p for j, p in enumerate(base.robot_starts)],
                                    st.integers(0, k - 1), non_finite),

@@ -162,6 +162,9 @@ def test_coordinator_over_dds(tmp_path):
         assert_logged_once_each(g, node.gate, "coordinator", sent)
         goals = send_bad_goals(g)
         assert node.run is run and run.iteration == before[0] and not run.finished
+        goal_kinds = [k for k in node.gate.counts if k.startswith("goal ")]
+        assert goal_kinds and all(node.gate.logged[k] == 1 for k in goal_kinds), node.gate.counts
+        assert_logged_once_each(g, node.gate, "coordinator (answers, foreign messages and goals)", sent + goals)
         print(f"coordinator: {goals} generated invalid irl/run goals over DDS, each aborted with phase rejected "
               "(handled by _on_goal_accepted and _execute_goal); the run went on")
     finally:
