@@ -10,11 +10,14 @@ transition model (``--learner model``, default) or directly in pymunk (``--learn
 demonstration starts (docs/method.md, "Soccer").
 
 Beyond the demonstration starts, a run's final greedy policy is evaluated on held-out starts
-(``eval_starts`` > 0; :func:`heldout_baselines`): the shares of them from which it touches the ball
-and scores, next to the scripted expert's and a random policy's from the same starts, and the
-**reward transfer** (:func:`transfer_shares`): a fresh Q-learner trained from zero on the run's final
-ω alone, from the held-out starts, and its scoring share there. ``method="cloning"`` is tabular
-behaviour cloning (``tasks.soccer.baselines``), evaluated the same way (no IRL iterations, no transfer).
+(``eval_starts`` > 0; :func:`heldout_baselines`) of an evaluation set (``tasks.soccer.starts.EVAL_SETS``:
+validation or test): the shares of them from which it touches the ball and scores, next to the scripted
+expert's and a random policy's from the same starts, and the **reward transfer** (:func:`transfer_shares`):
+a fresh Q-learner trained from zero on the run's final ω alone — from the training starts
+(:data:`TRANSFER_STARTS` ``training``: the demonstration and exploring starts, none a held-out start) or,
+as the goal-aware tables before the split did, from the held-out starts themselves (``heldout``) — and its
+shares on the held-out starts. ``method="cloning"`` is tabular behaviour cloning
+(``tasks.soccer.baselines``), evaluated the same way (no IRL iterations, no transfer).
 """
 
 from __future__ import annotations
@@ -136,19 +139,44 @@ def heldout_shares(agent, worlds, task: SoccerTask, starts) -> Shares:
     return outcome_shares(play_out(agent, worlds, task, starts, task.config.max_steps))
 
 
+#: Where the reward-transfer learner trains (``transfer_from``): each name and what it means
+TRANSFER_STARTS = {
+    "training": "the training starts: the demonstration starts and the exploring starts, alternating as in the IRL "
+                "runs (none a held-out start)",
+    "heldout": "the held-out starts themselves, round r from held-out start r mod N, no exploring starts (the "
+               "goal-aware tables before the split: not a held-out measure)",
+}
+
+
+def default_transfer_from(state: str) -> str:
+    """Where the transfer learner trains when not told: from the training starts for the whole kick, from the held-out
+    starts for the states whose tables predate the split (their commands give the committed results)."""
+    return "training" if STATE_SPACES[state].whole_kick else "heldout"
+
+
+def transfer_task(task: SoccerTask, transfer_from: str, heldout) -> SoccerTask:
+    """The task the transfer learner trains on (:data:`TRANSFER_STARTS`): the run's own (``training``), or the run's
+    with the held-out starts ``heldout`` as its starts and no exploring starts (``heldout``)."""
+    if transfer_from not in TRANSFER_STARTS:
+        raise ValueError(f"unknown transfer starts {transfer_from!r}; choose from {', '.join(TRANSFER_STARTS)}")
+    if transfer_from == "training":
+        return task
+    return dataclasses.replace(task, starts=list(heldout), settings=dataclasses.replace(task.settings,
+                                                                                        exploring_starts=0))
+
+
 def transfer_shares(task: SoccerTask, method: str, q_config: QLearningConfig, seed: int,
-                    model: TransitionModel | None, features: str, omega, starts, q_learner: str = "auto") -> Shares:
-    """Reward transfer: a fresh Q-learner of the run's kind (``method``, ``features``, ``q_learner``, the task's learner, Q from
-    zero, ``q_config``'s rounds and settings) trained once on R = ω·φ with ``omega`` alone, round r from
-    ``starts[r mod N]``; the shares of ``starts`` from which its greedy policy touches and scores
-    (``heldout_shares``)."""
-    # only the training starts change: the held-out starts alone, no exploring starts
-    transfer_task = dataclasses.replace(task, starts=list(starts),
-                                        settings=dataclasses.replace(task.settings, exploring_starts=0))
+                    model: TransitionModel | None, features: str, omega, starts, q_learner: str = "auto",
+                    transfer_from: str = "heldout") -> Shares:
+    """Reward transfer: a fresh Q-learner of the run's kind (``method``, ``features``, ``q_learner``, the task's
+    learner, Q from zero, ``q_config``'s rounds and settings) trained once on R = ω·φ with ``omega`` alone from the
+    starts ``transfer_from`` names (:func:`transfer_task`); the shares of the held-out ``starts`` from which its
+    greedy policy touches and scores (``heldout_shares``)."""
+    trained_on = transfer_task(task, transfer_from, starts)
     q_config = dataclasses.replace(q_config, warm_start=False)
-    learner = SoccerLearner(transfer_task, method, q_config, seed, model, features=features, q_learner=q_learner)
+    learner = SoccerLearner(trained_on, method, q_config, seed, model, features=features, q_learner=q_learner)
     learner.train(np.asarray(omega, dtype=np.float64))
-    return heldout_shares(learner.agent, learner.worlds, transfer_task, starts)
+    return heldout_shares(learner.agent, learner.play_worlds, trained_on, starts)
 
 
 def _add_heldout(result: "SoccerRunResult", base: HeldoutBaselines, mine: Shares, transfer: Shares | None,
@@ -178,6 +206,7 @@ def run_soccer(
     eval_seed: int = HELDOUT_SEED,
     transfer_rounds: int | None = None,
     q_learner: str = "auto",
+    transfer_from: str | None = None,
 ) -> SoccerRunResult:
     """One IRL run of ``method`` on the soccer task, deterministic for ``seed``.
 
@@ -188,11 +217,12 @@ def run_soccer(
     final policy. With ``outcome`` and ``eval_starts`` > 0 the final policy is also evaluated on that many
     held-out starts (:func:`heldout_baselines`, seed ``eval_seed``), with the reward transfer
     (:func:`transfer_shares`, ``transfer_rounds`` rounds, default the run's whole Q-learning budget: its
-    iterations × its rounds per iteration). ``method="cloning"``:
-    :func:`run_cloning`.
+    iterations × its rounds per iteration; from the starts ``transfer_from`` names, default
+    :func:`default_transfer_from`). ``method="cloning"``: :func:`run_cloning`.
     """
     if method == "cloning":
         return run_cloning(config, settings, seed, q_config, epsilon, keep_detail, outcome, eval_starts, eval_seed)
+    transfer_from = default_transfer_from(settings.state) if transfer_from is None else transfer_from
     started = time.perf_counter()
     q_config = QLearningConfig(**{**q_config.to_dict(), "warm_start": reading.warm_start})
     task = cached_task(config, settings)
@@ -204,7 +234,7 @@ def run_soccer(
     ev = run_until_done(loop, learner)
     touched = goals = 0
     if outcome:
-        outcomes = play_out(learner.agent, learner.worlds, task, task.starts, config.max_steps)
+        outcomes = play_out(learner.agent, learner.play_worlds, task, task.starts, config.max_steps)
         touched = sum(r.absorbed for r in outcomes)
         goals = sum(scored(r) for r in outcomes)
     result = SoccerRunResult.from_loop(
@@ -217,19 +247,22 @@ def run_soccer(
     if outcome and eval_starts > 0:
         t0 = time.perf_counter()
         base = heldout_baselines(config, settings, eval_starts, eval_seed)
-        mine = heldout_shares(learner.agent, learner.worlds, task, base.starts.starts)
+        mine = heldout_shares(learner.agent, learner.play_worlds, task, base.starts.starts)
         t_rounds = transfer_rounds if transfer_rounds is not None else len(loop.history) * q_config.rounds
         t_config = dataclasses.replace(q_config, rounds=t_rounds)
         transfer = transfer_shares(task, method, t_config, seed, model, features, learner.omega, base.starts.starts,
-                                   q_learner)
+                                   q_learner, transfer_from)
         result.transfer_rounds = t_rounds
         _add_heldout(result, base, mine, transfer, t0)
     return result
 
 
-def _match_touch_and_score(policy, worlds, task: SoccerTask, ev) -> tuple[bool, bool]:
+def _match_touch_and_score(policy, worlds, task: SoccerTask, ev) -> tuple[bool | None, bool]:
     """Whether the policy of the evaluation ``ev`` passes the frontal-touch and the scoring match, whichever of them
-    stopped the run (the scoring match's play-outs are in ``ev`` where the task's match test plays out)."""
+    stopped the run (the scoring match's play-outs are in ``ev`` where the task's match test plays out). Where the
+    episode ends at the goal there is no frontal-touch match (None)."""
+    if task.settings.episode == "goal":
+        return None, bool(MATCH_TESTS["score"].passes(task, ev))
     touch = bool(MATCH_TESTS["touch"].passes(task, ev))
     if ev.goal_steps is not None:
         return touch, bool(MATCH_TESTS["score"].passes(task, ev))
@@ -248,14 +281,15 @@ def run_cloning(config: SoccerConfig, settings: SoccerSettings, seed: int, q_con
     started = time.perf_counter()
     task = cached_task(config, settings)
     policy = cloning_from_task(task, q_config)
-    worlds = PymunkWorlds(config, space=task.space)
+    worlds = PymunkWorlds(config, space=task.space, episode=settings.episode)
+    play = PymunkWorlds(config, space=task.space)  # held-out play-outs absorb at the touch for every policy
     ev = evaluate_policy(policy, worlds, task)
     match_touch, match_score = _match_touch_and_score(policy, worlds, task, ev)
     matched = task.matches(ev)
     delta = float(np.linalg.norm(task.expert_mu(q_config.gamma, False) - ev.mu))
     touched = goals = 0
     if outcome:
-        outcomes = play_out(policy, worlds, task, task.starts, config.max_steps)
+        outcomes = play_out(policy, play, task, task.starts, config.max_steps)
         touched = sum(r.absorbed for r in outcomes)
         goals = sum(scored(r) for r in outcomes)
     result = SoccerRunResult(
@@ -270,5 +304,5 @@ def run_cloning(config: SoccerConfig, settings: SoccerSettings, seed: int, q_con
     if outcome and eval_starts > 0:
         t0 = time.perf_counter()
         base = heldout_baselines(config, settings, eval_starts, eval_seed)
-        _add_heldout(result, base, heldout_shares(policy, worlds, task, base.starts.starts), None, t0)
+        _add_heldout(result, base, heldout_shares(policy, play, task, base.starts.starts), None, t0)
     return result

@@ -29,8 +29,8 @@ from ..engine.qlearning import QLearningConfig
 from ..engine.readings import get_reading
 from ..envs.soccer.config import DEFAULT_CONFIG_PATH, SoccerConfig
 from ..tasks.soccer.match import MATCH_TESTS
-from ..tasks.soccer.settings import LEARNERS, default_exploring_starts
-from ..tasks.soccer.starts import HELDOUT_SEED
+from ..tasks.soccer.settings import LEARNERS, default_exploring_starts, default_learner
+from ..tasks.soccer.starts import EVAL_SETS, HELDOUT_SEED, START_RANGES, eval_set_seed, range_of_seed
 from ..tasks.soccer.state_space import STATE_SPACES
 from . import paper, plots, report
 from .cli_options import (
@@ -46,8 +46,8 @@ from .cli_options import (
 )
 from .results import detail_runs
 from .runner import run_many
-from .soccer import (DEFAULT_EVAL_STARTS, DEFAULT_ROUNDS, SoccerRunResult, SoccerSettings, cached_model, cached_task,
-                     heldout_baselines, run_soccer)
+from .soccer import (DEFAULT_EVAL_STARTS, DEFAULT_ROUNDS, TRANSFER_STARTS, SoccerRunResult, SoccerSettings,
+                     cached_model, cached_task, default_transfer_from, heldout_baselines, run_soccer)
 
 DEFAULT_METHODS = "projection,fuzzy"
 TABLE5_METHODS = ["dissimilarity", "fuzzy"]
@@ -57,8 +57,10 @@ BASELINES = (("cloning", "tabular behaviour cloning of the demonstrations, no IR
 
 def add_soccer_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", type=Path, default=Path(DEFAULT_CONFIG_PATH), help="soccer world YAML (default config/soccer.yaml)")
-    p.add_argument("--learner", choices=LEARNERS, default="model",
-                   help="Q-learn on the measured transition model (default) or directly in pymunk (slow)")
+    p.add_argument("--learner", choices=LEARNERS, default=None,
+                   help="Q-learn on the measured transition model or directly in pymunk, stepping chipmunk from "
+                        "compiled code (default " + ", ".join(f"{k.learner} with --state {k.name}"
+                                                               for k in STATE_SPACES.values()) + ")")
     add_q_learning_options(p, alpha=0.7, gamma=0.9, note=", as Table 1")
     p.add_argument("--max-steps", type=positive_int, default=100, help="steps per Q-learning round (default 100)")
     p.add_argument("--demos", type=positive_int, default=3, help="expert demonstrations = evaluation starts (default 3)")
@@ -80,6 +82,9 @@ def add_soccer_options(p: argparse.ArgumentParser) -> None:
                                     for k in STATE_SPACES.values()).replace("bearing_bins", "--bearing-bins"))
     p.add_argument("--bearing-bins", type=positive_int, default=SoccerSettings.bearing_bins,
                    help=f"goal-aware state: bins of the field goal's bearing (default {SoccerSettings.bearing_bins})")
+    p.add_argument("--goal-bins", type=positive_int, default=SoccerSettings.goal_bins,
+                   help="whole-kick state: bins of the ball's distance to the goal, besides the goal's own (default "
+                        f"{SoccerSettings.goal_bins})")
     p.add_argument("--exploring-starts", type=nonnegative_int, default=None,
                    help="Q-learning also starts every other round from these many seeded random starts (exploring "
                         "starts; default " + ", ".join(f"{k.exploring_starts} with --state {k.name}"
@@ -101,9 +106,17 @@ def add_parser(sub) -> None:
                    help=f"held-out random starts (none a demonstration start) on which every run's final policy, the "
                         f"expert and a random policy are played out, and the reward transfer is trained; 0 = none "
                         f"(default {DEFAULT_EVAL_STARTS})")
-    p.add_argument("--eval-seed", type=int, default=HELDOUT_SEED,
-                   help=f"start seed of held-out start 0 (then +1, …), also the random policy's seed "
-                        f"(default {HELDOUT_SEED})")
+    p.add_argument("--eval-set", choices=EVAL_SETS, default="validation",
+                   help="the held-out start set: " + "; ".join(
+                       f"'{n}'{' (default)' if n == 'validation' else ''}: start seeds {START_RANGES[n].first}…, "
+                       f"{START_RANGES[n].purpose}" for n in EVAL_SETS) + " (docs/method.md)")
+    p.add_argument("--eval-seed", type=int, default=None,
+                   help="start seed of held-out start 0 (then +1, …), also the random policy's seed: a range of "
+                        "your own instead of --eval-set's (default that set's first seed)")
+    p.add_argument("--transfer-from", choices=TRANSFER_STARTS, default=None,
+                   help="where the reward-transfer learner trains: " + "; ".join(
+                       f"'{k}': {v}" for k, v in TRANSFER_STARTS.items()) + " (default training with --state kick, "
+                       "heldout with the others, as their committed tables)")
     p.add_argument("--transfer-rounds", type=positive_int, default=None,
                    help="Q-learning rounds of the reward-transfer learner (default: the run's whole budget, its "
                         "iterations × --rounds)")
@@ -124,21 +137,25 @@ def settings_from(args, n_demos: int | None = None) -> tuple[SoccerConfig, Socce
     """The world and task settings of ``args``; ``n_demos`` overrides ``args.demos`` (the experiment's is a list)."""
     config = SoccerConfig.from_yaml(str(args.config))
     settings = SoccerSettings(n_demos=args.demos if n_demos is None else n_demos, demo_seed=args.demo_seed, tolerance=args.tolerance,
-                              fuzzy_width=args.fuzzy_width, learner=args.learner, angle_sub=args.model_resolution,
+                              fuzzy_width=args.fuzzy_width,
+                              learner=default_learner(args.state) if args.learner is None else args.learner,
+                              angle_sub=args.model_resolution,
                               distance_sub=args.model_resolution, absorbing=not args.no_absorbing,
                               match=args.match, score_factor=args.score_factor, state=args.state,
                               bearing_bins=args.bearing_bins,
                               exploring_starts=(default_exploring_starts(args.state) if args.exploring_starts is None
-                                                else args.exploring_starts))
+                                                else args.exploring_starts), goal_bins=args.goal_bins)
     return config, settings
 
 
 def _job(method, seed, *, config, settings, reading, q_config, max_iterations, epsilon, cache_dir, features="auto",
-         eval_starts=0, eval_seed=HELDOUT_SEED, transfer_rounds=None, q_learner="auto", detail_seed=None):
+         eval_starts=0, eval_seed=HELDOUT_SEED, transfer_rounds=None, q_learner="auto", detail_seed=None,
+         transfer_from=None):
     # the run of detail_seed keeps its detail for the plots (results.detail_runs)
     return run_soccer(config, settings, method, seed, reading, q_config, max_iterations, epsilon,
-                      keep_detail=seed == detail_seed, cache_dir=cache_dir, features=features, eval_starts=eval_starts, eval_seed=eval_seed, transfer_rounds=transfer_rounds,
-                      q_learner=q_learner)
+                      keep_detail=seed == detail_seed, cache_dir=cache_dir, features=features, eval_starts=eval_starts,
+                      eval_seed=eval_seed, transfer_rounds=transfer_rounds, q_learner=q_learner,
+                      transfer_from=transfer_from)
 
 
 #: the columns of the soccer CSV and the keys of each run in its JSON
@@ -155,10 +172,10 @@ def sweep_settings(args, settings, tasks: dict, bases: dict, q_config: QLearning
     demos_list = list(tasks)
     if len(demos_list) == 1:
         task, base = tasks[demos_list[0]], bases[demos_list[0]]
-        extra = {"settings": dataclasses.asdict(settings), "score_caps": task.score_caps,
+        extra = {"settings": settings.to_doc(), "score_caps": task.score_caps,
                  "heldout": heldout_doc(base, args)}
     else:
-        extra = {"settings": {**dataclasses.asdict(settings), "n_demos": demos_list},
+        extra = {"settings": {**settings.to_doc(), "n_demos": demos_list},
                  "score_caps": {str(d): t.score_caps for d, t in tasks.items()},
                  "heldout": {str(d): heldout_doc(b, args) for d, b in bases.items()}}
     forced = {} if args.q_learner == "auto" else {"q_learner": args.q_learner}  # the tables before it have none
@@ -213,14 +230,18 @@ def _share(values) -> str:
     return f"{np.mean(values):.3f}" + (f" ± {np.std(values, ddof=1):.3f}" if len(values) > 1 else "")
 
 
-def heldout_section(runs, methods, rounds_list, base, score_caps, score_factor, max_steps) -> str:
+def heldout_section(runs, methods, rounds_list, base, score_caps, score_factor, max_steps,
+                    transfer_from: str = "heldout") -> str:
     """The held-out section of the printed table: per method (and rounds, for Table 5) the demonstration-start
     matches of the final policies and their held-out shares (mean ± SD over runs), then the expert and random."""
     s = base.starts
+    where = "these starts" if transfer_from == "heldout" else "the training starts (demonstration and exploring starts)"
+    named = range_of_seed(s.seeds[0])
     lines = [
-        f"held-out evaluation: {len(s.starts)} random starts (start seeds {s.seeds[0]}…{s.seeds[-1]}, none a "
+        f"held-out evaluation: {len(s.starts)} random starts (start seeds {s.seeds[0]}…{s.seeds[-1]}"
+        f"{f', the {named.name} set' if named is not None and s.seeds[-1] in named else ''}, none a "
         f"demonstration start), greedy to the first touch within {max_steps} steps then up to {max_steps} more; "
-        f"transfer = a fresh learner trained from zero on the final ω alone from these starts; "
+        f"transfer = a fresh learner trained from zero on the final ω alone from {where}; "
         f"match score = a goal from every demonstration start within ceil({score_factor:g} × the expert's steps "
         f"to the goal) = {score_caps}",
         "",
@@ -259,6 +280,8 @@ def table5(runs, methods, rounds_list, cap) -> str:
 def main(args: argparse.Namespace) -> int:
     if args.rounds is None:
         args.rounds = [DEFAULT_ROUNDS[args.state]]
+    if args.eval_seed is None:
+        args.eval_seed = eval_set_seed(args.eval_set)
     demos_list = list(dict.fromkeys(args.demos))  # a count given twice would only repeat its runs
     if len(demos_list) > 1 and len(args.rounds) > 1:
         print("error: give a list to --demos or to --rounds, not both (one table varies one setting)", file=sys.stderr)
@@ -317,7 +340,7 @@ def main(args: argparse.Namespace) -> int:
                                         cache_dir=args.cache_dir, features=args.features,
                                         eval_starts=args.eval_starts, eval_seed=args.eval_seed,
                                         transfer_rounds=args.transfer_rounds, q_learner=args.q_learner,
-                                        detail_seed=detail_seed)
+                                        detail_seed=detail_seed, transfer_from=args.transfer_from)
                 seeds = range(args.first_seed, args.first_seed + args.seeds)
                 desc = f"soccer/{name}/{rounds}" + (f"/demos {d}" if len(demos_list) > 1 else "")
                 done = {(m, seed): reuse[key] for m in methods for seed in seeds
@@ -351,7 +374,7 @@ def main(args: argparse.Namespace) -> int:
         print("\n" + outcome_line(runs, methods, len(task.starts)))
         if base is not None:
             print("\n" + heldout_section(runs, methods, args.rounds, base, task.score_caps, settings.score_factor,
-                                         config.max_steps))
+                                         config.max_steps, args.transfer_from or default_transfer_from(args.state)))
         if out:
             _plots(config, settings, task, args, reading, dataclasses.replace(base_q, rounds=args.rounds[0]),
                    methods, [r for r in runs if r.rounds == args.rounds[0]], out / name)
@@ -437,8 +460,13 @@ def heldout_doc(base, args) -> dict | None:
     """The JSON's description of the held-out starts and the expert's and random policy's shares on them."""
     if base is None:
         return None
+    seeds = base.starts.seeds
+    ranges = {range_of_seed(s) for s in (seeds[0], seeds[-1])}
+    named = ranges.pop().name if len(ranges) == 1 and None not in ranges else None
     return {"starts": len(base.starts.starts), "seed": base.seed, "start_seeds": base.starts.seeds,
+            "set": named,  # the start range all the held-out starts lie in (tasks.soccer.starts), None: a user's own
             "transfer_rounds": args.transfer_rounds,  # None: each run's iterations × --rounds
+            "transfer_from": args.transfer_from or default_transfer_from(args.state),
             "expert": base.expert._asdict(), "random": {**base.random._asdict(), "seed": base.seed}}
 
 

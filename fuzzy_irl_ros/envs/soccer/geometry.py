@@ -86,6 +86,13 @@ def ball_geometry(x, y, th, bx, by, gx, gy):
     return a, d, field_goal_bearing(x, y, bx, by, gx, gy)
 
 
+@njit(cache=True)
+def goal_distance(bx, by, gx, gy):
+    """D, the distance (m) from the ball at (bx, by) to the field goal's centre (gx, gy): how far the ball still has
+    to go (part of the whole-kick learner state of ``tasks.soccer.state_space``)."""
+    return py_hypot(gx - bx, gy - by)
+
+
 def wall_segments(config) -> list:
     """The walls' segments ((x0, y0), (x1, y1)) of a :class:`~fuzzy_irl_ros.envs.soccer.config.SoccerConfig`,
     offset outwards by :data:`WALL_RADIUS` so that their inner faces lie exactly on the field and goal-box lines."""

@@ -19,6 +19,8 @@ TOUCH_EPS = 1e-5
 
 #: The episode ends for these reasons (``SoccerWorld.terminal_reason``), in the order they are tested.
 TERMINAL_REASONS = ("goal", "ball_out", "ball_lodged", "robot_out")
+#: :func:`terminal_code` of a goal
+GOAL_CODE = 1 + TERMINAL_REASONS.index("goal")
 
 
 @njit(cache=True)

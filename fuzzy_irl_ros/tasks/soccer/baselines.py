@@ -102,5 +102,5 @@ def cloning_from_task(task: SoccerTask, q_config: QLearningConfig | None = None)
     if len(task.demos) != len(task.expert_states):
         raise ValueError("behaviour cloning needs the demonstrations' actions (task.demos)")
     cells = [[task.cell(x) for x in states[:-1]] for states in task.expert_states]
-    actions = [list(d.actions[:t]) for d, t in zip(task.demos, task.expert_touch_steps)]
+    actions = [list(d.actions[:t]) for d, t in zip(task.demos, task.expert_episode_steps)]
     return CloningPolicy(cloning_table(cells, actions, task.grid.n_features), task.space, q_config)

@@ -33,17 +33,20 @@ def active_features(x, grid: FuzzyGrid, space: StateSpace, fuzzy: bool) -> tuple
 
 
 @njit(cache=True, inline="always")
-def learner_features(a, d, b, fuzzy, grid, cells, weights, scratch_cells, scratch_weights):
-    """Active cells of the learner state (α, d, β) into the buffers; returns their number (allocation-free).
+def learner_features(a, d, b, g, fuzzy, grid, cells, weights, scratch_cells, scratch_weights):
+    """Active cells of the learner state (α, d, β, g) into the buffers; returns their number (allocation-free).
 
     Crisp: the one cell of ``StateSpace.cell`` (``state_space.learner_cell``). Fuzzy: the engine's triangular
     memberships over the :class:`StateGrid`'s fuzzy grid, i.e. exactly ``FuzzyGrid.memberships``, of as many of the
     numbers as the grid has dimensions. Buffers: ``FuzzyGrid.buffers()``.
     """
     if not fuzzy:
-        cells[0] = learner_cell(a, d, b, grid)
+        cells[0] = learner_cell(a, d, b, g, grid)
         weights[0] = 1.0
         return 1
+    if len(grid.counts) == 4:
+        return memberships_into((a, d, b, g), grid.lows, grid.highs, grid.counts, grid.wrap, grid.width, cells,
+                                weights, scratch_cells, scratch_weights)
     if len(grid.counts) == 3:
         return memberships_into((a, d, b), grid.lows, grid.highs, grid.counts, grid.wrap, grid.width, cells, weights,
                                 scratch_cells, scratch_weights)
@@ -53,15 +56,16 @@ def learner_features(a, d, b, fuzzy, grid, cells, weights, scratch_cells, scratc
 
 @njit(cache=True)
 def _state_features(xs, fuzzy, grid, crisp, cells, weights, n_active):
-    """Per row of ``xs`` (α, d, β): its crisp cell into ``crisp`` and φ's nonzero entries (:func:`learner_features`
-    under the feature map ``fuzzy``) into ``cells`` / ``weights`` / ``n_active``."""
+    """Per row of ``xs`` (α, d, β, g): its crisp cell into ``crisp`` and φ's nonzero entries
+    (:func:`learner_features` under the feature map ``fuzzy``) into ``cells`` / ``weights`` / ``n_active``."""
     d = len(grid.counts)
     scratch_cells = np.zeros((d, 2 * int(np.ceil(grid.width))), dtype=np.int64)
     scratch_weights = np.zeros((d, 2 * int(np.ceil(grid.width))))
     for i in range(xs.shape[0]):
-        a, dist, b = xs[i, 0], xs[i, 1], xs[i, 2]
-        crisp[i] = learner_cell(a, dist, b, grid)
-        n_active[i] = learner_features(a, dist, b, fuzzy, grid, cells[i], weights[i], scratch_cells, scratch_weights)
+        a, dist, b, g = xs[i, 0], xs[i, 1], xs[i, 2], xs[i, 3]
+        crisp[i] = learner_cell(a, dist, b, g, grid)
+        n_active[i] = learner_features(a, dist, b, g, fuzzy, grid, cells[i], weights[i], scratch_cells,
+                                       scratch_weights)
 
 
 def state_features(states: Sequence, space: StateSpace, grid: StateGrid, slots: int, fuzzy: bool

@@ -53,12 +53,16 @@ def learn_policy(agent: GridQAgent, worlds, task: SoccerTask, omega: np.ndarray,
 
 def evaluate_policy(agent, worlds, task: SoccerTask, check=None, fuzzy_features: bool | None = None
                     ) -> SoccerEvaluation:
-    """Algorithm 1 step 3 on this task: greedy rollouts from every demonstration start (each to the touch or its
-    match cap) → μ_i (under the feature map ``fuzzy_features``; None: the agent's own) and the rollout outcomes;
-    where the task's match test plays on past the touch, also the play-outs from the same starts for up to the
-    largest goal cap to the touch and as many more (:func:`play_out`; a later goal cannot match)."""
+    """Algorithm 1 step 3 on this task: greedy rollouts from every demonstration start (each to the episode's end —
+    the touch, or the goal — or its cap) → μ_i (under the feature map ``fuzzy_features``; None: the agent's own) and
+    the rollout outcomes; where the task's match test plays on past the touch, also the play-outs from the same
+    starts for up to the largest goal cap to the touch and as many more (:func:`play_out`; a later goal cannot
+    match). Where the episode ends at the goal (``worlds`` of that episode), the rollouts are their own
+    play-outs."""
     rolls = greedy_rollouts(agent, worlds, task.starts, task.caps, check=check)
     ev = task.evaluation(rolls, agent.config.gamma, agent.fuzzy if fuzzy_features is None else fuzzy_features)
+    if task.settings.episode == "goal":
+        return with_play_outs(ev, rolls)
     if MATCH_TESTS[task.settings.match].plays_out:
         ev = with_play_outs(ev, play_out(agent, worlds, task, task.starts, max(task.score_caps), check))
     return ev
@@ -66,7 +70,9 @@ def evaluate_policy(agent, worlds, task: SoccerTask, check=None, fuzzy_features:
 
 def play_out(agent, worlds, task: SoccerTask, starts: Sequence, steps: int, check=None) -> list[Rollout]:
     """The task outcome of the greedy policy from ``starts``: up to ``steps`` steps to the first touch, then up
-    to ``steps`` more or until the episode ends (``Rollout.ended_after`` with ``after[-1].reason``)."""
+    to ``steps`` more or until the episode ends (``Rollout.ended_after`` with ``after[-1].reason``). ``worlds``
+    absorb at the touch (``PymunkWorlds`` of the touch episode), whatever episode the policy was learned on: every
+    policy is played out alike."""
     return greedy_rollouts(agent, worlds, starts, [steps] * len(starts), play_on=steps, check=check)
 
 

@@ -25,7 +25,7 @@ from numba import njit
 from ...engine.episodes import Rollout
 from ...engine.fuzzy_q import GridQAgent, fuzzy_greedy_decided
 from ...envs.soccer.chipmunk import RawSpace, body_poses, observe_bodies, traction_control_step_observe
-from ...envs.soccer.observation import OBSERVATION_COLUMNS
+from ...envs.soccer.observation import OBSERVATION_COLUMNS, TERMINAL_COLUMN, TOUCHED_COLUMN
 from ...envs.soccer.rules import TERMINAL_REASONS
 from .state_space import StateGrid, learner_cell, observed_state
 from .worlds import Frame, PymunkWorlds
@@ -60,22 +60,24 @@ class GreedyPolicy(NamedTuple):
 
 
 @njit(cache=True)
-def greedy_action(a, d, b, q, fuzzy, grid_floats, grid_ints, grid):
-    """``GridQAgent.greedy`` of the learner state (α, d, β), or −1 where the fuzzy value is a near tie
+def greedy_action(a, d, b, g, q, fuzzy, grid_floats, grid_ints, grid):
+    """``GridQAgent.greedy`` of the learner state (α, d, β, g), or −1 where the fuzzy value is a near tie
     (``fuzzy_greedy_decided``, over as many of the numbers as the grid has dimensions). Crisp: ``np.argmax`` of Q's
     row of the state's cell (``StateSpace.cell``). ``q`` … ``grid_ints``: a :class:`GreedyPolicy`'s; ``grid``:
     ``StateSpace.kernel_grid``."""
     if fuzzy:
+        if len(grid.counts) == 4:
+            return fuzzy_greedy_decided(q, (a, d, b, g), grid_floats, grid_ints)
         if len(grid.counts) == 3:
             return fuzzy_greedy_decided(q, (a, d, b), grid_floats, grid_ints)
         return fuzzy_greedy_decided(q, (a, d), grid_floats, grid_ints)
-    return int(np.argmax(q[learner_cell(a, d, b, grid)]))
+    return int(np.argmax(q[learner_cell(a, d, b, g, grid)]))
 
 
 @njit(cache=True)
 def greedy_control_steps(bodies, physics, params, policy, grid_numbers, state, progress, cap, play_on, rows,
                          actions):
-    """Greedy control steps of one rollout from the world's current state ``state`` = (α, d, β), recording each
+    """Greedy control steps of one rollout from the world's current state ``state`` = (α, d, β, g), recording each
     step's observation in ``rows`` and its action in ``actions`` from row 0; returns (rows written, status, phase,
     steps, after).
 
@@ -95,19 +97,19 @@ def greedy_control_steps(bodies, physics, params, policy, grid_numbers, state, p
     substeps, dt, limits, twists = physics  # the arrays out of the tuples once (numba counts a reference per take)
     q, fuzzy, grid_floats, grid_ints = policy
     grid = StateGrid(*grid_numbers)
-    a, d, b = state[0], state[1], state[2]
+    a, d, b, g = state[0], state[1], state[2], state[3]
     k = 0
     while k < rows.shape[0]:
-        act = action if k == 0 and action >= 0 else greedy_action(a, d, b, q, fuzzy, grid_floats, grid_ints, grid)
+        act = action if k == 0 and action >= 0 else greedy_action(a, d, b, g, q, fuzzy, grid_floats, grid_ints, grid)
         if act < 0:
             return k, NEEDS_ACTION, phase, steps, after
-        x, y, th, bx, by, alpha, dist, beta, touched, code = traction_control_step_observe(
+        x, y, th, bx, by, alpha, dist, beta, to_goal, touched, code = traction_control_step_observe(
             space, robot, ball, substeps, dt, twists[act, 0], twists[act, 1], limits[0], limits[1], limits[2],
             limits[3], limits[4], params)
-        a, d, b = observed_state(alpha, dist, beta, grid)
+        a, d, b, g = observed_state(alpha, dist, beta, to_goal, code, grid)
         row = rows[k]
         row[0], row[1], row[2], row[3], row[4], row[5], row[6], row[7] = x, y, th, bx, by, alpha, dist, beta
-        row[8], row[9] = 1.0 if touched else 0.0, code
+        row[8], row[9], row[10] = to_goal, 1.0 if touched else 0.0, code
         actions[k] = act
         k += 1
         ended = code != 0
@@ -218,22 +220,23 @@ class CompiledRollouts:
         new = _new_tuple
         rows = rows.tolist()
         states = list(map(self.worlds.space.of_observation, rows))
-        frames = [new(Frame, ((r[0], r[1], r[2]), (r[3], r[4]), TERMINAL_REASONS[int(r[9]) - 1] if r[9] else None))
-                  for r in rows]
+        touched, terminal = TOUCHED_COLUMN, TERMINAL_COLUMN
+        frames = [new(Frame, ((r[0], r[1], r[2]), (r[3], r[4]),
+                              TERMINAL_REASONS[int(r[terminal]) - 1] if r[terminal] else None)) for r in rows]
         roll.actions += actions
         if before_touch:
             roll.states += states[:before_touch]
             roll.infos += frames[:before_touch]
             last = rows[before_touch - 1]
-            if last[8]:  # the touch: absorbed, played on from here if at all
+            if last[touched]:  # the touch: absorbed, played on from here if at all
                 roll.absorbed = True
                 roll.after_state = states[before_touch - 1]
-                roll.ended_after = bool(last[9])
-            elif last[9]:
+                roll.ended_after = bool(last[terminal])
+            elif last[terminal]:
                 roll.ended = True
         if len(rows) > before_touch:
             roll.after += frames[before_touch:]
             roll.after_state = states[-1]
-            if rows[-1][9]:
+            if rows[-1][terminal]:
                 roll.ended_after = True
         return states[-1]

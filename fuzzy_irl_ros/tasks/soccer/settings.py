@@ -7,7 +7,7 @@ their default exploring starts and Q-learning rounds), the match tests (``match.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 from .match import MATCH_TESTS
 from .state_space import STATE_SPACES
@@ -32,9 +32,10 @@ class SoccerSettings:
     absorbing: bool = True  # the touch state is absorbing: it repeats forever in μ and in the Q target
     match: str = "touch"  # the match test that stops a run (match.MATCH_TESTS): "touch" or "score"
     score_factor: float = 1.5  # scoring match: a goal within ceil(score_factor × the expert's steps to the goal)
-    state: str = "paper"  # the learner's state space (state_space.STATE_SPACES): "paper" or "goal" (goal-aware)
+    state: str = "paper"  # the learner's state space (state_space.STATE_SPACES): "paper", "goal" or "kick"
     bearing_bins: int = 12  # goal-aware state: bins of the field goal's bearing, 30° each, bin 0 centred on lined-up
     exploring_starts: int = 0  # Q-learning also starts from this many seeded random starts (training_starts)
+    goal_bins: int = 4  # whole-kick state: bins of the ball's distance to the goal (besides the goal's own bin)
 
     def __post_init__(self):
         if self.state not in STATE_SPACES:
@@ -47,11 +48,38 @@ class SoccerSettings:
             raise ValueError(f"bearing_bins must be at least 1, got {self.bearing_bins}")
         if self.exploring_starts < 0:
             raise ValueError(f"exploring_starts must be >= 0, got {self.exploring_starts}")
+        if self.goal_bins < 1:
+            raise ValueError(f"goal_bins must be at least 1, got {self.goal_bins}")
+        if self.episode == "goal":
+            if self.learner == "model":
+                raise ValueError(f"the {self.state!r} state's episodes run on from the touch to the goal, which the "
+                                 "transition model does not cover: use the pymunk learner")
+            if self.match != "score":
+                raise ValueError(f"the {self.state!r} state's episodes end at the goal: its match test is 'score', "
+                                 f"not {self.match!r}")
+
+    @property
+    def episode(self) -> str:
+        """What ends an episode (``state_space.EPISODES``), the state space's: the first touch or the goal."""
+        return STATE_SPACES[self.state].episode
+
+    def to_doc(self) -> dict:
+        """The settings as a JSON run file records them: every field, except ``goal_bins`` where the state has no
+        goal distance (the files of the states before it have none, and ``--reuse`` compares them)."""
+        doc = asdict(self)
+        if not STATE_SPACES[self.state].whole_kick:
+            del doc["goal_bins"]
+        return doc
 
 
 def default_exploring_starts(state: str) -> int:
     """The exploring starts of a state space when none are given (``STATE_SPACES[state].exploring_starts``)."""
     return STATE_SPACES[state].exploring_starts
+
+
+def default_learner(state: str) -> str:
+    """Where the batch experiment Q-learns when not told, per state space (``STATE_SPACES[state].learner``)."""
+    return STATE_SPACES[state].learner
 
 
 def default_rounds(state: str) -> int:

@@ -1,9 +1,18 @@
-"""Where episodes start: held-out starts, exploring starts, and each Q-learning round's start.
+"""Where episodes start: the start sets, held-out starts, exploring starts, and each Q-learning round's start.
 
-A start is ((robot x, y, θ), (ball x, y)). The demonstrations start from seeds ``demo_seed``, ``demo_seed`` + 1, …
-(``envs.soccer.expert.generate_demonstrations``); the held-out starts (:func:`heldout_starts`) and the exploring
-starts (:func:`exploring_starts_of`) are drawn the same way (``SoccerWorld.sample_start`` from
-``np.random.default_rng(start seed)``), from seeds a million apart, and none is a demonstration start.
+A start is ((robot x, y, θ), (ball x, y)), drawn by ``SoccerWorld.sample_start`` from
+``np.random.default_rng(start seed)``. Every start seed belongs to one range of :data:`START_RANGES`, and every range
+to one of three disjoint start sets (:data:`START_SETS`, docs/method.md, "Training, validation and test starts"):
+
+* **training** — the demonstrations (start seeds ``demo_seed``, ``demo_seed`` + 1, …:
+  ``envs.soccer.expert.generate_demonstrations``) and the Q-learners' exploring starts (:func:`exploring_starts_of`),
+  the only starts any learner trains from;
+* **validation** — the held-out starts on which every design choice is made (state, bins, rounds, reward features,
+  learner settings);
+* **test** — the held-out starts the tables report, used for nothing else.
+
+Held-out starts (:func:`heldout_starts`) of an evaluation set skip any start equal to a demonstration start, so no
+evaluation start is one a learner was shown.
 """
 
 from __future__ import annotations
@@ -18,12 +27,72 @@ from ...envs.soccer.config import SoccerConfig
 from ...envs.soccer.geometry import TWO_PI
 from ...envs.soccer.world import SoccerWorld
 
-#: Start seed of held-out start 0: start k is drawn from ``np.random.default_rng(HELDOUT_SEED + k)`` — the seeding a
-#: demonstration from start seed s uses, but a million seeds away from the demonstrations' start seeds.
-HELDOUT_SEED = 1_000_000
-#: Start seed of exploring start 0: two million seeds away from the demonstrations' and a million from the held-out
-#: starts', so that the learner never trains on a start it is evaluated on.
-EXPLORING_SEED = 2_000_000
+
+class StartRange(NamedTuple):
+    """A range of start seeds, ``first`` … ``first + size − 1``, and the start set it belongs to."""
+
+    name: str
+    start_set: str  # one of START_SETS
+    first: int
+    size: int
+    purpose: str  # one line, for the docs and the CLI's help
+
+    def __contains__(self, seed) -> bool:
+        return self.first <= int(seed) < self.first + self.size
+
+
+#: Every range of start seeds, by name. The demonstrations' and the exploring starts' are those of the tables
+#: before the split; the validation range is the held-out range those tables report (and on which their settings
+#: were tuned); the test range is fresh: no setting was ever chosen on it.
+START_RANGES = {r.name: r for r in (
+    StartRange("demonstrations", "training", 0, 1_000_000,
+               "the expert's demonstrations: demonstration i from start seed demo_seed + i"),
+    StartRange("validation", "validation", 1_000_000, 1_000_000,
+               "held-out starts for every design choice (state, bins, rounds, reward features, learner settings)"),
+    StartRange("exploring", "training", 2_000_000, 1_000_000,
+               "the Q-learners' exploring starts (the IRL runs' learners and the reward-transfer learner)"),
+    StartRange("test", "test", 4_000_000, 1_000_000,
+               "held-out starts the tables report, used for nothing else"),
+)}
+
+#: The three start sets and the ranges of each: no seed of one set lies in another's ranges (checked at import),
+#: and no start of one is a start of another (``test/tasks/soccer/test_soccer_starts.py``).
+START_SETS = {name: tuple(r for r in START_RANGES.values() if r.start_set == name)
+              for name in ("training", "validation", "test")}
+
+#: The sets a policy is evaluated on (``--eval-set``): the held-out ones.
+EVAL_SETS = ("validation", "test")
+
+
+def _check_disjoint() -> None:
+    ranges = sorted(START_RANGES.values(), key=lambda r: r.first)
+    for a, b in zip(ranges, ranges[1:]):
+        if a.first + a.size > b.first:
+            raise AssertionError(f"start ranges {a.name!r} and {b.name!r} overlap")
+
+
+_check_disjoint()
+
+#: Start seed of held-out start 0 of the validation set: start k is drawn from ``np.random.default_rng(HELDOUT_SEED
+#: + k)`` — the seeding a demonstration from start seed s uses, a million seeds away from the demonstrations'.
+HELDOUT_SEED = START_RANGES["validation"].first
+#: Start seed of held-out start 0 of the test set.
+TEST_SEED = START_RANGES["test"].first
+#: Start seed of exploring start 0.
+EXPLORING_SEED = START_RANGES["exploring"].first
+
+
+def eval_set_seed(name: str) -> int:
+    """The start seed of held-out start 0 of evaluation set ``name`` (:data:`EVAL_SETS`); ValueError names the
+    choices."""
+    if name not in EVAL_SETS:
+        raise ValueError(f"unknown evaluation set {name!r}; choose from {', '.join(EVAL_SETS)}")
+    return START_RANGES[name].first
+
+
+def range_of_seed(seed: int) -> StartRange | None:
+    """The start range a start seed belongs to, or None (a seed outside every range: a user's own)."""
+    return next((r for r in START_RANGES.values() if seed in r), None)
 
 
 class HeldoutStarts(NamedTuple):

@@ -1,11 +1,14 @@
-"""One soccer IRL task (:class:`SoccerTask`): the world, the settings and the demonstrations, cut at the touch.
+"""One soccer IRL task (:class:`SoccerTask`): the world, the settings and the demonstrations, cut at the episode's end.
 
-* **Episode.** From a demonstration's start pose until the robot first touches the ball
-  (``envs.soccer.rules.ball_touched``: the ball moved more than TOUCH_EPS). The touch state is absorbing: in μ a
-  touch at step T adds γ^{T+1}/(1−γ)·φ(x_T) (:func:`absorbing_mu`) and the Q target on touching is R(x')/(1−γ)
-  (``engine.episodes.absorbing_target``).
-* **μ_E** from demonstration episodes (:func:`task_from_episodes`): each cut at the expert's first touch
-  (T_E = :func:`touch_index_of`); episodes without a touch are skipped.
+* **Episode** (``SoccerSettings.episode``). ``touch``: from a demonstration's start pose until the robot first
+  touches the ball (``envs.soccer.rules.ball_touched``: the ball moved more than TOUCH_EPS). ``goal`` (the whole
+  kick): on from the touch until the ball is in the goal (``envs.soccer.rules.ball_in_goal``). The end state is
+  absorbing: in μ an end at step T adds γ^{T+1}/(1−γ)·φ(x_T) (:func:`absorbing_mu`) and the Q target on entering it
+  is R(x')/(1−γ) (``engine.episodes.absorbing_target``); the whole kick's goal is one state
+  (``StateSpace.goal_state``).
+* **μ_E** from demonstration episodes (:func:`task_from_episodes`): each cut at the episode's end in the expert's
+  demonstration (its first touch, T_E = :func:`touch_index_of`; or its goal, T_G = :func:`goal_index_of`);
+  episodes that do not get there are skipped.
 """
 
 from __future__ import annotations
@@ -61,7 +64,7 @@ class SoccerTask:
     config: SoccerConfig
     settings: SoccerSettings
     starts: list  # ((robot x, y, θ), (ball x, y)) per demonstration
-    expert_states: list  # (T_E + 1, D) continuous learner states (StateSpace) up to and including the first touch
+    expert_states: list  # (T + 1, D) continuous learner states (StateSpace) up to and including the episode's end
     expert_touch_steps: list  # T_E per start
     grid: FuzzyGrid
     expert_poses: list = field(default_factory=list)  # robot (x, y, θ) per step, per demonstration
@@ -81,8 +84,17 @@ class SoccerTask:
 
     @property
     def caps(self) -> list[int]:
-        """Greedy rollout length per start: a later touch cannot match, so it is not simulated."""
+        """Greedy rollout length per start: a later touch (a later goal, where the episode ends at the goal) cannot
+        match, so it is not simulated."""
+        if self.settings.episode == "goal":
+            return self.score_caps
         return match_caps(self.expert_touch_steps, self.settings.tolerance)
+
+    @property
+    def expert_episode_steps(self) -> list[int]:
+        """The expert's steps to the episode's end per demonstration: T_E, or T_G where the episode ends at the
+        goal."""
+        return [len(states) - 1 for states in self.expert_states]
 
     @cached_property
     def expert_cells(self) -> list[list[int]]:
@@ -109,7 +121,8 @@ class SoccerTask:
         return active_features(x, self.grid, self.space, fuzzy)
 
     def expert_mu(self, gamma: float, fuzzy: bool) -> np.ndarray:
-        """μ_E: eq. (3) over the demonstrations up to and including the first touch, plus the absorbing tail."""
+        """μ_E: eq. (3) over the demonstrations up to and including the episode's end (the first touch or the goal),
+        plus the absorbing tail."""
         return absorbing_mu(lambda x: self.phi(x, fuzzy), self.expert_states, [True] * len(self.expert_states),
                             gamma, self.settings.absorbing)
 
@@ -143,26 +156,30 @@ class SoccerTask:
 
 
 def task_from_episodes(config: SoccerConfig, settings: SoccerSettings, episodes: Sequence) -> SoccerTask:
-    """The task of the first ``settings.n_demos`` demonstration episodes in which the expert touched the ball.
+    """The task of the first ``settings.n_demos`` demonstration episodes that reach the episode's end: in which the
+    expert touched the ball (or scored, where the episode ends at the goal).
 
     ``episodes``: per episode the robot poses (x, y, θ) and ball positions (x, y), one per control step,
-    from the start on. Each is cut at the expert's first touch; episodes without a touch are skipped.
-    Raises ValueError if fewer than ``n_demos`` episodes touched the ball.
+    from the start on. Each is cut at that end; the other episodes are skipped. Raises ValueError if fewer than
+    ``n_demos`` episodes reach it.
     """
+    to_goal = settings.episode == "goal"
     usable = []
     for robots, balls in episodes:
         t = touch_index_of(balls)
-        if t is not None:
-            usable.append((robots, balls, t))
+        end = goal_index_of([tuple(b) for b in np.asarray(balls, dtype=np.float64).reshape(-1, 2)], config) \
+            if to_goal else t
+        if t is not None and end is not None:
+            usable.append((robots, balls, t, end))
     if len(usable) < settings.n_demos:
-        raise ValueError(f"{len(usable)} of {len(episodes)} demonstration episodes touch the ball, "
-                         f"{settings.n_demos} needed")
+        raise ValueError(f"{len(usable)} of {len(episodes)} demonstration episodes "
+                         f"{'score' if to_goal else 'touch the ball'}, {settings.n_demos} needed")
     space = StateSpace.of_settings(config, settings)
     starts, states, steps, poses, goals, whole = [], [], [], [], [], []
-    for robots, balls, t in usable[: settings.n_demos]:
+    for robots, balls, t, end in usable[: settings.n_demos]:
         whole.append(([tuple(float(v) for v in p) for p in robots], [tuple(float(v) for v in b) for b in balls]))
         goals.append(goal_index_of(whole[-1][1], config))
-        robots, balls = whole[-1][0][: t + 1], whole[-1][1][: t + 1]
+        robots, balls = whole[-1][0][: end + 1], whole[-1][1][: end + 1]
         starts.append((robots[0], balls[0]))
         states.append(np.array([space.state(p, b) for p, b in zip(robots, balls)], dtype=np.float64))
         steps.append(int(t))
@@ -176,7 +193,9 @@ def demonstrations_task(config: SoccerConfig, settings: SoccerSettings) -> Socce
     from ...envs.soccer.expert import generate_demonstrations
 
     demos = [d for d in generate_demonstrations(config, settings.n_demos, seed=settings.demo_seed,
-                                                only_successful=True) if touch_index_of(d.ball) is not None]
+                                                only_successful=True)
+             if touch_index_of(d.ball) is not None and (settings.episode != "goal"
+                                                        or goal_index_of(d.ball, config) is not None)]
     try:
         task = task_from_episodes(config, settings, [(d.robot_pose, d.ball) for d in demos])
     except ValueError:

@@ -13,9 +13,9 @@ from typing import NamedTuple
 from ...engine.episodes import Rollout, Step
 from ...envs.soccer.config import SoccerConfig
 from ...envs.soccer.model import REST, TransitionModel
-from ...envs.soccer.rules import TERMINAL_REASONS
+from ...envs.soccer.rules import GOAL_CODE, TERMINAL_REASONS
 from ...envs.soccer.world import SoccerWorld
-from .state_space import StateSpace
+from .state_space import EPISODES, StateSpace
 
 _new_tuple = tuple.__new__
 
@@ -30,15 +30,22 @@ class Frame(NamedTuple):
 
 class PymunkWorlds:
     """``n_worlds`` in-process pymunk worlds (``envs.soccer.world.SoccerWorld``); the state is ``space.state``
-    (default the paper's). absorbed = ``ball_touched`` since the reset; ended = the world's ``terminal_reason``.
+    (default the paper's). ended = the world's ``terminal_reason``; absorbed, by ``episode``
+    (``state_space.EPISODES``): ``"touch"`` (default) ``ball_touched`` since the reset, ``"goal"`` the goal (the
+    episode runs on from the touch: the whole kick).
 
     A step and its Step (the state, the flags and the :class:`Frame`) are one compiled call
     (``SoccerWorld.step_discrete_observe``: the same functions as ``space.state``, ``ball_touched`` and
-    ``terminal_reason``). A Q-learner's greedy rollouts run whole in compiled code
+    ``terminal_reason``). A Q-learner's greedy rollouts of the touch episode run whole in compiled code
     (:meth:`compiled_greedy_rollouts`, ``rollouts.CompiledRollouts``)."""
 
-    def __init__(self, config: SoccerConfig, n_worlds: int = 1, space: StateSpace | None = None):
+    def __init__(self, config: SoccerConfig, n_worlds: int = 1, space: StateSpace | None = None,
+                 episode: str = "touch"):
+        if episode not in EPISODES:
+            raise ValueError(f"unknown soccer episode {episode!r}; choose from {', '.join(EPISODES)}")
         self.space = StateSpace(config) if space is None else space
+        self.episode = episode
+        self._to_goal = episode == "goal"
         self.n_worlds = int(n_worlds)
         self.worlds = [SoccerWorld(config) for _ in range(self.n_worlds)]
         self.ball0 = [None] * self.n_worlds
@@ -51,10 +58,11 @@ class PymunkWorlds:
         """The Step of an observation (``envs.soccer.observation.observe``); its touched flag and terminal code may
         be numbers. (The named tuples are made with ``tuple.__new__``: their generated ``__new__`` is a Python call,
         and this runs once per world step.)"""
-        x, y, th, bx, by, _a, _d, _b, moved, code = observation
+        x, y, th, bx, by, _a, _d, _b, _g, moved, code = observation
         code = int(code)
         frame = _new_tuple(Frame, ((x, y, th), (bx, by), TERMINAL_REASONS[code - 1] if code else None))
-        return _new_tuple(Step, (self._state_of(observation), bool(moved) and not started, code != 0, frame))
+        absorbed = code == GOAL_CODE if self._to_goal else bool(moved) and not started
+        return _new_tuple(Step, (self._state_of(observation), absorbed, code != 0, frame))
 
     def reset(self, starts: Mapping[int, object]) -> dict[int, Step]:
         out = {}
@@ -77,7 +85,10 @@ class PymunkWorlds:
     def compiled_greedy_rollouts(self, agent, starts: Sequence, caps: Sequence[int], play_on: int = 0,
                                  check=None) -> list[Rollout] | None:
         """``engine.episodes.greedy_rollouts`` of a ``GridQAgent`` with each rollout in compiled code
-        (``rollouts.CompiledRollouts``): the same rollouts, or None where that cannot run."""
+        (``rollouts.CompiledRollouts``, the touch episode's phases): the same rollouts, or None where that cannot
+        run."""
+        if self._to_goal:
+            return None  # a whole kick's rollouts are few and short next to its training: the generic loop
         if self._compiled is None:
             from .rollouts import CompiledRollouts
 

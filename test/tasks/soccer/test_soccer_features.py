@@ -26,12 +26,12 @@ def test_fuzzy_features_sum_to_one_and_wrap():
         x = (rng.uniform(0, 2 * math.pi), rng.uniform(0, 2.0))
         phi = grid.phi(x)
         assert phi.sum() == pytest.approx(1.0)
-        n = learner_features(x[0], x[1], 0.0, True, kernel, cells, weights, scratch_cells, scratch_weights)
+        n = learner_features(x[0], x[1], 0.0, 0.0, True, kernel, cells, weights, scratch_cells, scratch_weights)
         dense = np.zeros(180)
         np.add.at(dense, cells[:n], weights[:n])
         assert np.allclose(dense, phi)  # the compiled kernel's memberships equal FuzzyGrid's
         assert grid.crisp_cell(x) == space.cell(x)
-        assert learner_features(x[0], x[1], 0.0, False, kernel, cells, weights, scratch_cells,
+        assert learner_features(x[0], x[1], 0.0, 0.0, False, kernel, cells, weights, scratch_cells,
                                 scratch_weights) == 1 and cells[0] == space.cell(x)
     phi = grid.phi((0.01, 0.5))  # just past 0°: shares membership with the last angle bin
     active = {c // 10 for c in np.flatnonzero(phi)}

@@ -1,6 +1,9 @@
-"""tasks.soccer.learner: the compiled model learner is the engine's loop; the Q-learner and the feature map apart."""
+"""tasks.soccer.learner: the compiled model and pymunk learners are the engine's loop; the Q-learner and the feature
+map apart."""
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 import pytest
@@ -12,7 +15,13 @@ from fuzzy_irl_ros.envs.soccer.config import SoccerConfig
 from fuzzy_irl_ros.envs.soccer.geometry import relative_ball_from
 from fuzzy_irl_ros.envs.soccer.model import REST, load_or_build_model
 from fuzzy_irl_ros.experiments.soccer import cached_task
-from fuzzy_irl_ros.tasks.soccer.learner import MODEL_KERNELS, SoccerLearner, q_learning_model
+from fuzzy_irl_ros.tasks.soccer.learner import (
+    MODEL_KERNELS,
+    PYMUNK_KERNELS,
+    SoccerLearner,
+    learn_policy_on_pymunk,
+    q_learning_model,
+)
 from fuzzy_irl_ros.tasks.soccer.policy import learn_policy, soccer_agent
 from fuzzy_irl_ros.tasks.soccer.settings import SoccerSettings
 from fuzzy_irl_ros.tasks.soccer.worlds import ModelWorlds, PymunkWorlds
@@ -68,9 +77,10 @@ def test_compiled_model_learner_is_the_engine_loop(model, state, fuzzy, fuzzy_fe
 
 
 def test_one_kernel_per_pair_of_flags():
-    assert sorted(MODEL_KERNELS) == [(False, False), (False, True), (True, False), (True, True)]
-    assert MODEL_KERNELS[False, True].__name__ == "model_rounds_crisp_q_fuzzy"
-    assert len({id(k) for k in MODEL_KERNELS.values()}) == 4
+    for kernels, name in ((MODEL_KERNELS, "model_rounds"), (PYMUNK_KERNELS, "pymunk_rounds")):
+        assert sorted(kernels) == [(False, False), (False, True), (True, False), (True, True)]
+        assert kernels[False, True].__name__ == f"{name}_crisp_q_fuzzy"
+        assert len({id(k) for k in kernels.values()}) == 4
 
 
 def test_soccer_model_kernel_crisp_q_with_fuzzy_features(model, task):
@@ -111,13 +121,57 @@ def test_soccer_learner_keeps_the_two_choices_apart(model, task):
     assert not SoccerLearner(task, "fuzzy", cfg, 0, model, q_learner="crisp").fuzzy_q
 
 
-def test_pymunk_learner_is_the_engine_loop_on_pymunk_worlds():
-    """--learner pymunk trains with policy.learn_policy (engine.episodes.train_rounds) on PymunkWorlds."""
+def _pymunk_settings(state: str, **extra) -> SoccerSettings:
+    kick = {"match": "score"} if state == "kick" else {}
+    return SoccerSettings(state=state, learner="pymunk", **kick, **extra)
+
+
+@pytest.mark.parametrize("state", ["paper", "goal", "kick"])
+@pytest.mark.parametrize("fuzzy,fuzzy_features", [(False, False), (True, True), (False, True), (True, False)])
+def test_compiled_pymunk_learner_is_the_engine_loop(state, fuzzy, fuzzy_features):
+    """q_learning_pymunk (compiled, chipmunk stepped through its C API) and engine.episodes.train_rounds on
+    PymunkWorlds give the same Q and steps for a seed: the touch episode of the paper's and the goal-aware state, the
+    whole kick to the goal of the kick state (its exploring starts too), every pairing of Q-learner and feature
+    map. Q starts out preferring forward and two starts have the robot lined up behind the ball, so that rounds
+    touch the ball, push it and some reach the goal."""
+    task = cached_task(CONFIG, _pymunk_settings(state, exploring_starts=20))
+    lined_up = [((0.6, 0.0, 0.0), (0.85, 0.0)), ((0.5, 0.1, -0.1), (0.8, 0.07))]
+    task = dataclasses.replace(task, starts=[*task.starts, *lined_up])
+    cfg = QLearningConfig(alpha=0.7, gamma=0.95, epsilon=0.2, rounds=30, max_steps=120)
+    omega = task.expert_mu(cfg.gamma, True) * 10 + np.random.default_rng(5).normal(scale=0.01,
+                                                                                     size=task.grid.n_features)
+    compiled = soccer_agent(task, cfg, fuzzy, seed=3)
+    compiled.q[:, 0] = 0.5
+    steps = learn_policy_on_pymunk(compiled, task, omega, cfg.rounds, cfg.max_steps, iteration=2,
+                                   fuzzy_features=fuzzy_features)
+    generic = NumbaRandomAgent(task.grid, 4, cfg, fuzzy, 3, cell_of=task.space.cell)
+    generic.q[:, 0] = 0.5
+    seed_kernels(int(generic.rng.integers(2**31 - 1)))  # as learn_policy_on_pymunk seeds numba's RNG
+    worlds = PymunkWorlds(CONFIG, space=task.space, episode=task.settings.episode)
+    stats = learn_policy(generic, worlds, task, omega, cfg.rounds, cfg.max_steps, iteration=2,
+                         fuzzy_features=fuzzy_features)
+    assert stats.steps == steps and 0 < stats.absorbed < cfg.rounds
+    assert np.count_nonzero(compiled.q) > 20
+    assert np.allclose(compiled.q, generic.q, rtol=1e-12, atol=1e-12)
+
+
+def test_the_pymunk_learner_trains_in_compiled_pymunk():
+    """--learner pymunk trains with learn_policy_on_pymunk from the task's training starts of each iteration."""
     one = cached_task(CONFIG, SoccerSettings(n_demos=1, learner="pymunk"))
     cfg = QLearningConfig(alpha=0.7, gamma=0.9, epsilon=0.05, rounds=3, max_steps=40)
     omega = np.random.default_rng(2).normal(size=180)
     learner = SoccerLearner(one, "fuzzy", cfg, seed=4)
     learner._learn_q(omega)
     agent = soccer_agent(one, cfg, True, seed=4)
-    stats = learn_policy(agent, PymunkWorlds(CONFIG), one, omega, cfg.rounds, cfg.max_steps)
-    assert np.array_equal(learner.q, agent.q) and learner.total_steps == stats.steps > 0
+    steps = learn_policy_on_pymunk(agent, one, omega, cfg.rounds, cfg.max_steps, iteration=1)
+    assert np.array_equal(learner.q, agent.q) and learner.total_steps == steps > 0
+
+
+def test_a_start_that_has_ended_takes_no_step():
+    """A round whose start is already over (the ball in the goal) takes no step, as train_rounds skips it."""
+    task = cached_task(CONFIG, _pymunk_settings("kick"))
+    cfg = QLearningConfig(rounds=2, max_steps=10)
+    in_goal = ((0.9, 0.0, 0.0), (CONFIG.field_length / 2 + 0.05, 0.0))
+    kicked = dataclasses.replace(task, starts=[in_goal, task.starts[0]])
+    agent = soccer_agent(kicked, cfg, True, seed=0)
+    assert learn_policy_on_pymunk(agent, kicked, np.zeros(task.grid.n_features), 2, 10) == 10

@@ -57,7 +57,8 @@ CASES = [(f"{state}_{q}_{'fuzzy' if fuzzy else 'crisp'}{'_w15' if width != 1.0 e
 
 
 def _task(state: str, width: float = 1.0):
-    return demonstrations_task(CONFIG, SoccerSettings(state=state, fuzzy_width=width))
+    kick = {"learner": "pymunk", "match": "score"} if state == "kick" else {}
+    return demonstrations_task(CONFIG, SoccerSettings(state=state, fuzzy_width=width, **kick))
 
 
 def _q_tables(task) -> dict:
@@ -337,21 +338,22 @@ def test_compiled_rollouts_are_the_generic_loop(monkeypatch):
 def test_compiled_greedy_action_is_the_agents():
     """``rollouts.greedy_action`` is ``GridQAgent.greedy`` wherever it decides (−1 only for a fuzzy near tie)."""
     rng = np.random.default_rng(17)
-    for state in ("paper", "goal"):
+    for state in ("paper", "goal", "kick"):
         task = _task(state)
         grid = task.kernel_grid
         base = rng.normal(size=(task.grid.n_features, 4))
-        xs = np.column_stack([rng.uniform(-1, 7, 2000), rng.uniform(-0.2, 1.8, 2000), rng.uniform(-1, 7, 2000)])
+        xs = np.column_stack([rng.uniform(-1, 7, 2000), rng.uniform(-0.2, 1.8, 2000), rng.uniform(-1, 7, 2000),
+                              rng.uniform(-0.6, 2.2, 2000)])
         for q in (base, np.round(base), np.zeros_like(base)):
             for fuzzy in (False, True):
                 agent = _agent(task, q, fuzzy)
                 undecided = 0
                 policy = GreedyPolicy(agent.q, fuzzy, agent._grid_floats, agent._grid_ints)
-                for a, d, b in xs.tolist():
-                    got = greedy_action(a, d, b, *policy, grid)
-                    want = agent.greedy((a, d, b)[:task.space.n_dims])
+                for a, d, b, g in xs.tolist():
+                    got = greedy_action(a, d, b, g, *policy, grid)
+                    want = agent.greedy((a, d, b, g)[:task.space.n_dims])
                     undecided += got == -1
-                    assert got == want or (fuzzy and got == -1), (state, fuzzy, a, d, b, got, want)
+                    assert got == want or (fuzzy and got == -1), (state, fuzzy, a, d, b, g, got, want)
                 assert fuzzy or undecided == 0
 
 

@@ -1,4 +1,4 @@
-"""tasks.soccer.starts: held-out and exploring starts, and each Q-learning round's start."""
+"""tasks.soccer.starts: the three start sets, held-out and exploring starts, and each Q-learning round's start."""
 
 from __future__ import annotations
 
@@ -7,10 +7,16 @@ import pytest
 from fuzzy_irl_ros.envs.soccer.config import SoccerConfig
 from fuzzy_irl_ros.tasks.soccer.settings import SoccerSettings
 from fuzzy_irl_ros.tasks.soccer.starts import (
+    EVAL_SETS,
     EXPLORING_SEED,
     HELDOUT_SEED,
+    START_RANGES,
+    START_SETS,
+    TEST_SEED,
+    eval_set_seed,
     exploring_starts_of,
     heldout_starts,
+    range_of_seed,
     same_start,
     training_starts,
 )
@@ -55,3 +61,57 @@ def test_same_start_allows_rounding_and_a_turn_of_the_heading():
     assert same_start(a, ((0.1, 0.2, 0.3 + 2 * 3.141592653589793), (0.4, 0.5)))
     assert same_start(a, ((0.1 + 1e-12, 0.2, 0.3), (0.4, 0.5)))
     assert not same_start(a, ((0.1, 0.2, 0.3), (0.4, 0.5 + 1e-6)))
+
+
+# ------------------------------------------------------------------ the three start sets
+def test_the_start_sets_and_their_ranges():
+    assert list(START_SETS) == ["training", "validation", "test"] and EVAL_SETS == ("validation", "test")
+    assert [r.name for r in START_SETS["training"]] == ["demonstrations", "exploring"]
+    assert (HELDOUT_SEED, EXPLORING_SEED, TEST_SEED) == (1_000_000, 2_000_000, 4_000_000)
+    assert [eval_set_seed(n) for n in EVAL_SETS] == [HELDOUT_SEED, TEST_SEED]
+    with pytest.raises(ValueError, match="unknown evaluation set 'training'"):
+        eval_set_seed("training")
+    ranges = sorted(START_RANGES.values(), key=lambda r: r.first)
+    assert all(a.first + a.size <= b.first for a, b in zip(ranges, ranges[1:]))  # no seed in two ranges
+    assert range_of_seed(0).name == "demonstrations" and range_of_seed(1_000_099).name == "validation"
+    assert range_of_seed(2_000_999).name == "exploring" and range_of_seed(4_000_000).name == "test"
+    assert range_of_seed(3_000_000) is None and range_of_seed(-1) is None
+
+
+def _key(start):
+    (x, y, th), (bx, by) = start
+    return (x, y, th, bx, by)
+
+
+def test_the_three_start_sets_are_pairwise_disjoint_as_starts():
+    """Training (the 30 demonstrations of the largest count and the 1,000 exploring starts), validation and test
+    (1,000 held-out starts each, the tables use 100) share no start: not a seed, and not a start drawn from two
+    seeds (``same_start``, which also catches a start read back rounded). Sorting by the robot's x makes the pairwise
+    check a sweep over neighbours."""
+    task30 = demonstrations_task(CONFIG, SoccerSettings(n_demos=30))
+    assert max(d.seed for d in task30.demos) < 1_000_000
+    sets = {
+        "training": list(task30.starts) + exploring_starts_of(CONFIG, 1000, task30.starts),
+        "validation": heldout_starts(CONFIG, 1000, task30.starts, eval_set_seed("validation")).starts,
+        "test": heldout_starts(CONFIG, 1000, task30.starts, eval_set_seed("test")).starts,
+    }
+    seeds = {"validation": heldout_starts(CONFIG, 1000, task30.starts, eval_set_seed("validation")).seeds,
+             "test": heldout_starts(CONFIG, 1000, task30.starts, eval_set_seed("test")).seeds}
+    assert all(range_of_seed(s).start_set == name for name, ss in seeds.items() for s in ss)
+    tagged = sorted((_key(s), name) for name, starts in sets.items() for s in starts)
+    assert len(tagged) == 1030 + 2000
+    for i, (k, name) in enumerate(tagged):
+        for k2, name2 in tagged[i + 1:]:
+            if k2[0] - k[0] > 1e-9:
+                break
+            assert not (name != name2 and same_start((k[:3], k[3:]), (k2[:3], k2[3:]))), (name, name2, k)
+
+
+def test_the_exploring_starts_are_never_held_out_starts():
+    """A copy that drew the exploring starts from the held-out seeds would fail here: every exploring start comes
+    from the exploring range and none equals a validation or test start."""
+    task = demonstrations_task(CONFIG, SoccerSettings())
+    exploring = exploring_starts_of(CONFIG, 1000, task.starts)
+    assert exploring == heldout_starts(CONFIG, 1000, task.starts, EXPLORING_SEED).starts
+    held = {_key(s) for n in EVAL_SETS for s in heldout_starts(CONFIG, 100, task.starts, eval_set_seed(n)).starts}
+    assert not held & {_key(s) for s in exploring}

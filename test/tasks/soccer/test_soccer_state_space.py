@@ -14,8 +14,20 @@ from fuzzy_irl_ros.envs.soccer.config import SoccerConfig
 from fuzzy_irl_ros.envs.soccer.env import SoccerEnv
 from fuzzy_irl_ros.envs.soccer.geometry import TWO_PI, field_goal_bearing, relative_ball_from, wrap_angle
 from fuzzy_irl_ros.tasks.soccer.policy import soccer_agent
-from fuzzy_irl_ros.tasks.soccer.settings import SoccerSettings, default_exploring_starts, default_rounds
-from fuzzy_irl_ros.tasks.soccer.state_space import STATE_SPACES, StateSpace, bearing_bin, soccer_grid
+from fuzzy_irl_ros.tasks.soccer.settings import (
+    SoccerSettings,
+    default_exploring_starts,
+    default_learner,
+    default_rounds,
+)
+from fuzzy_irl_ros.envs.soccer.rules import ball_in_goal
+from fuzzy_irl_ros.tasks.soccer.state_space import (
+    STATE_SPACES,
+    StateSpace,
+    bearing_bin,
+    goal_distance_upper,
+    soccer_grid,
+)
 from fuzzy_irl_ros.tasks.soccer.task import SoccerTask
 
 CONFIG = CFG = SoccerConfig()
@@ -61,11 +73,20 @@ def test_angle_and_distance_binning():
 
 
 def test_the_registry_gives_each_space_its_dimensions_and_defaults():
-    assert list(STATE_SPACES) == ["paper", "goal"]
+    assert list(STATE_SPACES) == ["paper", "goal", "kick"]
     assert StateSpace(CFG).shape == (18, 10) and StateSpace(CFG, "goal", 12).shape == (18, 10, 12)
     assert StateSpace(CFG, "goal", 12).dimension_names == ("angle", "distance", "bearing")
-    assert (default_exploring_starts("paper"), default_exploring_starts("goal")) == (0, 1000)
-    assert (default_rounds("paper"), default_rounds("goal")) == (100, 300)
+    assert StateSpace(CFG, "kick", 12, 4).shape == (18, 10, 12, 5)
+    assert StateSpace(CFG, "kick", 12, 4).dimension_names == ("angle", "distance", "bearing", "goal_distance")
+    assert [default_exploring_starts(k) for k in STATE_SPACES] == [0, 1000, 1000]
+    assert [default_rounds(k) for k in STATE_SPACES] == [100, 300, 300]
+    assert [default_learner(k) for k in STATE_SPACES] == ["model", "model", "pymunk"]
+    assert [SoccerSettings(state=k, learner="pymunk", match="score").episode for k in STATE_SPACES] == \
+        ["touch", "touch", "goal"]
+    with pytest.raises(ValueError, match="transition model does not cover"):
+        SoccerSettings(state="kick", match="score")
+    with pytest.raises(ValueError, match="its match test is 'score'"):
+        SoccerSettings(state="kick", learner="pymunk")
     with pytest.raises(ValueError, match="unknown soccer state 'polar'"):
         StateSpace(CFG, "polar")
     with pytest.raises(ValueError, match="unknown soccer state"):
@@ -163,11 +184,12 @@ def test_the_environments_observation_has_a_cell():
 
 
 def test_the_grid_described_on_the_wire_gives_the_same_space_back():
-    for space in (StateSpace(CFG), StateSpace(CFG, "goal", 12), StateSpace(SoccerConfig(n_angle_bins=9), "goal", 6)):
+    for space in (StateSpace(CFG), StateSpace(CFG, "goal", 12), StateSpace(SoccerConfig(n_angle_bins=9), "goal", 6),
+                  StateSpace(CFG, "kick", 12, 3)):
         back = StateSpace.from_grid(space.dimension_names, space.shape, space.grid_upper(), space.field_goal, 12)
         assert (back.name, back.shape, back.bearing_bins, back.field_goal) == \
             (space.name, space.shape, space.bearing_bins, space.field_goal)
-        x = (0.3, 0.7, 1.9)[:space.n_dims]
+        x = (0.3, 0.7, 1.9, 0.8)[:space.n_dims]
         assert back.cell(x) == space.cell(x) and back.state((0.1, 0.2, 0.3), (0.5, -0.1)) == \
             space.state((0.1, 0.2, 0.3), (0.5, -0.1))
     with pytest.raises(ValueError, match="grid"):
@@ -178,17 +200,83 @@ def test_the_grid_described_on_the_wire_gives_the_same_space_back():
         StateSpace.from_grid(("angle", "distance"), (18, 10), (TWO_PI, 1.5), (1.1, 0.2), 12)
 
 
-def test_the_padded_and_kernel_states_hold_three_numbers():
-    paper, goal = StateSpace(CFG), StateSpace(CFG, "goal", 12)
-    assert paper.padded([(1.0, 2.0)]).tolist() == [[1.0, 2.0, 0.0]]
-    assert goal.padded([(1.0, 2.0, 3.0)]).tolist() == [[1.0, 2.0, 3.0]]
-    assert paper.kernel_state((1.0, 2.0)).tolist() == [1.0, 2.0, 0.0]
-    row = tuple(np.arange(10.0).tolist())  # x, y, θ, ball x, ball y, α, d, β, touched, code
+def test_the_padded_and_kernel_states_hold_four_numbers():
+    paper, goal, kick = StateSpace(CFG), StateSpace(CFG, "goal", 12), StateSpace(CFG, "kick", 12, 4)
+    assert paper.padded([(1.0, 2.0)]).tolist() == [[1.0, 2.0, 0.0, 0.0]]
+    assert goal.padded([(1.0, 2.0, 3.0)]).tolist() == [[1.0, 2.0, 3.0, 0.0]]
+    assert kick.padded([(1.0, 2.0, 3.0, 4.0)]).tolist() == [[1.0, 2.0, 3.0, 4.0]]
+    assert paper.kernel_state((1.0, 2.0)).tolist() == [1.0, 2.0, 0.0, 0.0]
+    row = tuple(np.arange(11.0).tolist())  # x, y, θ, ball x, ball y, α, d, β, D, touched, code
     assert paper.of_observation(row) == (5.0, 6.0) and paper.of_observation(list(row)) == (5.0, 6.0)
     assert goal.of_observation(row) == (5.0, 6.0, 7.0)
+    assert kick.of_observation(row[:-1] + (0.0,)) == (5.0, 6.0, 7.0, 8.0)  # playing: D as it is
+    assert kick.of_observation(row[:-1] + (1.0,)) == kick.goal_state()  # terminal code 1: the goal
     k = goal.kernel_grid(1.0)
-    assert (k.n_angle, k.n_distance, k.distance_upper, k.bearing_bins) == (18, 10, 1.5, 12)
+    assert (k.n_angle, k.n_distance, k.distance_upper, k.bearing_bins, k.goal_bins) == (18, 10, 1.5, 12, 0)
     assert paper.kernel_grid(1.0).bearing_bins == 0 and list(paper.kernel_grid(1.0).counts) == [18, 10]
+    assert list(kick.kernel_grid(1.0).counts) == [18, 10, 12, 5] and kick.kernel_grid(1.0).goal_bins == 4
+
+
+# ------------------------------------------------------------------ the whole kick's state
+KICK = StateSpace(CFG, "kick", 12, 4)
+
+
+def test_the_ball_in_the_goal_is_one_state_and_one_feature():
+    """Wherever the robot is when the ball goes in, the state is the goal state: the goal cell (0) alone, weight 1,
+    under the crisp and the fuzzy feature map."""
+    goal = KICK.goal_state()
+    cells, weights = KICK.grid(1.0).memberships(goal)
+    assert cells.tolist() == [0] and weights.tolist() == [1.0] and KICK.cell(goal) == 0
+    rng = np.random.default_rng(4)
+    inside = CFG.field_length / 2 + CFG.ball_radius + 0.01
+    for _ in range(200):
+        robot = (rng.uniform(0.3, 1.0), rng.uniform(-0.8, 0.8), rng.uniform(-7, 7))
+        assert KICK.state(robot, (inside + rng.uniform(0, 0.1), rng.uniform(-0.2, 0.2))) == goal
+    with pytest.raises(ValueError, match="no goal state"):
+        StateSpace(CFG, "goal").goal_state()
+
+
+def test_no_state_but_the_goal_has_a_membership_in_the_goal_bin():
+    rng = np.random.default_rng(5)
+    robots, balls = _points(rng, 4000)
+    grid = KICK.grid(1.0)
+    for r, b in zip(robots.tolist(), balls.tolist()):
+        x = KICK.state(r, b)
+        cells, weights = grid.memberships(x)
+        in_goal = x == KICK.goal_state()
+        assert in_goal == bool(ball_in_goal(b, CFG))
+        if not in_goal:
+            assert not np.any(cells % 5 == 0), (r, b, x)  # goal bin 0: the last dimension's first bin
+            assert KICK.cell(x) % 5 >= 1
+            assert x[3] >= KICK.goal_state()[3] and x[3] == max(math.hypot(CFG.goal_center[0] - b[0], b[1]),
+                                                                 x[3])
+        assert KICK.cell(x) == grid.crisp_cell(x) or in_goal
+
+
+def test_the_goal_distance_bins_cut_the_starts_evenly():
+    upper = goal_distance_upper(CFG)
+    assert upper == pytest.approx(math.hypot(1.1 + 0.7, 0.6))
+    for d, want in ((0.0, 1), (upper / 4 * 0.99, 1), (upper / 4 * 1.01, 2), (upper * 0.99, 4), (5.0, 4)):
+        assert KICK.cell((0.1, 0.1, 0.1, max(d, upper / 8 * 1.000001))) % 5 == want, d
+
+
+def test_compiled_observed_state_is_the_spaces_state():
+    """The compiled observation (``observe``) through ``observed_state`` gives ``StateSpace.state``'s numbers of the
+    same pose bit for bit, the goal state where the ball is in."""
+    from fuzzy_irl_ros.envs.soccer.observation import observation_params, observe
+    from fuzzy_irl_ros.envs.soccer.rules import field_lines
+    from fuzzy_irl_ros.tasks.soccer.state_space import observed_state
+
+    rng = np.random.default_rng(6)
+    robots, balls = _points(rng, 4000)
+    grid = KICK.kernel_grid(1.0)
+    params = observation_params((0.0, 0.0), CFG.goal_center, field_lines(CFG))
+    for r, b in zip(robots.tolist(), balls.tolist()):
+        obs = observe(r[0], r[1], r[2], b[0], b[1], params)
+        want = KICK.state((r[0], r[1], wrap_angle(r[2])), b)  # the world's pose: θ wrapped, as observe wraps it
+        assert [_bits(v) for v in observed_state(obs[5], obs[6], obs[7], obs[8], obs[10], grid)] == \
+            [_bits(v) for v in want]
+        assert [_bits(v) for v in KICK.of_observation(obs)] == [_bits(v) for v in want]
 
 
 # ------------------------------------------------------------------ the one owner
