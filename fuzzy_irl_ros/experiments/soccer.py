@@ -34,7 +34,7 @@ from ..engine.qlearning import QLearningConfig
 from ..engine.readings import Reading
 from ..envs.soccer.config import SoccerConfig
 from ..envs.soccer.model import TransitionModel, load_or_build_model
-from ..tasks.soccer.baselines import ExpertPolicy, RandomPolicy, cloning_from_task
+from ..tasks.soccer.baselines import CLONERS, ExpertPolicy, RandomPolicy
 from ..tasks.soccer.evaluation import Shares, outcome_shares
 from ..tasks.soccer.learner import SoccerLearner
 from ..tasks.soccer.match import MATCH_TESTS, scored
@@ -220,8 +220,9 @@ def run_soccer(
     iterations × its rounds per iteration; from the starts ``transfer_from`` names, default
     :func:`default_transfer_from`). ``method="cloning"``: :func:`run_cloning`.
     """
-    if method == "cloning":
-        return run_cloning(config, settings, seed, q_config, epsilon, keep_detail, outcome, eval_starts, eval_seed)
+    if method in CLONERS:
+        return run_cloning(config, settings, seed, q_config, epsilon, keep_detail, outcome, eval_starts, eval_seed,
+                           method)
     transfer_from = default_transfer_from(settings.state) if transfer_from is None else transfer_from
     started = time.perf_counter()
     q_config = QLearningConfig(**{**q_config.to_dict(), "warm_start": reading.warm_start})
@@ -271,8 +272,9 @@ def _match_touch_and_score(policy, worlds, task: SoccerTask, ev) -> tuple[bool |
 
 def run_cloning(config: SoccerConfig, settings: SoccerSettings, seed: int, q_config: QLearningConfig,
                 epsilon: float = 1e-3, keep_detail: bool = False, outcome: bool = True, eval_starts: int = 0,
-                eval_seed: int = HELDOUT_SEED) -> SoccerRunResult:
-    """Behaviour cloning (``tasks.soccer.baselines.cloning_from_task``) evaluated as an IRL run's final policy.
+                eval_seed: int = HELDOUT_SEED, method: str = "cloning") -> SoccerRunResult:
+    """Behaviour cloning (``method``, one of ``tasks.soccer.baselines.CLONERS``: the table or k nearest neighbours)
+    evaluated as an IRL run's final policy.
 
     It has no IRL iterations: ``iterations`` is 1 if the table passes the match test of ``settings.match``, else
     None (a failure); ``epsilon_iteration`` is 1 if ‖μ_E − μ‖₂ ≤ ``epsilon`` (one-hot μ). It uses no seed (every
@@ -280,7 +282,7 @@ def run_cloning(config: SoccerConfig, settings: SoccerSettings, seed: int, q_con
     """
     started = time.perf_counter()
     task = cached_task(config, settings)
-    policy = cloning_from_task(task, q_config)
+    policy = CLONERS[method][0](task, q_config)
     worlds = PymunkWorlds(config, space=task.space, episode=settings.episode)
     play = PymunkWorlds(config, space=task.space)  # held-out play-outs absorb at the touch for every policy
     ev = evaluate_policy(policy, worlds, task)
@@ -293,7 +295,7 @@ def run_cloning(config: SoccerConfig, settings: SoccerSettings, seed: int, q_con
         touched = sum(r.absorbed for r in outcomes)
         goals = sum(scored(r) for r in outcomes)
     result = SoccerRunResult(
-        method="cloning", seed=seed, iterations=1 if matched else None, matched=matched,
+        method=method, seed=seed, iterations=1 if matched else None, matched=matched,
         epsilon_iteration=1 if delta <= epsilon else None, goal_reached=ev.goal_reached, steps=ev.steps,
         wall_s=time.perf_counter() - started, delta_mu_norms=[delta] if keep_detail else [],
         agent_path=list(ev.cell_paths[0]) if keep_detail else None,

@@ -28,6 +28,7 @@ import numpy as np
 from ..engine.qlearning import QLearningConfig
 from ..engine.readings import get_reading
 from ..envs.soccer.config import DEFAULT_CONFIG_PATH, SoccerConfig
+from ..tasks.soccer.baselines import CLONERS
 from ..tasks.soccer.match import MATCH_TESTS
 from ..tasks.soccer.settings import LEARNERS, default_exploring_starts, default_learner
 from ..tasks.soccer.starts import EVAL_SETS, HELDOUT_SEED, START_RANGES, eval_set_seed, range_of_seed
@@ -52,7 +53,7 @@ from .soccer import (DEFAULT_EVAL_STARTS, DEFAULT_ROUNDS, TRANSFER_STARTS, Socce
 DEFAULT_METHODS = "projection,fuzzy"
 TABLE5_METHODS = ["dissimilarity", "fuzzy"]
 #: the soccer experiment's baselines beside the IRL methods (engine.methods): (name, one-line help)
-BASELINES = (("cloning", "tabular behaviour cloning of the demonstrations, no IRL"),)
+BASELINES = tuple((name, text) for name, (_, text) in CLONERS.items())
 
 
 def add_soccer_options(p: argparse.ArgumentParser) -> None:
@@ -500,7 +501,7 @@ def _plots(config, settings, task, args, reading, q_config, methods, runs, folde
     plots.iterations_boxplot(runs, methods, args.max_iterations, folder / "iterations.png",
                              f"soccer, reading '{reading.name}', {args.seeds} seeds")
     seed = args.first_seed
-    methods = [m for m in methods if m != "cloning"]  # no ω and no Δμ history: only in the boxplot
+    methods = [m for m in methods if m not in CLONERS]  # no ω and no Δμ history: only in the boxplot
     if not methods:
         return
     detail = detail_runs(runs, seed, methods)

@@ -9,6 +9,11 @@ Each is an agent for ``greedy_rollouts`` / ``policy.play_out`` (it has ``greedy(
 * :class:`CloningPolicy` — tabular behaviour cloning (:func:`cloning_table`): the expert's most frequent
   action per crisp cell of the learner's state (the task's ``StateSpace``), from the demonstrations up to the expert's first
   touch (the data the IRL methods' μ_E is made of: :func:`cloning_from_task`).
+* :class:`NeighboursPolicy` — behaviour cloning that generalises: scikit-learn's k-nearest-neighbours classifier
+  on the continuous learner state (:func:`state_embedding`), from the same (x_t, a_t) pairs
+  (:func:`neighbours_from_task`).
+
+:data:`CLONERS` names the cloning baselines (the experiments' ``--methods``).
 """
 
 from __future__ import annotations
@@ -104,3 +109,81 @@ def cloning_from_task(task: SoccerTask, q_config: QLearningConfig | None = None)
     cells = [[task.cell(x) for x in states[:-1]] for states in task.expert_states]
     actions = [list(d.actions[:t]) for d, t in zip(task.demos, task.expert_episode_steps)]
     return CloningPolicy(cloning_table(cells, actions, task.grid.n_features), task.space, q_config)
+
+
+def _demonstration_pairs(task: SoccerTask) -> tuple[list, list]:
+    """The (x_t, a_t) pairs, t < T, of each demonstration to the end of the task's episode (the touch, or the goal):
+    the data the IRL methods' μ_E is made of. Needs the in-process demonstrations (``task.demos``)."""
+    if len(task.demos) != len(task.expert_states):
+        raise ValueError("behaviour cloning needs the demonstrations' actions (task.demos)")
+    states = [list(x[:-1]) for x in task.expert_states]
+    actions = [list(d.actions[:t]) for d, t in zip(task.demos, task.expert_episode_steps)]
+    return states, actions
+
+
+def state_embedding(states, space: StateSpace) -> np.ndarray:
+    """The learner states as points of a space where the Euclidean distance means something: each angle (α, β) as
+    its cosine and sine, each distance (d, g) divided by its grid's upper edge (``StateSpace.grid_upper``), so that
+    every coordinate spans about [−1, 1] and an angle near 0 is near one near 2π."""
+    xs = np.asarray(states, dtype=np.float64).reshape(len(states), space.n_dims)
+    upper = space.grid_upper()
+    columns = []
+    for i, name in enumerate(space.dimension_names):
+        if name in ("angle", "bearing"):
+            columns += [np.cos(xs[:, i]), np.sin(xs[:, i])]
+        else:
+            columns.append(xs[:, i] / upper[i])
+    return np.column_stack(columns)
+
+
+#: Neighbours of the kNN cloning policy (``NeighboursPolicy``) when not given.
+DEFAULT_NEIGHBOURS = 5
+
+
+class NeighboursPolicy:
+    """Behaviour cloning by k nearest neighbours: ``greedy(x)`` = the majority action of the ``k`` demonstration
+    states nearest to x (:func:`state_embedding`; ``sklearn.neighbors.KNeighborsClassifier``, distance-weighted so
+    that a state the expert visited gets the expert's action there). ``config`` and ``fuzzy`` = False as
+    :class:`CloningPolicy`'s."""
+
+    fuzzy = False
+
+    def __init__(self, states, actions, space: StateSpace, k: int = DEFAULT_NEIGHBOURS,
+                 q_config: QLearningConfig | None = None):
+        from sklearn.neighbors import KNeighborsClassifier  # the one baseline that needs it: imported where used
+
+        if len(states) == 0:
+            raise ValueError("kNN cloning needs at least one demonstrated state")
+        self.space = space
+        self.config = q_config if q_config is not None else QLearningConfig()
+        self.k = min(int(k), len(states))
+        self.classifier = KNeighborsClassifier(n_neighbors=self.k, weights="distance")
+        self.classifier.fit(state_embedding(states, space), np.asarray(actions, dtype=np.int64))
+        self._cache: dict = {}
+
+    def greedy(self, x) -> int:
+        key = tuple(x)
+        hit = self._cache.get(key)
+        if hit is None:
+            hit = int(self.classifier.predict(state_embedding([key], self.space))[0])
+            if len(self._cache) > 100_000:
+                self._cache.clear()
+            self._cache[key] = hit
+        return hit
+
+
+def neighbours_from_task(task: SoccerTask, q_config: QLearningConfig | None = None,
+                         k: int = DEFAULT_NEIGHBOURS) -> NeighboursPolicy:
+    """kNN behaviour cloning from the task's demonstrations to the end of its episode (:func:`_demonstration_pairs`)."""
+    states, actions = _demonstration_pairs(task)
+    return NeighboursPolicy([x for path in states for x in path], [a for acts in actions for a in acts], task.space,
+                            k, q_config)
+
+
+#: The cloning baselines by method name: the policy of a task (and a QLearningConfig for γ), and one line of help.
+CLONERS = {
+    "cloning": (cloning_from_task, "tabular behaviour cloning of the demonstrations (most frequent action per crisp "
+                                   "cell), no IRL"),
+    "knn": (neighbours_from_task, f"k-nearest-neighbours behaviour cloning on the continuous state (k = "
+                                  f"{DEFAULT_NEIGHBOURS}, scikit-learn), no IRL"),
+}

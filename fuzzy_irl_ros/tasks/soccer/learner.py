@@ -260,8 +260,11 @@ def learn_policy_on_pymunk(agent, task: SoccerTask, omega, rounds: int, max_step
     taken."""
     seed_kernels(int(agent.rng.integers(2**31 - 1)))
     schedule = QSchedule.of(agent.config, task.settings.absorbing, rounds, max_steps)
+    starts = task.training_starts(rounds, iteration)
+    # one start per round, round r from start r mod N, as train_rounds takes them (no exploring starts: N < rounds)
+    per_round = [starts[r % len(starts)] for r in range(rounds)]
     return q_learning_pymunk(agent.q, np.ascontiguousarray(omega, dtype=np.float64),
-                             task.training_starts(rounds, iteration), task.config, task.space, task.kernel_grid,
+                             per_round, task.config, task.space, task.kernel_grid,
                              schedule, agent.fuzzy, agent.fuzzy if fuzzy_features is None else bool(fuzzy_features),
                              task.settings.episode == "goal")
 

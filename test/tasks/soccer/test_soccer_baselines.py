@@ -65,3 +65,39 @@ def test_expert_policy_is_the_demonstrating_expert(task):
         assert roll.actions == demo.actions.tolist()
         poses = [f.robot for f in roll.infos + roll.after]
         assert np.allclose(poses, demo.robot_pose, rtol=0, atol=0)
+
+
+# ------------------------------------------------------------------ kNN cloning on the continuous state
+def test_state_embedding_puts_angles_on_the_circle():
+    from fuzzy_irl_ros.tasks.soccer.baselines import state_embedding
+
+    space = StateSpace(CONFIG, "kick")
+    e = state_embedding([(0.01, 0.2, 6.27, 1.0), (6.27, 0.2, 0.01, 1.0)], space)
+    assert e.shape == (2, 6)
+    assert np.linalg.norm(e[0] - e[1]) < 0.05  # α and β near 0 and near 2π are near each other
+    upper = space.grid_upper()
+    assert e[0, 2] == pytest.approx(0.2 / upper[1]) and e[0, 5] == pytest.approx(1.0 / upper[3])
+
+
+@pytest.mark.parametrize("state", ["goal", "kick"])
+def test_knn_cloning_gives_the_experts_action_on_its_own_states(state):
+    """Distance-weighted neighbours: on a demonstrated state the expert's own action there (a state visited twice
+    with two actions aside), and an action for any state, including ones far from every demonstration."""
+    from fuzzy_irl_ros.tasks.soccer.baselines import CLONERS, NeighboursPolicy, neighbours_from_task
+
+    settings = SoccerSettings(state=state, match="score", learner="pymunk" if state == "kick" else "model")
+    task = demonstrations_task(CONFIG, settings)
+    policy = neighbours_from_task(task)
+    assert isinstance(policy, NeighboursPolicy) and CLONERS["knn"][0] is neighbours_from_task
+    pairs = {}
+    for states, demo, t in zip(task.expert_states, task.demos, task.expert_episode_steps):
+        for x, a in zip(states[:t], demo.actions[:t]):
+            pairs.setdefault(tuple(x), set()).add(int(a))
+    assert len(pairs) > 20
+    for x, actions in pairs.items():
+        if len(actions) == 1:
+            assert policy.greedy(x) in actions
+    far = (3.0, CONFIG.distance_upper, 3.0, 2.0)[:task.space.n_dims]
+    assert 0 <= policy.greedy(far) < 4
+    with pytest.raises(ValueError, match="at least one demonstrated state"):
+        NeighboursPolicy([], [], task.space)

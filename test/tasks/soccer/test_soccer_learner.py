@@ -126,15 +126,16 @@ def _pymunk_settings(state: str, **extra) -> SoccerSettings:
     return SoccerSettings(state=state, learner="pymunk", **kick, **extra)
 
 
-@pytest.mark.parametrize("state", ["paper", "goal", "kick"])
+@pytest.mark.parametrize("state,exploring", [("paper", 20), ("goal", 20), ("kick", 20), ("paper", 0), ("kick", 0)])
 @pytest.mark.parametrize("fuzzy,fuzzy_features", [(False, False), (True, True), (False, True), (True, False)])
-def test_compiled_pymunk_learner_is_the_engine_loop(state, fuzzy, fuzzy_features):
+def test_compiled_pymunk_learner_is_the_engine_loop(state, exploring, fuzzy, fuzzy_features):
     """q_learning_pymunk (compiled, chipmunk stepped through its C API) and engine.episodes.train_rounds on
     PymunkWorlds give the same Q and steps for a seed: the touch episode of the paper's and the goal-aware state, the
     whole kick to the goal of the kick state (its exploring starts too), every pairing of Q-learner and feature
-    map. Q starts out preferring forward and two starts have the robot lined up behind the ball, so that rounds
-    touch the ball, push it and some reach the goal."""
-    task = cached_task(CONFIG, _pymunk_settings(state, exploring_starts=20))
+    map. Without exploring starts there are fewer starts than rounds: round r from start r mod N in both. Q starts
+    out preferring forward and two starts have the robot lined up behind the ball, so that rounds touch the ball,
+    push it and some reach the goal."""
+    task = cached_task(CONFIG, _pymunk_settings(state, exploring_starts=exploring))
     lined_up = [((0.6, 0.0, 0.0), (0.85, 0.0)), ((0.5, 0.1, -0.1), (0.8, 0.07))]
     task = dataclasses.replace(task, starts=[*task.starts, *lined_up])
     cfg = QLearningConfig(alpha=0.7, gamma=0.95, epsilon=0.2, rounds=30, max_steps=120)
