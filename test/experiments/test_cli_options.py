@@ -1,5 +1,5 @@
 """experiments.cli_options and the method choices of every experiment CLI: each offers exactly the registry's
-methods (engine.methods; soccer adds its cloning baseline), refuses any other name with one argparse error naming
+methods (engine.methods; soccer adds its cloning baselines), refuses any other name with one argparse error naming
 the choices, and the experiments without a tabular model refuse the model-based ones in one line."""
 
 from __future__ import annotations
@@ -11,13 +11,14 @@ import pytest
 from fuzzy_irl_ros import cli
 from fuzzy_irl_ros.engine.methods import METHODS
 from fuzzy_irl_ros.experiments import cli_options
+from fuzzy_irl_ros.tasks.soccer.baselines import CLONERS
 
 REGISTRY = tuple(METHODS)
 #: every experiment CLI with its method option: (argv prefix, option, names it must offer)
 CONSUMERS = {
     "maze": (["experiment", "maze"], "--methods", REGISTRY),
     "mountain-car": (["experiment", "mountain-car"], "--methods", REGISTRY),
-    "soccer": (["experiment", "soccer"], "--methods", (*REGISTRY, "cloning")),
+    "soccer": (["experiment", "soccer"], "--methods", (*REGISTRY, *CLONERS)),
     "render": (["render", "soccer"], "--method", REGISTRY),
 }
 

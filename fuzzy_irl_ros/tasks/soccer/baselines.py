@@ -182,8 +182,7 @@ def neighbours_from_task(task: SoccerTask, q_config: QLearningConfig | None = No
 
 #: The cloning baselines by method name: the policy of a task (and a QLearningConfig for γ), and one line of help.
 CLONERS = {
-    "cloning": (cloning_from_task, "tabular behaviour cloning of the demonstrations (most frequent action per crisp "
-                                   "cell), no IRL"),
+    "cloning": (cloning_from_task, "tabular behaviour cloning of the demonstrations, no IRL"),
     "knn": (neighbours_from_task, f"k-nearest-neighbours behaviour cloning on the continuous state (k = "
                                   f"{DEFAULT_NEIGHBOURS}, scikit-learn), no IRL"),
 }
