@@ -56,7 +56,7 @@ lanes_done() {  # wait for every lane; fail if one failed
 }
 want() { [ $# -eq 0 ] || [[ " $* " == *" $NAME "* ]]; }
 ALL=("$@")
-for NAME in soccer-table4 mountain-car maze soccer-table5-paper100 soccer-goal soccer-goal-demos-projection soccer-goal-demos soccer-kick soccer-kick-validation maze-generated mountain-car-fuzzy-features maze-fuzzy-features soccer-table5 soccer-goal-fuzzy-features soccer-decomposition mountain-car-decomposition soccer-fuzzy-features maze-absorbing mountain-car-warm-start maze-maxent-steps; do  # the largest first
+for NAME in soccer-table4 mountain-car maze soccer-table5-paper100 soccer-goal soccer-goal-demos-projection soccer-goal-demos soccer-kick maze-generated mountain-car-fuzzy-features maze-fuzzy-features soccer-table5 soccer-goal-fuzzy-features soccer-decomposition mountain-car-decomposition soccer-fuzzy-features maze-absorbing mountain-car-warm-start maze-maxent-steps; do  # the largest first
   want "${ALL[@]}" || continue
   case $NAME in
     maze) lane run maze experiment maze --seeds "$SEEDS" --readings paper,ours,extended \
@@ -115,12 +115,9 @@ for NAME in soccer-table4 mountain-car maze soccer-table5-paper100 soccer-goal s
             --seeds "${DEMOS_SEEDS:-5}" --readings ours --methods "${DEMOS_METHODS:-fuzzy,cloning}" ;;
     soccer-goal-demos-projection) lane run soccer-goal-demos-projection experiment soccer --state goal --match score \
             --demos 1,3,10,30 --seeds "${DEMOS_SEEDS:-5}" --readings ours --methods projection ;;
-    # the whole kick (issue 20) on the test set; every design choice was made on the validation set (docs/method.md)
-    soccer-kick) lane run soccer-kick experiment soccer --state kick --match score --demos 3,10 \
+    # the whole kick on the test set, its settings chosen on the validation set (docs/method.md, "The whole kick")
+    soccer-kick) lane run soccer-kick experiment soccer --state kick --match score --demos 10 \
             --seeds "${KICK_SEEDS:-10}" --readings ours --methods fuzzy,knn,cloning --eval-set test ;;
-    # the whole kick's rounds, chosen on the validation set
-    soccer-kick-validation) lane run soccer-kick-validation experiment soccer --state kick --match score --demos 10 \
-            --rounds 300,600 --seeds "${KICK_VALIDATION_SEEDS:-3}" --readings ours --methods fuzzy --eval-set validation ;;
   esac
 done
 lanes_done
