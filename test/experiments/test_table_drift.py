@@ -10,7 +10,8 @@ command is re-run in-process (``fuzzy_irl_ros.cli.main``) with a later ``--first
 
 Which runs: per (reading, method, maze, sweep values: rounds, demos) group of a table, its fastest matched run (a matched run
 pins its iteration count); of those the ones that took less than ``MAX_RUN_S`` when measured, at most
-``PER_TABLE``, fastest first — or, if none did, the table's fastest matched run. Soccer's held-out evaluation (``--eval-starts``) happens after the IRL run and
+``PER_TABLE``, fastest first — or, if none did, the table's fastest matched run (if no run matched, its fastest
+run). Soccer's held-out evaluation (``--eval-starts``) happens after the IRL run and
 does not change it, so it is switched off here; nor is ``--reuse FILE`` kept, so that a reused run is run again.
 """
 
@@ -82,7 +83,9 @@ def _chosen(runs: list[dict]) -> list[dict]:
         if r["matched"] and (key not in best or r["wall_s"] < best[key]["wall_s"]):
             best[key] = r
     fastest = sorted(best.values(), key=lambda r: r["wall_s"])
-    return [r for r in fastest if r["wall_s"] < MAX_RUN_S][:PER_TABLE] or fastest[:1]
+    # a table in which no run matched: its fastest run, which must fail again
+    return [r for r in fastest if r["wall_s"] < MAX_RUN_S][:PER_TABLE] or fastest[:1] or \
+        sorted(runs, key=lambda r: r["wall_s"])[:1]
 
 
 def test_every_committed_table_has_its_command():
@@ -99,7 +102,7 @@ def test_table_seeds_reproduce(table, tmp_path, monkeypatch, capsys):
 
     doc = json.loads((ROOT / "runs" / table / "runs.json").read_text())
     chosen = _chosen(doc["runs"])
-    assert chosen, f"runs/{table}: no matched run to re-run"
+    assert chosen, f"runs/{table}: no run to re-run"
     monkeypatch.chdir(ROOT)  # the commands name repository paths relative to the root, as the script runs them
     argv = _without_reuse(COMMANDS[table])
     extra = ["--eval-starts", "0"] if argv[:2] == ["experiment", "soccer"] else []

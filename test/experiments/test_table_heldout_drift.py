@@ -5,8 +5,8 @@ random policy's, from the held-out starts — must be those of ``runs/<table>/ru
 The sibling of ``test_table_drift.py`` (which re-runs with ``--eval-starts 0`` and pins iterations and matches):
 that one would not see a change to the held-out starts, the play-outs or the transfer learner (where it trains,
 for how long). The command is read from ``scripts/reproduce.sh`` the same way (``test_table_drift.table_commands``);
-which runs: per table, its fastest matched run of each learned method (not cloning, which has no transfer), at most
-``PER_TABLE``, fastest first.
+which runs: per table, its fastest run of each learned method (not cloning, which has no transfer; matched or not:
+the shares do not depend on it), at most ``PER_TABLE``, fastest first.
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ TABLES = _heldout_tables()
 def _chosen(runs: list[dict]) -> list[dict]:
     best = {}
     for r in runs:
-        if not r["matched"] or r.get("transfer_scored") is None:
+        if r.get("transfer_scored") is None:
             continue
         key = r["method"]
         if key not in best or r["wall_s"] < best[key]["wall_s"]:
@@ -60,7 +60,7 @@ def test_table_heldout_shares_reproduce(table, tmp_path, monkeypatch, capsys):
 
     doc = json.loads((ROOT / "runs" / table / "runs.json").read_text())
     chosen = _chosen(doc["runs"])
-    assert chosen, f"runs/{table}: no matched run with a reward transfer to re-run"
+    assert chosen, f"runs/{table}: no run with a reward transfer to re-run"
     monkeypatch.chdir(ROOT)
     argv = _without_reuse(COMMANDS[table])
     for i, r in enumerate(chosen):
