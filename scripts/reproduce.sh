@@ -56,7 +56,7 @@ lanes_done() {  # wait for every lane; fail if one failed
 }
 want() { [ $# -eq 0 ] || [[ " $* " == *" $NAME "* ]]; }
 ALL=("$@")
-for NAME in soccer-table4 mountain-car maze soccer-table5-paper100 soccer-goal soccer-goal-demos-projection soccer-goal-demos soccer-kick soccer-kick-projection soccer-kick-validation maze-generated mountain-car-fuzzy-features maze-fuzzy-features soccer-table5 soccer-goal-fuzzy-features soccer-decomposition mountain-car-decomposition soccer-fuzzy-features maze-absorbing mountain-car-warm-start maze-maxent-steps; do  # the largest first
+for NAME in soccer-table4 mountain-car maze soccer-table5-paper100 soccer-goal soccer-goal-demos-projection soccer-goal-demos soccer-kick soccer-kick-projection maze-generated mountain-car-fuzzy-features maze-fuzzy-features soccer-table5 soccer-goal-fuzzy-features soccer-decomposition mountain-car-decomposition soccer-fuzzy-features maze-absorbing mountain-car-warm-start maze-maxent-steps; do  # the largest first
   want "${ALL[@]}" || continue
   case $NAME in
     maze) lane run maze experiment maze --seeds "$SEEDS" --readings paper,ours,extended \
@@ -121,9 +121,6 @@ for NAME in soccer-table4 mountain-car maze soccer-table5-paper100 soccer-goal s
     # projection on the same whole kick with the fuzzy feature map and Q-learner (= fuzzy's), fewer seeds for compute
     soccer-kick-projection) lane run soccer-kick-projection experiment soccer --state kick --match score --demos 10 \
             --seeds "${KICK_PROJECTION_SEEDS:-5}" --readings ours --methods projection --features fuzzy --eval-set test ;;
-    # the whole kick's rounds per iteration on the validation set
-    soccer-kick-validation) lane run soccer-kick-validation experiment soccer --state kick --match score --demos 10 \
-            --rounds 300,600 --seeds "${KICK_VALIDATION_SEEDS:-2}" --readings ours --methods fuzzy --eval-set validation ;;
   esac
 done
 lanes_done
