@@ -208,11 +208,15 @@ done
 
 # ------------------------------------------------ 6. numba's kernel cache ---
 # Each compiled kernel is cached beside its source on first call; without a cache every process (the test
-# suite's workers, started together) compiles the same kernels itself. One process fills the cache here, again
-# whenever the package's sources change (a few seconds when it is already warm). WARM_JIT=0 skips it.
-JIT_KEY="$(hash_files fuzzy_irl_ros)-$PKG_KEY"
+# suite's workers, started together) compiles the same kernels itself. One process fills the cache here.
+# numba re-checks a cached function against its own file only: a kernel that inlines a function of another
+# module keeps the callee's old code after that module changes (seen: a 10-value observation unpacked as 11).
+# So whenever a module that uses numba changes, every cache file is dropped and the cache is filled anew
+# (a few minutes of CPU; a few seconds when nothing changed). WARM_JIT=0 skips it.
+JIT_KEY="$(hash_files $(grep -rl --include='*.py' numba fuzzy_irl_ros | LC_ALL=C sort))-$PKG_KEY"
 if [ "${WARM_JIT:-1}" = "1" ] && ! stamp_ok jit "$JIT_KEY"; then
   t=$(date +%s)
+  find fuzzy_irl_ros -path '*/__pycache__/*' \( -name '*.nbi' -o -name '*.nbc' \) -delete
   say "compiling the numba kernels into their cache (fuzzy_irl_ros.experiments.warm)"
   run_logged jit-warm "$VPY" -m fuzzy_irl_ros.experiments.warm
   stamp_set jit "$JIT_KEY"

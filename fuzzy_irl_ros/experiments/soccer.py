@@ -100,7 +100,7 @@ DEFAULT_ROUNDS = {name: default_rounds(name) for name in STATE_SPACES}
 
 # ------------------------------------------------------------------ held-out evaluation
 #: the CLI's held-out starts: a run's share has a standard error of at most √(0.25/100) = 0.05, enough to tell
-#: 0.2 from 0.6; the play-outs (up to 2 × max_steps pymunk steps per start) cost ~5 s per run
+#: 0.2 from 0.6; the play-outs (up to 2 × max_steps pymunk steps per start) are most of a run's evaluation time
 DEFAULT_EVAL_STARTS = 100
 
 

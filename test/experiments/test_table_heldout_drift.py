@@ -15,7 +15,7 @@ import json
 from pathlib import Path
 
 import pytest
-from test_table_drift import COMMANDS, SWEEPS, _without_reuse
+from test_table_drift import COMMANDS, NOT_TABLES, SWEEPS, _without_reuse
 
 ROOT = Path(__file__).resolve().parents[2]
 PER_TABLE = 1
@@ -28,6 +28,8 @@ def _heldout_tables() -> list[str]:
     """The soccer tables whose runs hold held-out shares."""
     out = []
     for path in sorted((ROOT / "runs").glob("**/runs.json")):
+        if path.relative_to(ROOT / "runs").parts[0] in NOT_TABLES:
+            continue
         doc = json.loads(path.read_text())
         if doc.get("env") == "soccer" and any(r.get("heldout_scored") is not None for r in doc["runs"]):
             out.append(str(path.parent.relative_to(ROOT / "runs")))
