@@ -145,6 +145,12 @@ def run(args) -> int:
         for path in plot_run(summary, out):
             say(f"wrote {path}")
     say(f"run bag: {out / 'run_bag'}")
+    if summary["matched"]:
+        share = share_on_test_starts(out)
+        if share is not None:
+            say(share[0])
+            summary.update(share[1])
+            (out / "summary.json").write_text(json.dumps(summary, indent=1))
     return code
 
 
@@ -332,3 +338,36 @@ def main(argv=None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+def share_on_test_starts(out: Path, n: int = 20) -> tuple[str, dict] | None:
+    """The final policy of the demo's run and the scripted expert played out in-process from ``n`` starts of the
+    soccer test set (``tasks.soccer.starts.EVAL_SETS``: starts no choice was tuned on): the learner's Q from its
+    state file, the task from the coordinator's checkpoint. One line and the numbers, or None if either file is
+    missing or of another run."""
+    from ..coordination.checkpoint import CheckpointError, read_checkpoint, run_of_checkpoint
+    from ..coordination.learner_state import LearnerStateFile
+    from ..engine.qlearning import QLearningConfig
+    from ..envs.soccer.config import SoccerConfig
+    from ..resources import data_path
+    from ..tasks.soccer.policy import soccer_agent
+    from ..tasks.soccer.scoring import score_against_expert
+
+    try:
+        state = read_checkpoint(out / "coordinator_checkpoint.json")
+        run = run_of_checkpoint(state, SoccerConfig.from_yaml(data_path("config", "soccer.yaml")))
+        saved = LearnerStateFile(out / "learner_state.json").load()
+    except (OSError, ValueError, CheckpointError):
+        return None
+    if saved is None or saved.run_id != run.run_id:
+        return None
+    task = run.task
+    agent = soccer_agent(task, QLearningConfig(gamma=run.run_task.gamma), run.run_task.fuzzy, 0)
+    if saved.restore_into(agent, run.run_id) is not None:
+        return None
+    report = score_against_expert(agent, task, n=n, eval_set="test")
+    numbers = {"test_starts": n, "policy_scored": report.policy.scored, "expert_scored": report.expert.scored,
+               "of_expert": report.of_expert}
+    line = (f"demo: on {n} test starts it never saw, the final policy scores from {report.policy.scored:.2f}, "
+            f"the expert from {report.expert.scored:.2f} ({report.of_expert:.2f} of the expert's share)")
+    return line, numbers

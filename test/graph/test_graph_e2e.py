@@ -63,8 +63,9 @@ def test_graph_matches_expert(fresh_ros_env, tmp_path, monkeypatch):
 
 @pytest.mark.slow
 @pytest.mark.skipif(not BAG.exists(), reason="bundled demo bag missing (bags/soccer_expert_demo)")
-def test_graph_scores_like_the_expert(fresh_ros_env, tmp_path, monkeypatch):
+def test_graph_scores_like_the_expert(fresh_ros_env, tmp_path, monkeypatch, capsys):
     code, out, summary = run_demo(fresh_ros_env, tmp_path, monkeypatch, "--max-iterations", "59", "--timeout", "400")
+    printed = capsys.readouterr().out
     hist = summary["history"]
     assert summary["task"] == "goal" and summary["dimension_names"] == ["angle", "distance", "bearing"]
     assert summary["grid_shape"] == [18, 10, 12] and len(summary["omega"]) == 2160
@@ -75,6 +76,12 @@ def test_graph_scores_like_the_expert(fresh_ros_env, tmp_path, monkeypatch):
     ball = summary["learner_ball_xy"]
     assert len(ball) >= 4 and ball[-2] > summary["goal"][0]  # the drawn ball path ends in the goal
     assert summary["expert_ball_xy"] and (out / "paths.png").exists()
+    # its end: the final policy against the expert on 20 test starts, played in-process from the learner's Q
+    from fuzzy_irl_ros.graph.demo import share_on_test_starts
+
+    assert summary["test_starts"] == 20 and summary["expert_scored"] == 1.0 and 0.0 <= summary["policy_scored"] <= 1.0
+    line, numbers = share_on_test_starts(out)
+    assert line in printed.splitlines() and numbers["policy_scored"] == summary["policy_scored"]
 
 
 def test_the_readme_goal_task_commands_are_the_demos():
