@@ -36,6 +36,12 @@ RUNS = (
                 "--eval-starts", "0"]),
     ("soccer", ["--state", "goal", "--match", "score", "--readings", "ours", "--methods", "fuzzy,cloning",
                 "--eval-starts", "2"]),
+    ("soccer", ["--learner", "pymunk", "--readings", "paper,ours", "--methods", "projection,fuzzy",
+                "--eval-starts", "0"]),
+    ("soccer", ["--learner", "pymunk", "--readings", "ours", "--methods", "projection", "--features", "fuzzy",
+                "--q-learner", "crisp", "--eval-starts", "0"]),
+    ("soccer", ["--state", "kick", "--match", "score", "--readings", "ours", "--methods", "fuzzy,knn",
+                "--eval-starts", "2"]),
 )
 
 

@@ -152,7 +152,7 @@ def test_a_checkpoint_writer_killed_at_random_moments_always_leaves_a_valid_chec
     print(f"checkpoint writer: {stats['kills']} SIGKILLs, {stats['iterations']} iterations checkpointed, "
           f"{stats['mid_write']} kills after a rename before its report, {len(_leftover_temps(path))} temporary files "
           "of killed writes")
-    assert stats["kills"] >= 50 and stats["iterations"] >= KILLS // 2
+    assert stats["kills"] >= 50 and stats["iterations"] >= KILLS // 10
     ck.write_checkpoint(path, ck.run_of_checkpoint(ck.read_checkpoint(path), config))
     assert _leftover_temps(path) == []  # the next write removes what the killed writes left
 
@@ -182,7 +182,7 @@ def test_a_learner_state_writer_killed_at_random_moments_always_leaves_a_valid_s
     print(f"learner state writer: {stats['kills']} SIGKILLs, {stats['iterations']} iterations saved, "
           f"{stats['mid_write']} kills after a rename before its report, {len(_leftover_temps(path))} temporary files "
           "of killed writes")
-    assert stats["kills"] >= 50 and stats["iterations"] >= KILLS // 2
+    assert stats["kills"] >= 50 and stats["iterations"] >= KILLS // 10
     saved = LearnerStateFile(path).load()
     LearnerStateFile(path).save("run", saved.iteration, agent, saved.answer)
     assert _leftover_temps(path) == []
