@@ -103,6 +103,8 @@ def _kill_loop(writer, path: str, check, kills: int, seed: int, write_s: float) 
             stats["mid_write"] += found == reported + 1
             reported = found
         stats["iterations"] += reported - before
+        if reported == before:  # a loaded machine writes slower than measured: widen the window so kills span writes
+            write_s *= 1.5
     return stats
 
 
